@@ -1,0 +1,2 @@
+//! Criterion bench (being written by its room owner).
+fn main() {}
