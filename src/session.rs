@@ -1,1 +1,407 @@
-//! (to be written)
+//! The learning session (§4.1 of the paper): one loop that every stage runs, with a different
+//! λ chooser.
+//!
+//! ```text
+//! B_0 ← rollout(π_0)
+//! for t in 0..steps:
+//!     φ_t ← metafeatures(B_t, B_{t−1})
+//!     λ_t ← chooser(φ_t, t)
+//!     π_{t+1} ← xtrpo_step(π_t, B_t, λ_t)
+//!     B_{t+1} ← rollout(π_{t+1});  l_t ← Ĵ(B_{t+1}) − Ĵ(B_t)
+//! ```
+//!
+//! The session owns no randomness of its own except the rollout noise, and that comes from a
+//! caller-given base seed and the step index only ([`rollout_seed`]), never from the chooser:
+//! two sessions with the same task, initial policy and base seed see the same B_0 bit for bit
+//! whatever their choosers (the common random numbers of the test stage).
+//!
+//! **Architecture Invariant:** this module knows nothing of specs, stages, stores or files; it
+//! takes plain structs. Its logs derive serde with the store's [`json_f64`] float encoding so that the engine
+//! can store them and read back the same bits (NaN and infinities included).
+
+use serde::{Deserialize, Serialize};
+
+use crate::batch::Batch;
+use crate::coords;
+use crate::env::Env;
+use crate::fqi::Transition;
+use crate::metafeatures::{self, Features, MetafeatureConfig};
+use crate::policy::Policy;
+use crate::rng::Rng;
+use crate::rollout::rollout;
+use crate::seed;
+use crate::store::json_f64;
+use crate::trpo::{self, TrpoConfig};
+
+/// Everything about a session except the task, the initial policy, the chooser and the seed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SessionConfig {
+    /// Learning steps (xTRPO updates) of the session.
+    pub steps: usize,
+    /// Trajectories per batch N.
+    pub trajectories: usize,
+    /// Episode horizon T.
+    pub horizon: usize,
+    /// Discount γ of the inner returns.
+    pub gamma: f64,
+    /// The inner update's settings other than λ.
+    pub trpo: TrpoConfig,
+    /// The metafeature estimators' settings.
+    pub metafeatures: MetafeatureConfig,
+    /// Also compute φ_{steps} = φ(B_steps, B_{steps−1}) after the last update. The collect stage
+    /// needs it (the last tuple's next φ); validation and test sessions can skip the cost.
+    pub final_features: bool,
+}
+
+/// Picks the trust region λ_t from the metafeatures φ_t at step t.
+pub trait Chooser {
+    /// λ_t for the state φ_t at step `t` (0-based). Must be positive and finite; anything else
+    /// stops the session cleanly.
+    fn choose(&mut self, phi: &Features, t: usize) -> f64;
+}
+
+/// λ_t ~ U(min, max), or log-uniform on [min, max) when `log` (the meta-dataset's exploration).
+/// The chooser draws from its own stream, so it never disturbs the rollout noise.
+#[derive(Clone, Debug)]
+pub struct Uniform {
+    pub min: f64,
+    pub max: f64,
+    pub log: bool,
+    pub rng: Rng,
+}
+
+impl Chooser for Uniform {
+    fn choose(&mut self, _phi: &Features, _t: usize) -> f64 {
+        if self.log {
+            self.rng.log_uniform(self.min, self.max)
+        } else {
+            self.rng.uniform(self.min, self.max)
+        }
+    }
+}
+
+/// A constant λ (the fixed-λ baselines).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fixed(pub f64);
+
+impl Chooser for Fixed {
+    fn choose(&mut self, _phi: &Features, _t: usize) -> f64 {
+        self.0
+    }
+}
+
+/// The decaying schedule λ_t = λ0·κ^t (an extra baseline beside the paper's fixed λ).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Schedule {
+    pub lambda0: f64,
+    pub kappa: f64,
+}
+
+impl Chooser for Schedule {
+    fn choose(&mut self, _phi: &Features, t: usize) -> f64 {
+        self.lambda0 * libm::pow(self.kappa, t as f64)
+    }
+}
+
+/// Any greedy policy over the meta-state, e.g. `|phi| model.greedy(phi)` for a fitted FQI
+/// model (λ̂_t = argmax_{λ∈Λ} Q̂(φ_t, λ), §4.2).
+pub struct Greedy<F: FnMut(&Features) -> f64>(pub F);
+
+impl<F: FnMut(&Features) -> f64> Chooser for Greedy<F> {
+    fn choose(&mut self, phi: &Features, _t: usize) -> f64 {
+        (self.0)(phi)
+    }
+}
+
+/// What one step t of a session did and saw.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepLog {
+    /// Step index t (0-based).
+    pub t: usize,
+    /// Ĵ(B_t): mean trajectory return of the batch the update learned from.
+    #[serde(with = "json_f64")]
+    pub return_mean: f64,
+    /// Unbiased variance of the trajectory returns of B_t.
+    #[serde(with = "json_f64")]
+    pub return_var: f64,
+    /// λ_t, the trust region the chooser picked.
+    #[serde(with = "json_f64")]
+    pub lambda: f64,
+    /// Mean KL(π_t ‖ π_{t+1}) the update reached on B_t.
+    #[serde(with = "json_f64")]
+    pub kl: f64,
+    /// Change of the surrogate objective by the update.
+    #[serde(with = "json_f64")]
+    pub surrogate_change: f64,
+    /// Line-search halvings used.
+    pub halvings: usize,
+    /// Whether the update was accepted (otherwise π_{t+1} = π_t).
+    pub accepted: bool,
+    /// Whether the update met a NaN or an infinity (and was rejected for it).
+    pub non_finite: bool,
+    /// φ_t, in the order of [`metafeatures::NAMES`].
+    #[serde(with = "json_f64::vec")]
+    pub phi: Vec<f64>,
+    /// l_t = Ĵ(B_{t+1}) − Ĵ(B_t), the meta-reward.
+    #[serde(with = "json_f64")]
+    pub reward: f64,
+}
+
+/// Why a session ended before its last step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Stopped {
+    /// The step at which it stopped (its log entry, if any, is not in `steps`).
+    pub step: usize,
+    /// What went non-finite or out of range.
+    pub reason: String,
+}
+
+/// The whole record of one learning session.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SessionLog {
+    /// One entry per completed step, in order.
+    pub steps: Vec<StepLog>,
+    /// Ĵ(B_T) of the batch after the last completed update (T = `steps.len()`).
+    #[serde(with = "json_f64")]
+    pub final_return_mean: f64,
+    /// Variance of the trajectory returns of B_T.
+    #[serde(with = "json_f64")]
+    pub final_return_var: f64,
+    /// φ_T (empty unless [`SessionConfig::final_features`]).
+    #[serde(with = "json_f64::vec")]
+    pub final_phi: Vec<f64>,
+    /// Set when the session ended early on a non-finite value (never a panic).
+    pub stopped: Option<Stopped>,
+}
+
+impl SessionLog {
+    /// The learning curve Ĵ(B_0), …, Ĵ(B_T): one value more than there are steps.
+    pub fn curve(&self) -> Vec<f64> {
+        let mut c: Vec<f64> = self.steps.iter().map(|s| s.return_mean).collect();
+        c.push(self.final_return_mean);
+        c
+    }
+
+    /// λ_0, …, λ_{T−1}.
+    pub fn lambdas(&self) -> Vec<f64> {
+        self.steps.iter().map(|s| s.lambda).collect()
+    }
+
+    /// Steps whose update met a non-finite value.
+    pub fn non_finite_steps(&self) -> usize {
+        self.steps.iter().filter(|s| s.non_finite).count()
+    }
+
+    /// The meta-transitions ⟨φ_t, λ_t, l_t, φ_{t+1}, last⟩ of the session, in step order.
+    ///
+    /// The next φ of the last step is `final_phi`; when that is missing (not computed, or the
+    /// session stopped) the last step has no next state and is dropped, and the tuple before it
+    /// becomes the last.
+    pub fn transitions(&self) -> Vec<Transition> {
+        let n = self.steps.len();
+        let mut out = Vec::with_capacity(n);
+        for (i, s) in self.steps.iter().enumerate() {
+            let next_phi = if i + 1 < n {
+                self.steps[i + 1].phi.clone()
+            } else if self.stopped.is_none() && !self.final_phi.is_empty() {
+                self.final_phi.clone()
+            } else {
+                break;
+            };
+            out.push(Transition {
+                phi: s.phi.clone(),
+                lambda: s.lambda,
+                reward: s.reward,
+                next_phi,
+                last: false,
+            });
+        }
+        if let Some(last) = out.last_mut() {
+            last.last = true;
+        }
+        out
+    }
+}
+
+/// The seed of the rollout noise at step t (B_t) of a session with base seed `base`.
+///
+/// It depends only on the base and t: methods sharing a base share their rollout noise.
+pub fn rollout_seed(base: u64, t: usize) -> u64 {
+    seed::derive(base, &coords![("step", t)])
+}
+
+fn all_finite(xs: &[f64]) -> bool {
+    xs.iter().all(|x| x.is_finite())
+}
+
+/// Runs one learning session of `cfg.steps` updates from `policy` in the task `env`.
+///
+/// `rollout_base` seeds the rollout noise of every batch (see [`rollout_seed`]). A non-finite
+/// return, metafeature or λ ends the session early with [`SessionLog::stopped`] set; an update
+/// that meets a non-finite value is rejected by the inner learner, logged, and the session goes
+/// on. Never panics on numerical trouble.
+pub fn run(
+    env: &Env,
+    policy: Policy,
+    cfg: &SessionConfig,
+    chooser: &mut dyn Chooser,
+    rollout_base: u64,
+) -> SessionLog {
+    let sample = |policy: &Policy, t: usize| -> Batch {
+        let mut rng = Rng::new(rollout_seed(rollout_base, t));
+        rollout(
+            env,
+            policy,
+            cfg.trajectories,
+            cfg.horizon,
+            cfg.gamma,
+            &mut rng,
+        )
+    };
+    let mut policy = policy;
+    let mut steps = Vec::with_capacity(cfg.steps);
+    let mut previous: Option<Batch> = None;
+    let mut current = sample(&policy, 0);
+    let mut stopped = None;
+    for t in 0..cfg.steps {
+        let j_t = current.return_mean();
+        let var_t = current.return_var();
+        if !j_t.is_finite() || !var_t.is_finite() {
+            stopped = Some(Stopped {
+                step: t,
+                reason: format!("non-finite return statistics of B_{t}: mean {j_t}, var {var_t}"),
+            });
+            break;
+        }
+        let phi = metafeatures::compute(&current, previous.as_ref(), &cfg.metafeatures);
+        if !all_finite(&phi) {
+            stopped = Some(Stopped {
+                step: t,
+                reason: format!("non-finite metafeature in phi_{t}"),
+            });
+            break;
+        }
+        let lambda = chooser.choose(&phi, t);
+        if !(lambda.is_finite() && lambda > 0.0) {
+            stopped = Some(Stopped {
+                step: t,
+                reason: format!("chooser returned lambda {lambda} at step {t}"),
+            });
+            break;
+        }
+        let (next_policy, report) = trpo::step(&policy, &current, lambda, &cfg.trpo);
+        policy = next_policy;
+        let next = sample(&policy, t + 1);
+        let reward = next.return_mean() - j_t;
+        steps.push(StepLog {
+            t,
+            return_mean: j_t,
+            return_var: var_t,
+            lambda,
+            kl: report.kl,
+            surrogate_change: report.surrogate_change,
+            halvings: report.halvings,
+            accepted: report.accepted,
+            non_finite: report.non_finite,
+            phi: phi.to_vec(),
+            reward,
+        });
+        previous = Some(std::mem::replace(&mut current, next));
+    }
+    let final_return_mean = current.return_mean();
+    let final_return_var = current.return_var();
+    if stopped.is_none() && !(final_return_mean.is_finite() && final_return_var.is_finite()) {
+        stopped = Some(Stopped {
+            step: cfg.steps,
+            reason: format!(
+                "non-finite return statistics of B_{}: mean {final_return_mean}, var {final_return_var}",
+                cfg.steps
+            ),
+        });
+    }
+    let mut final_phi = Vec::new();
+    if stopped.is_none() && cfg.final_features {
+        let phi = metafeatures::compute(&current, previous.as_ref(), &cfg.metafeatures);
+        if all_finite(&phi) {
+            final_phi = phi.to_vec();
+        } else {
+            stopped = Some(Stopped {
+                step: cfg.steps,
+                reason: format!("non-finite metafeature in phi_{}", cfg.steps),
+            });
+        }
+    }
+    SessionLog {
+        steps,
+        final_return_mean,
+        final_return_var,
+        final_phi,
+        stopped,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn schedule_decays_geometrically() {
+        let mut s = Schedule {
+            lambda0: 0.5,
+            kappa: 0.5,
+        };
+        let phi = [0.0; metafeatures::COUNT];
+        assert_eq!(s.choose(&phi, 0), 0.5);
+        assert_eq!(s.choose(&phi, 3), 0.0625);
+    }
+
+    fn log_with(steps: usize, final_phi: bool, stopped: bool) -> SessionLog {
+        SessionLog {
+            steps: (0..steps)
+                .map(|t| StepLog {
+                    t,
+                    return_mean: t as f64,
+                    return_var: 0.0,
+                    lambda: 0.1,
+                    kl: 0.0,
+                    surrogate_change: 0.0,
+                    halvings: 0,
+                    accepted: true,
+                    non_finite: false,
+                    phi: vec![t as f64],
+                    reward: 1.0,
+                })
+                .collect(),
+            final_return_mean: steps as f64,
+            final_return_var: 0.0,
+            final_phi: if final_phi {
+                vec![steps as f64]
+            } else {
+                vec![]
+            },
+            stopped: stopped.then(|| Stopped {
+                step: steps,
+                reason: "test".into(),
+            }),
+        }
+    }
+
+    #[test]
+    fn transitions_chain_next_phi_and_mark_only_the_last() {
+        let tr = log_with(3, true, false).transitions();
+        assert_eq!(tr.len(), 3);
+        assert_eq!(tr[0].next_phi, vec![1.0]);
+        assert_eq!(tr[2].next_phi, vec![3.0]);
+        assert_eq!(
+            tr.iter().map(|x| x.last).collect::<Vec<_>>(),
+            [false, false, true]
+        );
+        // Without φ_T the last step has no next state: it is dropped.
+        let tr = log_with(3, false, false).transitions();
+        assert_eq!(tr.len(), 2);
+        assert!(tr[1].last);
+        let tr = log_with(3, true, true).transitions();
+        assert_eq!(tr.len(), 2);
+        assert_eq!(log_with(3, true, false).curve(), vec![0.0, 1.0, 2.0, 3.0]);
+    }
+}
