@@ -1,0 +1,638 @@
+//! Checks a deserialized spec beyond types: sizes, ranges, grids, task parameter names and
+//! claims. Each problem carries the key path of the value at fault, so the caller can point
+//! at the text that supplied it.
+
+use std::collections::BTreeMap;
+
+use super::error::unknown_name_notes;
+use super::types::*;
+
+/// One semantic problem.
+pub(crate) struct Problem {
+    /// Key path (array indices as numbers).
+    pub path: Vec<String>,
+    /// Point at the key itself rather than its value (unknown names).
+    pub at_key: bool,
+    pub message: String,
+    pub notes: Vec<String>,
+}
+
+struct Checker {
+    problems: Vec<Problem>,
+}
+
+fn p(path: &[&str]) -> Vec<String> {
+    path.iter().map(|s| s.to_string()).collect()
+}
+
+fn with(path: &[String], seg: impl ToString) -> Vec<String> {
+    let mut v = path.to_vec();
+    v.push(seg.to_string());
+    v
+}
+
+impl Checker {
+    fn err(&mut self, path: Vec<String>, message: impl Into<String>, expected: &str) {
+        let notes = if expected.is_empty() {
+            vec![]
+        } else {
+            vec![format!("expected {expected}")]
+        };
+        self.problems.push(Problem {
+            path,
+            at_key: false,
+            message: message.into(),
+            notes,
+        });
+    }
+
+    fn positive_size(&mut self, path: &[&str], v: usize) {
+        if v == 0 {
+            self.err(p(path), "must be at least 1, found 0", "a positive integer");
+        }
+    }
+
+    fn finite(&mut self, path: Vec<String>, v: f64) -> bool {
+        if !v.is_finite() {
+            self.err(
+                path,
+                format!("must be a finite number, found {v}"),
+                "a finite number",
+            );
+            return false;
+        }
+        true
+    }
+
+    fn positive(&mut self, path: Vec<String>, v: f64) {
+        if self.finite(path.clone(), v) && v <= 0.0 {
+            self.err(path, format!("must be > 0, found {v}"), "a positive number");
+        }
+    }
+
+    fn in_unit_open_closed(&mut self, path: Vec<String>, v: f64) {
+        if self.finite(path.clone(), v) && !(v > 0.0 && v <= 1.0) {
+            self.err(
+                path,
+                format!("must be in (0, 1], found {v}"),
+                "a number in (0, 1]",
+            );
+        }
+    }
+
+    fn dist(&mut self, path: Vec<String>, d: &ParamDist, must_be_positive: bool) {
+        match d {
+            ParamDist::Const(v) => {
+                if self.finite(path.clone(), *v) && must_be_positive && *v <= 0.0 {
+                    self.err(path, format!("must be > 0, found {v}"), "a positive value");
+                }
+            }
+            ParamDist::Uniform(a, b) | ParamDist::LogUniform(a, b) => {
+                let which = if matches!(d, ParamDist::Uniform(..)) {
+                    "uniform"
+                } else {
+                    "log_uniform"
+                };
+                let at = with(&path, which);
+                if !(a.is_finite() && b.is_finite()) {
+                    self.err(
+                        at,
+                        format!("bounds must be finite, found [{a}, {b}]"),
+                        "finite bounds",
+                    );
+                } else if a >= b {
+                    self.err(
+                        at,
+                        format!("min must be < max, found [{a}, {b}]"),
+                        "`[min, max]` with min < max",
+                    );
+                } else if which == "log_uniform" && *a <= 0.0 {
+                    self.err(
+                        at,
+                        format!("log_uniform needs 0 < min, found [{a}, {b}]"),
+                        "positive bounds",
+                    );
+                } else if must_be_positive && *a <= 0.0 {
+                    self.err(
+                        at,
+                        format!("must be > 0, found lower bound {a}"),
+                        "positive bounds",
+                    );
+                }
+            }
+            ParamDist::Choice(vs) => {
+                let at = with(&path, "choice");
+                if vs.is_empty() {
+                    self.err(at, "empty choice", "at least one value");
+                    return;
+                }
+                for (i, v) in vs.iter().enumerate() {
+                    if self.finite(with(&at, i), *v) && must_be_positive && *v <= 0.0 {
+                        self.err(
+                            with(&at, i),
+                            format!("must be > 0, found {v}"),
+                            "positive values",
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    fn task(&mut self, kind: EnvKindName, table_name: &str, task: &BTreeMap<String, TaskParam>) {
+        let scalars = kind.task_parameter_names();
+        let vectors = kind.task_vector_names();
+        let mut all: Vec<&str> = scalars.to_vec();
+        all.extend(vectors.iter().map(|(v, _)| *v));
+        let mut given: BTreeMap<String, String> = BTreeMap::new();
+        for (name, param) in task {
+            let path = p(&["env", table_name, name]);
+            let vector = vectors.iter().find(|(v, _)| *v == name.as_str());
+            if vector.is_none() && !scalars.contains(&name.as_str()) {
+                let notes = unknown_name_notes(name, &all);
+                self.problems.push(Problem {
+                    path,
+                    at_key: true,
+                    message: format!("unknown task parameter `{name}` for `{}`", kind.as_str()),
+                    notes,
+                });
+                continue;
+            }
+            // Elikoeidis' c2 is an exponent 1 + 1/c2 and c4 a standard deviation; the physical
+            // parameters (masses, lengths, friction, …) must be positive.
+            let positive = |flat: &str| !matches!(flat, "c1" | "c3" | "c4");
+            match (param, vector) {
+                (TaskParam::Scalar(d), None) => {
+                    self.dist(path.clone(), d, positive(name));
+                    if name == "c4" {
+                        self.non_negative_dist(path.clone(), d);
+                    }
+                    if let Some(prev) = given.insert(name.clone(), name.clone()) {
+                        self.err(
+                            path,
+                            format!("`{name}` is given twice (also by `{prev}`)"),
+                            "each parameter once",
+                        );
+                    }
+                }
+                (TaskParam::Vector(ds), Some((vname, flat))) => {
+                    if ds.len() != flat.len() {
+                        self.err(
+                            path.clone(),
+                            format!("`{vname}` needs {} entries, found {}", flat.len(), ds.len()),
+                            &format!("{} entries ({})", flat.len(), flat.join(", ")),
+                        );
+                    }
+                    for (i, (d, f)) in ds.iter().zip(flat.iter()).enumerate() {
+                        self.dist(with(&path, i), d, positive(f));
+                        if *f == "c4" {
+                            self.non_negative_dist(with(&path, i), d);
+                        }
+                        if let Some(prev) = given.insert(f.to_string(), name.clone()) {
+                            self.err(
+                                path.clone(),
+                                format!("`{f}` is given twice (also by `{prev}`)"),
+                                "each parameter once",
+                            );
+                        }
+                    }
+                }
+                (TaskParam::Vector(_), None) => {
+                    self.err(
+                        path,
+                        format!("`{name}` is a scalar parameter, found a list"),
+                        "a number or a distribution table",
+                    );
+                }
+                (TaskParam::Scalar(_), Some((vname, flat))) => {
+                    self.err(
+                        path,
+                        format!("`{vname}` is a vector parameter, found a single value"),
+                        &format!("a list of {} entries ({})", flat.len(), flat.join(", ")),
+                    );
+                }
+            }
+        }
+    }
+
+    fn non_negative_dist(&mut self, path: Vec<String>, d: &ParamDist) {
+        let low = match d {
+            ParamDist::Const(v) => *v,
+            ParamDist::Uniform(a, _) | ParamDist::LogUniform(a, _) => *a,
+            ParamDist::Choice(vs) => vs.iter().cloned().fold(f64::INFINITY, f64::min),
+        };
+        if low < 0.0 {
+            self.err(
+                path,
+                format!("a standard deviation must be ≥ 0, found {low}"),
+                "a non-negative value",
+            );
+        }
+    }
+
+    fn architecture(&mut self, path: Vec<String>, hidden: &[usize]) {
+        for (i, h) in hidden.iter().enumerate() {
+            if *h == 0 {
+                self.err(
+                    with(&with(&path, "hidden"), i),
+                    "hidden-layer width must be at least 1, found 0",
+                    "a positive width",
+                );
+            }
+        }
+    }
+
+    fn lambda_list(&mut self, path: Vec<String>, values: &[f64], what: &str) {
+        if values.is_empty() {
+            self.err(path, format!("empty {what}"), "at least one value");
+            return;
+        }
+        for (i, v) in values.iter().enumerate() {
+            self.positive(with(&path, i), *v);
+        }
+        for (i, w) in values.windows(2).enumerate() {
+            if w[0] == w[1] {
+                self.err(
+                    with(&path, i + 1),
+                    format!("duplicate value {} in {what}", w[1]),
+                    "distinct values",
+                );
+            }
+        }
+    }
+}
+
+/// All semantic problems of `spec` (empty when valid).
+pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
+    let mut c = Checker {
+        problems: Vec::new(),
+    };
+
+    if spec.name.is_empty()
+        || !spec
+            .name
+            .chars()
+            .all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-')
+    {
+        c.err(
+            p(&["name"]),
+            format!("`{}` is not a valid name", spec.name),
+            "letters, digits, `_` or `-` (it names a directory)",
+        );
+    }
+
+    // [env]
+    let env = &spec.env;
+    c.positive_size(&["env", "horizon"], env.horizon);
+    c.in_unit_open_closed(p(&["env", "gamma"]), env.gamma);
+    c.task(env.kind, "task", &env.task);
+    if let Some(t) = &env.validation_task {
+        c.task(env.kind, "validation_task", t);
+    }
+    if let Some(t) = &env.test_task {
+        c.task(env.kind, "test_task", t);
+    }
+
+    // [policy]
+    let pol = &spec.policy;
+    c.finite(p(&["policy", "init_mean"]), pol.init_mean);
+    c.positive(p(&["policy", "init_std"]), pol.init_std);
+    if pol.train.is_empty() {
+        c.err(
+            p(&["policy", "train"]),
+            "empty training architecture list",
+            "at least one architecture",
+        );
+    }
+    for (i, w) in pol.train.iter().enumerate() {
+        let at = p(&["policy", "train", &i.to_string()]);
+        c.architecture(at.clone(), &w.hidden);
+        c.positive(with(&at, "weight"), w.weight);
+    }
+    if let Some(v) = &pol.validation {
+        if v.is_empty() {
+            c.err(
+                p(&["policy", "validation"]),
+                "empty validation architecture list",
+                "at least one architecture (or omit the key)",
+            );
+        }
+        for (i, a) in v.iter().enumerate() {
+            c.architecture(p(&["policy", "validation", &i.to_string()]), &a.hidden);
+        }
+    }
+    if pol.test.is_empty() {
+        c.err(
+            p(&["policy", "test"]),
+            "empty test architecture list",
+            "at least one architecture",
+        );
+    }
+    let mut labels: Vec<String> = Vec::new();
+    for (i, a) in pol.test.iter().enumerate() {
+        let at = p(&["policy", "test", &i.to_string()]);
+        c.architecture(at.clone(), &a.hidden);
+        let l = a.label();
+        if labels.contains(&l) {
+            c.err(
+                at,
+                format!("architecture `{l}` is tested twice"),
+                "distinct test architectures",
+            );
+        }
+        labels.push(l);
+    }
+
+    // [inner]
+    let inner = &spec.inner;
+    c.positive_size(&["inner", "trajectories"], inner.trajectories);
+    c.positive_size(&["inner", "cg_iterations"], inner.cg_iterations);
+    if c.finite(p(&["inner", "cg_damping"]), inner.cg_damping) && inner.cg_damping < 0.0 {
+        c.err(
+            p(&["inner", "cg_damping"]),
+            format!("must be ≥ 0, found {}", inner.cg_damping),
+            "a non-negative number",
+        );
+    }
+    if c.finite(p(&["inner", "cg_tolerance"]), inner.cg_tolerance) && inner.cg_tolerance < 0.0 {
+        c.err(
+            p(&["inner", "cg_tolerance"]),
+            format!("must be ≥ 0, found {}", inner.cg_tolerance),
+            "a non-negative number",
+        );
+    }
+    if c.finite(p(&["inner", "gae_lambda"]), inner.gae_lambda)
+        && !(0.0..=1.0).contains(&inner.gae_lambda)
+    {
+        c.err(
+            p(&["inner", "gae_lambda"]),
+            format!("must be in [0, 1], found {}", inner.gae_lambda),
+            "a number in [0, 1]",
+        );
+    }
+
+    // [meta]
+    let meta = &spec.meta;
+    let lo_ok = c.finite(p(&["meta", "lambda_min"]), meta.lambda_min);
+    let hi_ok = c.finite(p(&["meta", "lambda_max"]), meta.lambda_max);
+    let range_ok = if lo_ok && hi_ok {
+        if meta.lambda_min <= 0.0 {
+            c.err(
+                p(&["meta", "lambda_min"]),
+                format!("must be > 0, found {}", meta.lambda_min),
+                "a positive KL bound",
+            );
+            false
+        } else if meta.lambda_min >= meta.lambda_max {
+            c.err(
+                p(&["meta", "lambda_max"]),
+                format!(
+                    "lambda_max must be > lambda_min, found lambda_min = {} ≥ lambda_max = {}",
+                    meta.lambda_min, meta.lambda_max
+                ),
+                "lambda_min < lambda_max",
+            );
+            false
+        } else {
+            true
+        }
+    } else {
+        false
+    };
+    match &meta.grid {
+        LambdaGrid::List(vs) => {
+            c.lambda_list(p(&["meta", "grid"]), vs, "λ grid");
+            if range_ok {
+                for (i, v) in vs.iter().enumerate() {
+                    if v.is_finite() && (*v < meta.lambda_min || *v > meta.lambda_max) {
+                        c.err(
+                            p(&["meta", "grid", &i.to_string()]),
+                            format!(
+                                "λ = {v} lies outside the λ range [{}, {}]",
+                                meta.lambda_min, meta.lambda_max
+                            ),
+                            "grid values within [lambda_min, lambda_max]",
+                        );
+                    }
+                }
+            }
+        }
+        LambdaGrid::LogSpace(ls) => {
+            let at = p(&["meta", "grid", "log_space"]);
+            if ls.count < 2 {
+                c.err(
+                    with(&at, "count"),
+                    format!("must be at least 2, found {}", ls.count),
+                    "count ≥ 2",
+                );
+            }
+            let ok_min = c.finite(with(&at, "min"), ls.min);
+            let ok_max = c.finite(with(&at, "max"), ls.max);
+            if ok_min && ok_max {
+                if ls.min <= 0.0 {
+                    c.err(
+                        with(&at, "min"),
+                        format!("must be > 0, found {}", ls.min),
+                        "a positive value",
+                    );
+                } else if ls.min >= ls.max {
+                    c.err(
+                        with(&at, "max"),
+                        format!(
+                            "max must be > min, found min = {} ≥ max = {}",
+                            ls.min, ls.max
+                        ),
+                        "min < max",
+                    );
+                } else if range_ok && (ls.min < meta.lambda_min || ls.max > meta.lambda_max) {
+                    let key = if ls.min < meta.lambda_min {
+                        "min"
+                    } else {
+                        "max"
+                    };
+                    c.err(
+                        with(&at, key),
+                        format!(
+                            "λ grid [{}, {}] lies outside the λ range [{}, {}]",
+                            ls.min, ls.max, meta.lambda_min, meta.lambda_max
+                        ),
+                        "grid values within [lambda_min, lambda_max]",
+                    );
+                }
+            }
+        }
+    }
+    c.positive_size(&["meta", "knn_k"], meta.knn_k);
+    if meta.sample_cap <= meta.knn_k {
+        c.err(
+            p(&["meta", "sample_cap"]),
+            format!(
+                "must exceed knn_k = {}, found {}",
+                meta.knn_k, meta.sample_cap
+            ),
+            "more samples than neighbours",
+        );
+    }
+    c.in_unit_open_closed(p(&["meta", "discount"]), meta.discount);
+
+    // [dataset]
+    c.positive_size(&["dataset", "sessions"], spec.dataset.sessions);
+    c.positive_size(&["dataset", "steps"], spec.dataset.steps);
+
+    // [fqi]
+    let fqi = &spec.fqi;
+    if fqi.horizon.is_empty() {
+        c.err(
+            p(&["fqi", "horizon"]),
+            "empty FQI horizon grid",
+            "at least one horizon H ≥ 1",
+        );
+    }
+    for (i, h) in fqi.horizon.iter().enumerate() {
+        if *h == 0 {
+            c.err(
+                p(&["fqi", "horizon", &i.to_string()]),
+                "FQI horizon must be at least 1, found 0",
+                "H ≥ 1",
+            );
+        }
+        if fqi.horizon[..i].contains(h) {
+            c.err(
+                p(&["fqi", "horizon", &i.to_string()]),
+                format!("duplicate horizon {h}"),
+                "distinct values",
+            );
+        }
+    }
+    if fqi.min_split.is_empty() {
+        c.err(
+            p(&["fqi", "min_split"]),
+            "empty FQI min-split grid",
+            "at least one ψ in (0, 1]",
+        );
+    }
+    for (i, m) in fqi.min_split.iter().enumerate() {
+        c.in_unit_open_closed(p(&["fqi", "min_split", &i.to_string()]), *m);
+        if fqi.min_split[..i].contains(m) {
+            c.err(
+                p(&["fqi", "min_split", &i.to_string()]),
+                format!("duplicate min_split {m}"),
+                "distinct values",
+            );
+        }
+    }
+    c.positive_size(&["fqi", "trees"], fqi.trees);
+    if fqi.max_features == MaxFeatures::Count(0) {
+        c.err(
+            p(&["fqi", "max_features"]),
+            "must be at least 1, found 0",
+            "\"all\", \"sqrt\" or a positive integer",
+        );
+    }
+
+    // [validation]
+    c.positive_size(&["validation", "tasks"], spec.validation.tasks);
+    c.positive_size(&["validation", "runs"], spec.validation.runs);
+    c.positive_size(&["validation", "steps"], spec.validation.steps);
+
+    // [test]
+    let test = &spec.test;
+    if test.runs < 2 {
+        c.err(
+            p(&["test", "runs"]),
+            format!(
+                "must be at least 2 (a confidence interval needs two runs), found {}",
+                test.runs
+            ),
+            "runs ≥ 2",
+        );
+    }
+    c.positive_size(&["test", "steps"], test.steps);
+    let mut fixed = test.fixed.clone();
+    fixed.sort_by(|a, b| a.total_cmp(b));
+    if test.fixed.is_empty() {
+        c.err(
+            p(&["test", "fixed"]),
+            "empty fixed-λ baseline grid",
+            "at least one λ",
+        );
+    }
+    for (i, v) in test.fixed.iter().enumerate() {
+        c.positive(p(&["test", "fixed", &i.to_string()]), *v);
+        if test.fixed[..i].contains(v) {
+            c.err(
+                p(&["test", "fixed", &i.to_string()]),
+                format!("duplicate fixed λ {v}"),
+                "distinct values",
+            );
+        }
+    }
+    for (i, s) in test.schedule.iter().enumerate() {
+        let at = p(&["test", "schedule", &i.to_string()]);
+        c.positive(with(&at, "lambda0"), s.lambda0);
+        c.in_unit_open_closed(with(&at, "kappa"), s.kappa);
+    }
+    if c.finite(p(&["test", "ci_level"]), test.ci_level)
+        && !(test.ci_level > 0.0 && test.ci_level < 1.0)
+    {
+        c.err(
+            p(&["test", "ci_level"]),
+            format!("must be in (0, 1), found {}", test.ci_level),
+            "a level such as 0.90",
+        );
+    }
+
+    // [[claims]]
+    for (i, claim) in spec.claims.iter().enumerate() {
+        let at = p(&["claims", &i.to_string()]);
+        if let Margin::Absolute(m) = claim.margin {
+            if c.finite(with(&at, "margin"), m) && m < 0.0 {
+                c.err(
+                    with(&at, "margin"),
+                    format!("must be ≥ 0, found {m}"),
+                    "\"ci_half_width\" or a non-negative number",
+                );
+            }
+        }
+        if claim.kind == ClaimKind::MetaGeRandom && !test.random {
+            c.err(
+                with(&at, "kind"),
+                "compares with random λ, but `test.random` is false",
+                "`test.random = true`",
+            );
+        }
+        match &claim.architectures {
+            ArchitectureSelector::Labels(ls) => {
+                if ls.is_empty() {
+                    c.err(
+                        with(&at, "architectures"),
+                        "selects no architecture",
+                        "at least one label",
+                    );
+                }
+                let refs: Vec<&str> = labels.iter().map(|s| s.as_str()).collect();
+                for (j, l) in ls.iter().enumerate() {
+                    if !labels.contains(l) {
+                        c.problems.push(Problem {
+                            path: with(&with(&at, "architectures"), j),
+                            at_key: false,
+                            message: format!("`{l}` is not a test architecture"),
+                            notes: unknown_name_notes(l, &refs),
+                        });
+                    }
+                }
+            }
+            sel => {
+                if !pol.test.is_empty() && !pol.test.iter().any(|a| sel.selects(pol, a)) {
+                    c.err(
+                        with(&at, "architectures"),
+                        "selects no test architecture",
+                        "a selector matching at least one test architecture",
+                    );
+                }
+            }
+        }
+    }
+
+    c.problems
+}
