@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 use crate::batch::Batch;
 use crate::coords;
 use crate::env::Env;
-use crate::fqi::Transition;
+use crate::fqi::{FqiModel, Transition};
 use crate::metafeatures::{self, Features, MetafeatureConfig};
 use crate::policy::Policy;
 use crate::rng::Rng;
@@ -110,6 +110,16 @@ pub struct Greedy<F: FnMut(&Features) -> f64>(pub F);
 impl<F: FnMut(&Features) -> f64> Chooser for Greedy<F> {
     fn choose(&mut self, phi: &Features, _t: usize) -> f64 {
         (self.0)(phi)
+    }
+}
+
+/// The meta-model's greedy choice λ̂_t = argmax_{λ∈Λ} Q̂(φ_t, λ) (§4.2), ties to the smallest λ.
+/// A φ the model cannot take (wrong length) yields NaN, which stops the session cleanly.
+pub struct Meta<'a>(pub &'a FqiModel);
+
+impl Chooser for Meta<'_> {
+    fn choose(&mut self, phi: &Features, _t: usize) -> f64 {
+        self.0.try_greedy(phi).unwrap_or(f64::NAN)
     }
 }
 
