@@ -22,6 +22,7 @@
 //! plain slices.
 
 use crate::rng::Rng;
+use rayon::prelude::*;
 
 /// Samples per parallel work unit. Fixed (never derived from the thread count) so that the
 /// chunk-ordered reductions below give the same bits on any machine.
@@ -212,16 +213,97 @@ impl Policy {
     pub fn mean(&self, obs: &[f64], out: &mut [f64]) {
         let (d_s, d_a) = (self.obs_dim(), self.act_dim());
         let n = self.samples(obs.len(), out.len(), d_a);
-        use rayon::prelude::*;
+        if d_a == 0 || n == 0 {
+            return;
+        }
         out[..n * d_a]
             .par_chunks_mut(CHUNK * d_a)
             .enumerate()
             .for_each(|(c, out_chunk)| {
                 let start = c * CHUNK;
-                let m = out_chunk.len() / d_a.max(1);
+                let m = out_chunk.len() / d_a;
                 let acts = self.forward(&obs[start * d_s..(start + m) * d_s], m);
                 out_chunk.copy_from_slice(&acts[self.layers()]);
             });
+    }
+
+    /// The action means of every whole observation row in `obs` (n × act_dim).
+    pub fn means(&self, obs: &[f64]) -> Vec<f64> {
+        let n = self.rows(obs);
+        let mut out = vec![0.0; n * self.act_dim()];
+        self.mean(obs, &mut out);
+        out
+    }
+
+    /// log π(a_s|s_s) for each sample (obs n × obs_dim, actions n × act_dim).
+    pub fn log_prob(&self, obs: &[f64], actions: &[f64]) -> Vec<f64> {
+        let d_a = self.act_dim();
+        let means = self.means(obs);
+        let n = self.samples(obs.len(), actions.len(), d_a);
+        (0..n)
+            .map(|s| {
+                let row = s * d_a..(s + 1) * d_a;
+                diag_gaussian_log_prob(&actions[row.clone()], &means[row], self.log_std())
+            })
+            .collect()
+    }
+
+    /// (1/n) Σ_s w_s ∇θ log π(a_s|s_s): with w = advantages this is the policy gradient of
+    /// the surrogate at θ (ratio = 1), with n = 1 and w = [1] it is ∇θ log π of one sample.
+    pub fn grad_log_prob(&self, obs: &[f64], actions: &[f64], weights: &[f64]) -> Vec<f64> {
+        self.forward_cache(obs).grad_log_prob(actions, weights)
+    }
+
+    /// D_KL(self ‖ other) averaged over the observations: the analytic KL of the two diagonal
+    /// Gaussians in each state, in log-std form (no σ is ever formed). 0 for no observation.
+    pub fn mean_kl(&self, other: &Policy, obs: &[f64]) -> f64 {
+        let d_a = self.act_dim();
+        let (mu_p, mu_q) = (self.means(obs), other.means(obs));
+        let n = mu_p.len().checked_div(d_a).unwrap_or(0);
+        if n == 0 || other.act_dim() != d_a {
+            return 0.0;
+        }
+        let mut sum = 0.0;
+        for s in 0..n {
+            let row = s * d_a..(s + 1) * d_a;
+            sum += diag_gaussian_kl(
+                &mu_p[row.clone()],
+                self.log_std(),
+                &mu_q[row],
+                other.log_std(),
+            );
+        }
+        sum / n as f64
+    }
+
+    /// F·v, the Fisher information of π averaged over `obs`, times v (see [`ForwardCache`]).
+    pub fn fisher_vector_product(&self, obs: &[f64], v: &[f64]) -> Vec<f64> {
+        self.forward_cache(obs).fisher_vector_product(v)
+    }
+
+    /// The forward pass over `obs`, kept so that repeated gradients and Fisher-vector products
+    /// at this θ (the conjugate gradient's inner loop) do not recompute it.
+    pub fn forward_cache(&self, obs: &[f64]) -> ForwardCache<'_> {
+        let d_s = self.obs_dim();
+        let n = self.rows(obs);
+        let chunks = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let start = c * CHUNK;
+                let m = CHUNK.min(n - start);
+                self.forward(&obs[start * d_s..(start + m) * d_s], m)
+            })
+            .collect();
+        ForwardCache {
+            policy: self,
+            n,
+            chunks,
+        }
+    }
+
+    /// Whole observation rows in `obs` (0 when obs_dim is 0: no state, no sample).
+    fn rows(&self, obs: &[f64]) -> usize {
+        obs.len().checked_div(self.obs_dim()).unwrap_or(0)
     }
 
     /// The forward pass of m samples: `acts[0]` the scaled observations, `acts[ℓ]` the
@@ -246,12 +328,19 @@ impl Policy {
         acts
     }
 
+    /// (W_ℓ, b_ℓ) of layer ℓ as slices of `params`.
+    fn layer(&self, l: usize) -> (&[f64], &[f64]) {
+        let (w_off, b_off) = self.layer_offsets(l);
+        (
+            &self.params[w_off..b_off],
+            &self.params[b_off..b_off + self.sizes[l + 1]],
+        )
+    }
+
     /// y = x·W_ℓ + b_ℓ for m rows (sum over inputs in index order).
     fn affine(&self, l: usize, x: &[f64], m: usize) -> Vec<f64> {
         let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
-        let (w_off, b_off) = self.layer_offsets(l);
-        let w = &self.params[w_off..b_off];
-        let b = &self.params[b_off..b_off + fan_out];
+        let (w, b) = self.layer(l);
         let mut y = vec![0.0; m * fan_out];
         for s in 0..m {
             let y_row = &mut y[s * fan_out..(s + 1) * fan_out];
@@ -274,6 +363,264 @@ impl Policy {
             Activation::Relu => z.iter_mut().for_each(|v| *v = v.max(0.0)),
         }
     }
+
+    /// Multiplies `g` in place by the activation's derivative, read off its output h
+    /// (tanh' = 1 − h², relu' = [h > 0]).
+    fn times_activation_derivative(&self, g: &mut [f64], h: &[f64]) {
+        match self.activation {
+            Activation::Tanh => {
+                for (g_k, &h_k) in g.iter_mut().zip(h) {
+                    *g_k *= 1.0 - h_k * h_k;
+                }
+            }
+            Activation::Relu => {
+                for (g_k, &h_k) in g.iter_mut().zip(h) {
+                    if h_k <= 0.0 {
+                        *g_k = 0.0;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Reverse mode through the mean network for one chunk: adds Σ_s g_sᵀ ∂μ(s)/∂θ to the
+    /// weight and bias entries of `grad` (`g` is m × act_dim, consumed).
+    fn backward(&self, acts: &[Vec<f64>], m: usize, mut g: Vec<f64>, grad: &mut [f64]) {
+        for l in (0..self.layers()).rev() {
+            let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
+            let (w_off, b_off) = self.layer_offsets(l);
+            let x = &acts[l];
+            let (grad_w, grad_rest) = grad[w_off..].split_at_mut(b_off - w_off);
+            let grad_b = &mut grad_rest[..fan_out];
+            // ∂/∂W_ij = Σ_s x_si g_sj, ∂/∂b_j = Σ_s g_sj: samples in order, outputs inner.
+            for s in 0..m {
+                let g_row = &g[s * fan_out..(s + 1) * fan_out];
+                for (b_j, &g_j) in grad_b.iter_mut().zip(g_row) {
+                    *b_j += g_j;
+                }
+                for i in 0..fan_in {
+                    let x_i = x[s * fan_in + i];
+                    let gw_row = &mut grad_w[i * fan_out..(i + 1) * fan_out];
+                    for (gw_ij, &g_j) in gw_row.iter_mut().zip(g_row) {
+                        *gw_ij += x_i * g_j;
+                    }
+                }
+            }
+            if l == 0 {
+                break;
+            }
+            // g ← (g·W_ℓᵀ) ⊙ act'(h_ℓ), with Wᵀ copied so the inner loop is contiguous.
+            let (w, _) = self.layer(l);
+            let mut w_t = vec![0.0; fan_in * fan_out];
+            for i in 0..fan_in {
+                for j in 0..fan_out {
+                    w_t[j * fan_in + i] = w[i * fan_out + j];
+                }
+            }
+            let mut g_prev = vec![0.0; m * fan_in];
+            for s in 0..m {
+                let prev_row = &mut g_prev[s * fan_in..(s + 1) * fan_in];
+                for j in 0..fan_out {
+                    let g_j = g[s * fan_out + j];
+                    let wt_row = &w_t[j * fan_in..(j + 1) * fan_in];
+                    for (p_i, &w_ji) in prev_row.iter_mut().zip(wt_row) {
+                        *p_i += g_j * w_ji;
+                    }
+                }
+            }
+            self.times_activation_derivative(&mut g_prev, &acts[l]);
+            g = g_prev;
+        }
+    }
+
+    /// Forward mode through the mean network for one chunk: J·v, the directional derivative
+    /// of the means (m × act_dim) along the weight and bias entries of `v`.
+    fn jvp(&self, acts: &[Vec<f64>], m: usize, v: &[f64]) -> Vec<f64> {
+        let mut t: Vec<f64> = Vec::new(); // tangent of the layer input (none for the input)
+        for l in 0..self.layers() {
+            let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
+            let (w_off, b_off) = self.layer_offsets(l);
+            let (w, _) = self.layer(l);
+            let (dw, db) = (&v[w_off..b_off], &v[b_off..b_off + fan_out]);
+            let x = &acts[l];
+            let mut y = vec![0.0; m * fan_out];
+            for s in 0..m {
+                let y_row = &mut y[s * fan_out..(s + 1) * fan_out];
+                y_row.copy_from_slice(db);
+                for i in 0..fan_in {
+                    let x_i = x[s * fan_in + i];
+                    let dw_row = &dw[i * fan_out..(i + 1) * fan_out];
+                    for (y_j, &dw_ij) in y_row.iter_mut().zip(dw_row) {
+                        *y_j += x_i * dw_ij;
+                    }
+                    if l > 0 {
+                        let t_i = t[s * fan_in + i];
+                        let w_row = &w[i * fan_out..(i + 1) * fan_out];
+                        for (y_j, &w_ij) in y_row.iter_mut().zip(w_row) {
+                            *y_j += t_i * w_ij;
+                        }
+                    }
+                }
+            }
+            if l + 1 < self.layers() {
+                self.times_activation_derivative(&mut y, &acts[l + 1]);
+            }
+            t = y;
+        }
+        t
+    }
+}
+
+/// The forward pass of a policy over a fixed set of observations, in chunks of [`CHUNK`].
+pub struct ForwardCache<'a> {
+    policy: &'a Policy,
+    n: usize,
+    /// Per chunk, the activations of [`Policy::forward`].
+    chunks: Vec<Vec<Vec<f64>>>,
+}
+
+impl ForwardCache<'_> {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether there is no sample.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// The means (n × act_dim).
+    pub fn means(&self) -> Vec<f64> {
+        let last = self.policy.layers();
+        self.chunks
+            .iter()
+            .flat_map(|acts| acts[last].iter().copied())
+            .collect()
+    }
+
+    /// (1/n) Σ_s w_s ∇θ log π(a_s|s_s) (see [`Policy::grad_log_prob`]); actions n × act_dim.
+    /// A missing weight or action counts as a NaN, so a short input shows as non-finite.
+    ///
+    /// With z = (a − μ)/σ: ∂ log π/∂μ = (a − μ)·exp(−2 log σ), ∂ log π/∂log σ = z² − 1.
+    pub fn grad_log_prob(&self, actions: &[f64], weights: &[f64]) -> Vec<f64> {
+        let p = self.policy;
+        let d_a = p.act_dim();
+        let log_std = p.log_std();
+        let partials: Vec<(Vec<f64>, Vec<f64>)> = self
+            .chunks
+            .par_iter()
+            .enumerate()
+            .map(|(c, acts)| {
+                let start = c * CHUNK;
+                let mu = &acts[p.layers()];
+                let m = mu.len() / d_a.max(1);
+                let mut g = vec![0.0; m * d_a];
+                let mut grad_log_std = vec![0.0; d_a];
+                for s in 0..m {
+                    let w_s = weights.get(start + s).copied().unwrap_or(f64::NAN);
+                    for j in 0..d_a {
+                        let a = actions
+                            .get((start + s) * d_a + j)
+                            .copied()
+                            .unwrap_or(f64::NAN);
+                        let diff = a - mu[s * d_a + j];
+                        let z = diff * libm::exp(-log_std[j]);
+                        g[s * d_a + j] = w_s * diff * libm::exp(-2.0 * log_std[j]);
+                        grad_log_std[j] += w_s * (z * z - 1.0);
+                    }
+                }
+                let mut grad = vec![0.0; p.num_params()];
+                p.backward(acts, m, g, &mut grad);
+                (grad, grad_log_std)
+            })
+            .collect();
+        self.reduce(partials)
+    }
+
+    /// F·v: the Fisher information of π averaged over the samples, times v (Gauss–Newton
+    /// form, exact for a Gaussian): for the mean network (1/n) Σ_s J_sᵀ diag(exp(−2 log σ)) J_s
+    /// v (J_s = ∂μ(s)/∂θ; a Jacobian-vector product, then a vector-Jacobian product); for the
+    /// log-std block 2·v, since the Fisher of a Gaussian in log σ is 2 and the mean and log σ
+    /// blocks are orthogonal.
+    pub fn fisher_vector_product(&self, v: &[f64]) -> Vec<f64> {
+        let p = self.policy;
+        let d_a = p.act_dim();
+        let k = p.num_params();
+        if v.len() != k {
+            return vec![f64::NAN; k];
+        }
+        let precision: Vec<f64> = p.log_std().iter().map(|&ls| libm::exp(-2.0 * ls)).collect();
+        let partials: Vec<(Vec<f64>, Vec<f64>)> = self
+            .chunks
+            .par_iter()
+            .map(|acts| {
+                let m = acts[p.layers()].len() / d_a.max(1);
+                let mut jv = p.jvp(acts, m, v);
+                for row in jv.chunks_mut(d_a.max(1)) {
+                    for (u_j, &prec_j) in row.iter_mut().zip(&precision) {
+                        *u_j *= prec_j;
+                    }
+                }
+                let mut grad = vec![0.0; k];
+                p.backward(acts, m, jv, &mut grad);
+                (grad, Vec::new())
+            })
+            .collect();
+        let mut fv = self.reduce(partials);
+        for j in 0..d_a {
+            fv[k - d_a + j] = 2.0 * v[k - d_a + j];
+        }
+        fv
+    }
+
+    /// Adds the per-chunk partial sums in chunk order and divides by n; the second part of
+    /// each partial, when present, is the log-std block.
+    fn reduce(&self, partials: Vec<(Vec<f64>, Vec<f64>)>) -> Vec<f64> {
+        let p = self.policy;
+        let (k, d_a) = (p.num_params(), p.act_dim());
+        let mut total = vec![0.0; k];
+        for (grad, grad_log_std) in partials {
+            for (t, g) in total.iter_mut().zip(&grad) {
+                *t += g;
+            }
+            for (t, g) in total[k - d_a..].iter_mut().zip(&grad_log_std) {
+                *t += g;
+            }
+        }
+        if self.n > 0 {
+            let inv_n = 1.0 / self.n as f64;
+            total.iter_mut().for_each(|t| *t *= inv_n);
+        }
+        total
+    }
+}
+
+/// log N(a; μ, diag(exp(log_std))²) = Σ_j −½ z_j² − log σ_j − ½ ln 2π, z_j = (a_j − μ_j)·e^{−log σ_j}.
+pub fn diag_gaussian_log_prob(action: &[f64], mean: &[f64], log_std: &[f64]) -> f64 {
+    let mut lp = 0.0;
+    for ((&a, &mu), &ls) in action.iter().zip(mean).zip(log_std) {
+        let z = (a - mu) * libm::exp(-ls);
+        lp += -0.5 * z * z - ls - HALF_LN_TWO_PI;
+    }
+    lp
+}
+
+/// ½ ln 2π.
+const HALF_LN_TWO_PI: f64 = 0.918_938_533_204_672_8;
+
+/// D_KL(N(μ_p, σ_p²) ‖ N(μ_q, σ_q²)) for diagonal Gaussians, in log-std form:
+/// Σ_j (log σ_q − log σ_p) + ½ e^{2(log σ_p − log σ_q)} + ½ ((μ_p − μ_q) e^{−log σ_q})² − ½
+/// (Σ_j log σ_q/σ_p + (σ_p² + (μ_p − μ_q)²)/(2σ_q²) − ½ with every σ kept in log space).
+pub fn diag_gaussian_kl(mu_p: &[f64], log_std_p: &[f64], mu_q: &[f64], log_std_q: &[f64]) -> f64 {
+    let mut kl = 0.0;
+    for j in 0..mu_p.len().min(mu_q.len()) {
+        let d_ls = log_std_p[j] - log_std_q[j];
+        let z = (mu_p[j] - mu_q[j]) * libm::exp(-log_std_q[j]);
+        // ½(e^{2d} − 1) − d by expm1: no cancellation of O(1) terms for small d.
+        kl += 0.5 * libm::expm1(2.0 * d_ls) - d_ls + 0.5 * z * z;
+    }
+    kl
 }
 
 #[cfg(test)]
@@ -335,5 +682,232 @@ mod tests {
         let mut out = [0.0; 4];
         p.mean(&[4.0, -2.0], &mut out);
         assert_eq!(out, [6.5, -1.75, -2.5, 1.25]);
+    }
+
+    /// A policy with well-scaled random parameters (weights ~ N(0, 0.5²), log-std in ±0.5).
+    fn random_policy(
+        hidden: &[usize],
+        activation: Activation,
+        d_s: usize,
+        d_a: usize,
+        seed: u64,
+    ) -> Policy {
+        let mut rng = Rng::new(seed);
+        let scale: Vec<f64> = (0..d_s).map(|i| 1.0 + i as f64).collect();
+        let p = Policy::init(
+            &arch(hidden, activation),
+            &scale,
+            d_a,
+            &[0.0],
+            &[1.0],
+            &mut rng,
+        );
+        let k = p.num_params();
+        let mut theta: Vec<f64> = (0..k).map(|_| 0.5 * rng.normal()).collect();
+        for j in 0..d_a {
+            theta[k - d_a + j] = rng.uniform(-0.5, 0.5);
+        }
+        p.with_params(theta).unwrap()
+    }
+
+    fn random_rows(n: usize, d: usize, seed: u64) -> Vec<f64> {
+        let mut rng = Rng::new(seed);
+        (0..n * d).map(|_| rng.normal()).collect()
+    }
+
+    fn perturbed(p: &Policy, k: usize, h: f64) -> Policy {
+        let mut theta = p.params().to_vec();
+        theta[k] += h;
+        p.with_params(theta).unwrap()
+    }
+
+    /// max_k |a_k − b_k| / max_k |b_k|.
+    fn rel_err(a: &[f64], b: &[f64]) -> f64 {
+        let scale = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let err = a
+            .iter()
+            .zip(b)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        err / scale
+    }
+
+    const ARCHS: [&[usize]; 3] = [&[], &[16], &[8, 8, 8]];
+
+    #[test]
+    fn grad_log_prob_matches_central_differences() {
+        for (c, hidden) in ARCHS.iter().enumerate() {
+            for activation in [Activation::Tanh, Activation::Relu] {
+                let (d_s, d_a) = (3, 2);
+                let p = random_policy(hidden, activation, d_s, d_a, 10 + c as u64);
+                let obs = random_rows(1, d_s, 20 + c as u64);
+                let act = random_rows(1, d_a, 30 + c as u64);
+                let g = p.grad_log_prob(&obs, &act, &[1.0]);
+                let h = 1e-5;
+                let fd: Vec<f64> = (0..p.num_params())
+                    .map(|k| {
+                        let up = perturbed(&p, k, h).log_prob(&obs, &act)[0];
+                        let down = perturbed(&p, k, -h).log_prob(&obs, &act)[0];
+                        (up - down) / (2.0 * h)
+                    })
+                    .collect();
+                let e = rel_err(&g, &fd);
+                assert!(e < 1e-6, "{hidden:?} {activation:?}: relative error {e}");
+            }
+        }
+    }
+
+    #[test]
+    fn weighted_gradient_over_chunks_matches_central_differences() {
+        // 600 samples: three chunks, so the chunk-ordered reduction is exercised.
+        for (c, hidden) in ARCHS.iter().enumerate() {
+            let (d_s, d_a, n) = (4, 1, 600);
+            let p = random_policy(hidden, Activation::Tanh, d_s, d_a, 40 + c as u64);
+            let obs = random_rows(n, d_s, 50);
+            let act = random_rows(n, d_a, 51);
+            let w = random_rows(n, 1, 52);
+            let objective = |q: &Policy| {
+                let lp = q.log_prob(&obs, &act);
+                lp.iter().zip(&w).map(|(l, w)| l * w).sum::<f64>() / n as f64
+            };
+            let g = p.grad_log_prob(&obs, &act, &w);
+            let h = 1e-5;
+            let fd: Vec<f64> = (0..p.num_params())
+                .map(|k| {
+                    (objective(&perturbed(&p, k, h)) - objective(&perturbed(&p, k, -h))) / (2.0 * h)
+                })
+                .collect();
+            let e = rel_err(&g, &fd);
+            assert!(e < 1e-6, "{hidden:?}: relative error {e}");
+        }
+    }
+
+    /// F assembled explicitly: (1/n) Σ_s J_sᵀ diag(σ⁻²) J_s from central-difference Jacobians
+    /// of the means, plus 2·I on the log-std block.
+    fn assembled_fisher(p: &Policy, obs: &[f64]) -> Vec<Vec<f64>> {
+        let (k, d_a) = (p.num_params(), p.act_dim());
+        let n = obs.len() / p.obs_dim();
+        let h = 1e-6;
+        let jac: Vec<Vec<f64>> = (0..k)
+            .map(|c| {
+                let up = perturbed(p, c, h).means(obs);
+                let down = perturbed(p, c, -h).means(obs);
+                up.iter()
+                    .zip(&down)
+                    .map(|(u, d)| (u - d) / (2.0 * h))
+                    .collect()
+            })
+            .collect(); // jac[c][s * d_a + j] = ∂μ_sj/∂θ_c
+        let mut f = vec![vec![0.0; k]; k];
+        for a in 0..k {
+            for b in 0..k {
+                let mut sum = 0.0;
+                for s in 0..n {
+                    for j in 0..d_a {
+                        let prec = libm::exp(-2.0 * p.log_std()[j]);
+                        sum += jac[a][s * d_a + j] * prec * jac[b][s * d_a + j];
+                    }
+                }
+                f[a][b] = sum / n as f64;
+            }
+        }
+        for j in 0..d_a {
+            f[k - d_a + j][k - d_a + j] = 2.0;
+        }
+        f
+    }
+
+    #[test]
+    fn fisher_vector_product_matches_assembled_fisher() {
+        for (c, hidden) in [&[][..], &[5][..], &[4, 3][..]].iter().enumerate() {
+            for activation in [Activation::Tanh, Activation::Relu] {
+                let (d_s, d_a, n) = (2, 2, 7);
+                let p = random_policy(hidden, activation, d_s, d_a, 60 + c as u64);
+                let obs = random_rows(n, d_s, 61);
+                let v = random_rows(p.num_params(), 1, 62);
+                let f = assembled_fisher(&p, &obs);
+                let expected: Vec<f64> = f
+                    .iter()
+                    .map(|row| row.iter().zip(&v).map(|(a, b)| a * b).sum())
+                    .collect();
+                let fv = p.fisher_vector_product(&obs, &v);
+                let e = rel_err(&fv, &expected);
+                assert!(e < 1e-6, "{hidden:?} {activation:?}: relative error {e}");
+            }
+        }
+    }
+
+    #[test]
+    fn fisher_is_the_hessian_of_the_kl() {
+        // d²/dε² KL(π_θ ‖ π_{θ+εv}) at ε = 0 equals vᵀFv (independent of the Gauss–Newton form).
+        let p = random_policy(&[6], Activation::Tanh, 3, 2, 70);
+        let obs = random_rows(50, 3, 71);
+        let v = random_rows(p.num_params(), 1, 72);
+        let shifted = |eps: f64| {
+            let theta: Vec<f64> = p
+                .params()
+                .iter()
+                .zip(&v)
+                .map(|(t, d)| t + eps * d)
+                .collect();
+            p.mean_kl(&p.with_params(theta).unwrap(), &obs)
+        };
+        let h = 1e-4;
+        let hessian = (shifted(h) - 2.0 * shifted(0.0) + shifted(-h)) / (h * h);
+        let fv = p.fisher_vector_product(&obs, &v);
+        let vfv: f64 = v.iter().zip(&fv).map(|(a, b)| a * b).sum();
+        assert!(
+            (hessian - vfv).abs() < 1e-5 * vfv.abs(),
+            "{hessian} vs {vfv}"
+        );
+    }
+
+    #[test]
+    fn analytic_kl_matches_monte_carlo() {
+        let (mu_p, ls_p) = ([0.3, -1.0], [0.2, -0.4]);
+        let (mu_q, ls_q) = ([1.0, -0.5], [-0.1, 0.3]);
+        let kl = diag_gaussian_kl(&mu_p, &ls_p, &mu_q, &ls_q);
+        let mut rng = Rng::new(80);
+        let m = 400_000;
+        let mut sum = 0.0;
+        for _ in 0..m {
+            let a: Vec<f64> = (0..2)
+                .map(|j| mu_p[j] + libm::exp(ls_p[j]) * rng.normal())
+                .collect();
+            sum +=
+                diag_gaussian_log_prob(&a, &mu_p, &ls_p) - diag_gaussian_log_prob(&a, &mu_q, &ls_q);
+        }
+        let mc = sum / m as f64;
+        assert!((kl - mc).abs() < 0.01, "analytic {kl} vs Monte Carlo {mc}");
+        assert_eq!(diag_gaussian_kl(&mu_p, &ls_p, &mu_p, &ls_p), 0.0);
+    }
+
+    #[test]
+    fn huge_std_stays_finite_in_log_space() {
+        // σ = e^30 ≈ 1e13 and e^300: log-probabilities, KL, gradients and F·v stay finite.
+        let base = random_policy(&[4], Activation::Tanh, 2, 1, 90);
+        let obs = random_rows(5, 2, 91);
+        let act = random_rows(5, 1, 92);
+        for ls in [30.0, 300.0, -30.0] {
+            let mut theta = base.params().to_vec();
+            *theta.last_mut().unwrap() = ls;
+            let p = base.with_params(theta).unwrap();
+            assert!(p.log_prob(&obs, &act).iter().all(|l| l.is_finite()));
+            assert!(p.mean_kl(&base, &obs).is_finite() && base.mean_kl(&p, &obs).is_finite());
+            let g = p.grad_log_prob(&obs, &act, &[1.0; 5]);
+            assert!(g.iter().all(|x| x.is_finite()));
+            let fv = p.fisher_vector_product(&obs, &vec![1.0; p.num_params()]);
+            assert!(fv.iter().all(|x| x.is_finite()));
+        }
+    }
+
+    #[test]
+    fn chunked_means_equal_per_sample_means() {
+        let p = random_policy(&[8, 8], Activation::Tanh, 3, 2, 100);
+        let obs = random_rows(700, 3, 101);
+        let all = p.means(&obs);
+        for s in [0, 255, 256, 699] {
+            let one = p.means(&obs[s * 3..(s + 1) * 3]);
+            assert_eq!(&all[s * 2..(s + 1) * 2], &one[..]);
+        }
     }
 }
