@@ -6,6 +6,7 @@
 //! specs, stages or files.
 
 pub mod batch;
+pub mod engine;
 pub mod env;
 pub mod fqi;
 pub mod golden;
