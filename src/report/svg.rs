@@ -1,0 +1,360 @@
+//! A dependency-free SVG line plot for the book's figures: axes with "nice" ticks, a legend,
+//! shaded confidence bands and a fixed palette.
+//!
+//! The output is a pure function of the plot: no timestamps, no ids from counters shared
+//! across plots, every coordinate written with two decimals, so a figure is as diffable as a
+//! table. Non-finite points (a diverged run) break the line into segments instead of
+//! poisoning the axes.
+
+use std::fmt::{self, Write};
+
+/// Okabe & Ito (2008) colour-blind-safe palette, cycled over the series.
+const PALETTE: [&str; 8] = [
+    "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442", "#000000",
+];
+
+const WIDTH: f64 = 720.0;
+const HEIGHT: f64 = 420.0;
+const LEFT: f64 = 72.0;
+const RIGHT: f64 = 190.0; // room for the legend
+const TOP: f64 = 40.0;
+const BOTTOM: f64 = 52.0;
+
+/// One curve, optionally with a band `(lo, hi)` per point (e.g. the CI of the mean).
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    /// When present, one `(lo, hi)` per point, drawn as a shaded band around the curve.
+    pub band: Option<Vec<(f64, f64)>>,
+}
+
+/// A line plot of several series against one x axis.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct LinePlot {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+}
+
+/// A plot that cannot be drawn.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PlotError(pub String);
+
+impl fmt::Display for PlotError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for PlotError {}
+
+/// Axis range and ticks.
+struct Axis {
+    lo: f64,
+    hi: f64,
+    ticks: Vec<f64>,
+    decimals: usize,
+}
+
+/// Heckbert's "nice number" (Graphics Gems, 1990): 1, 2, 5 or 10 times a power of ten.
+fn nice(x: f64, round: bool) -> f64 {
+    let exp = libm::floor(libm::log10(x));
+    let f = x / libm::pow(10.0, exp);
+    let nf = if round {
+        if f < 1.5 {
+            1.0
+        } else if f < 3.0 {
+            2.0
+        } else if f < 7.0 {
+            5.0
+        } else {
+            10.0
+        }
+    } else if f <= 1.0 {
+        1.0
+    } else if f <= 2.0 {
+        2.0
+    } else if f <= 5.0 {
+        5.0
+    } else {
+        10.0
+    };
+    nf * libm::pow(10.0, exp)
+}
+
+fn axis(mut lo: f64, mut hi: f64) -> Axis {
+    if !(lo.is_finite() && hi.is_finite()) {
+        lo = 0.0;
+        hi = 1.0;
+    }
+    if hi - lo <= 0.0 || hi - lo < 1e-12 * lo.abs().max(hi.abs()) {
+        let pad = if lo == 0.0 { 1.0 } else { 0.5 * lo.abs() };
+        lo -= pad;
+        hi += pad;
+    }
+    let range = nice(hi - lo, false);
+    let step = nice(range / 4.0, true);
+    let lo_t = libm::floor(lo / step) * step;
+    let hi_t = libm::ceil(hi / step) * step;
+    let n = libm::round((hi_t - lo_t) / step) as usize;
+    let ticks = (0..=n).map(|i| lo_t + i as f64 * step).collect();
+    let decimals = (-libm::floor(libm::log10(step))).max(0.0) as usize;
+    Axis {
+        lo: lo_t,
+        hi: hi_t,
+        ticks,
+        decimals,
+    }
+}
+
+fn tick_label(v: f64, decimals: usize) -> String {
+    let s = format!("{v:.decimals$}");
+    // No "-0" or "-0.0" labels from a tick that is zero up to rounding.
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        s.trim_start_matches('-').to_string()
+    } else {
+        s
+    }
+}
+
+/// XML text escaping for labels and names.
+fn esc(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            c if (c as u32) < 0x20 && c != '\t' => out.push(' '),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+impl LinePlot {
+    /// Renders the plot as a standalone SVG document.
+    ///
+    /// Errors when a series' band does not have one `(lo, hi)` per point.
+    pub fn to_svg(&self) -> Result<String, PlotError> {
+        for s in &self.series {
+            if let Some(band) = &s.band {
+                if band.len() != s.points.len() {
+                    return Err(PlotError(format!(
+                        "series {:?} has {} points but {} band entries",
+                        s.name,
+                        s.points.len(),
+                        band.len()
+                    )));
+                }
+            }
+        }
+        // Data ranges over finite values only.
+        let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for s in &self.series {
+            for (i, &(x, y)) in s.points.iter().enumerate() {
+                if !x.is_finite() {
+                    continue;
+                }
+                let mut ys = vec![y];
+                if let Some(band) = &s.band {
+                    ys.push(band[i].0);
+                    ys.push(band[i].1);
+                }
+                for y in ys.into_iter().filter(|y| y.is_finite()) {
+                    x_lo = x_lo.min(x);
+                    x_hi = x_hi.max(x);
+                    y_lo = y_lo.min(y);
+                    y_hi = y_hi.max(y);
+                }
+            }
+        }
+        let xa = axis(x_lo, x_hi);
+        let ya = axis(y_lo, y_hi);
+        let pw = WIDTH - LEFT - RIGHT;
+        let ph = HEIGHT - TOP - BOTTOM;
+        let sx = |x: f64| LEFT + (x - xa.lo) / (xa.hi - xa.lo) * pw;
+        let sy = |y: f64| TOP + (ya.hi - y) / (ya.hi - ya.lo) * ph;
+
+        let mut o = String::new();
+        // `write!` into a String cannot fail.
+        let _ = writeln!(
+            o,
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{WIDTH}" height="{HEIGHT}" viewBox="0 0 {WIDTH} {HEIGHT}" font-family="sans-serif" font-size="12">"#
+        );
+        let _ = writeln!(
+            o,
+            r#"<rect x="0" y="0" width="{WIDTH}" height="{HEIGHT}" fill="white"/>"#
+        );
+        let _ = writeln!(
+            o,
+            r#"<defs><clipPath id="plot-area"><rect x="{LEFT:.2}" y="{TOP:.2}" width="{pw:.2}" height="{ph:.2}"/></clipPath></defs>"#
+        );
+        // Grid and ticks.
+        let _ = writeln!(o, r##"<g stroke="#dddddd" stroke-width="1">"##);
+        for &t in &xa.ticks {
+            let _ = writeln!(
+                o,
+                r#"<line x1="{x:.2}" y1="{TOP:.2}" x2="{x:.2}" y2="{y2:.2}"/>"#,
+                x = sx(t),
+                y2 = TOP + ph
+            );
+        }
+        for &t in &ya.ticks {
+            let _ = writeln!(
+                o,
+                r#"<line x1="{LEFT:.2}" y1="{y:.2}" x2="{x2:.2}" y2="{y:.2}"/>"#,
+                y = sy(t),
+                x2 = LEFT + pw
+            );
+        }
+        let _ = writeln!(o, "</g>");
+        let _ = writeln!(o, r#"<g text-anchor="middle">"#);
+        for &t in &xa.ticks {
+            let _ = writeln!(
+                o,
+                r#"<text x="{x:.2}" y="{y:.2}">{label}</text>"#,
+                x = sx(t),
+                y = TOP + ph + 18.0,
+                label = tick_label(t, xa.decimals)
+            );
+        }
+        let _ = writeln!(o, "</g>");
+        let _ = writeln!(o, r#"<g text-anchor="end">"#);
+        for &t in &ya.ticks {
+            let _ = writeln!(
+                o,
+                r#"<text x="{x:.2}" y="{y:.2}">{label}</text>"#,
+                x = LEFT - 6.0,
+                y = sy(t) + 4.0,
+                label = tick_label(t, ya.decimals)
+            );
+        }
+        let _ = writeln!(o, "</g>");
+        // Axes frame.
+        let _ = writeln!(
+            o,
+            r#"<rect x="{LEFT:.2}" y="{TOP:.2}" width="{pw:.2}" height="{ph:.2}" fill="none" stroke="black" stroke-width="1"/>"#
+        );
+        // Bands first, so every curve lies on top of every band.
+        let _ = writeln!(o, r#"<g clip-path="url(#plot-area)">"#);
+        for (k, s) in self.series.iter().enumerate() {
+            let Some(band) = &s.band else { continue };
+            let colour = PALETTE[k % PALETTE.len()];
+            for seg in segments(s.points.len(), |i| {
+                s.points[i].0.is_finite() && band[i].0.is_finite() && band[i].1.is_finite()
+            }) {
+                let mut d = String::new();
+                for (j, &i) in seg.iter().enumerate() {
+                    let cmd = if j == 0 { 'M' } else { 'L' };
+                    let _ = write!(d, "{cmd}{:.2} {:.2} ", sx(s.points[i].0), sy(band[i].1));
+                }
+                for &i in seg.iter().rev() {
+                    let _ = write!(d, "L{:.2} {:.2} ", sx(s.points[i].0), sy(band[i].0));
+                }
+                d.push('Z');
+                let _ = writeln!(
+                    o,
+                    r#"<path d="{d}" fill="{colour}" fill-opacity="0.18" stroke="none"/>"#
+                );
+            }
+        }
+        for (k, s) in self.series.iter().enumerate() {
+            let colour = PALETTE[k % PALETTE.len()];
+            for seg in segments(s.points.len(), |i| {
+                s.points[i].0.is_finite() && s.points[i].1.is_finite()
+            }) {
+                let mut d = String::new();
+                for (j, &i) in seg.iter().enumerate() {
+                    let cmd = if j == 0 { 'M' } else { 'L' };
+                    let _ = write!(d, "{cmd}{:.2} {:.2} ", sx(s.points[i].0), sy(s.points[i].1));
+                }
+                let d = d.trim_end();
+                if seg.len() == 1 {
+                    let (x, y) = s.points[seg[0]];
+                    let _ = writeln!(
+                        o,
+                        r#"<circle cx="{:.2}" cy="{:.2}" r="2.5" fill="{colour}"/>"#,
+                        sx(x),
+                        sy(y)
+                    );
+                } else {
+                    let _ = writeln!(
+                        o,
+                        r#"<path d="{d}" fill="none" stroke="{colour}" stroke-width="1.8"/>"#
+                    );
+                }
+            }
+        }
+        let _ = writeln!(o, "</g>");
+        // Labels.
+        let _ = writeln!(
+            o,
+            r#"<text x="{x:.2}" y="22.00" text-anchor="middle" font-size="15">{t}</text>"#,
+            x = LEFT + pw / 2.0,
+            t = esc(&self.title)
+        );
+        let _ = writeln!(
+            o,
+            r#"<text x="{x:.2}" y="{y:.2}" text-anchor="middle">{t}</text>"#,
+            x = LEFT + pw / 2.0,
+            y = HEIGHT - 12.0,
+            t = esc(&self.x_label)
+        );
+        let _ = writeln!(
+            o,
+            r#"<text x="18.00" y="{y:.2}" text-anchor="middle" transform="rotate(-90 18.00 {y:.2})">{t}</text>"#,
+            y = TOP + ph / 2.0,
+            t = esc(&self.y_label)
+        );
+        // Legend.
+        let lx = LEFT + pw + 14.0;
+        for (k, s) in self.series.iter().enumerate() {
+            let colour = PALETTE[k % PALETTE.len()];
+            let y = TOP + 10.0 + 20.0 * k as f64;
+            let _ = writeln!(
+                o,
+                r#"<line x1="{lx:.2}" y1="{y:.2}" x2="{x2:.2}" y2="{y:.2}" stroke="{colour}" stroke-width="2.5"/>"#,
+                x2 = lx + 22.0
+            );
+            let _ = writeln!(
+                o,
+                r#"<text x="{x:.2}" y="{ty:.2}">{name}</text>"#,
+                x = lx + 28.0,
+                ty = y + 4.0,
+                name = esc(&s.name)
+            );
+        }
+        o.push_str("</svg>\n");
+        Ok(o)
+    }
+}
+
+/// Maximal runs of consecutive indices in `0..n` where `ok(i)` holds.
+fn segments(n: usize, ok: impl Fn(usize) -> bool) -> Vec<Vec<usize>> {
+    let mut out = Vec::new();
+    let mut cur = Vec::new();
+    for i in 0..n {
+        if ok(i) {
+            cur.push(i);
+        } else if !cur.is_empty() {
+            out.push(std::mem::take(&mut cur));
+        }
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}

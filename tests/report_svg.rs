@@ -1,0 +1,105 @@
+//! The SVG line plot: well-formed, deterministic, robust to NaN.
+
+use trmeta::report::{LinePlot, Series};
+
+fn plot() -> LinePlot {
+    let meta: Vec<(f64, f64)> = (0..20)
+        .map(|t| (t as f64, -50.0 + 2.0 * t as f64))
+        .collect();
+    let band = meta.iter().map(|&(_, y)| (y - 3.0, y + 3.0)).collect();
+    let mut fixed: Vec<(f64, f64)> = (0..20)
+        .map(|t| (t as f64, -50.0 + 1.5 * t as f64))
+        .collect();
+    fixed[7].1 = f64::NAN; // a diverged step breaks the line
+    LinePlot {
+        title: "Minigolf <unseen> & \"linear\"".into(),
+        x_label: "step".into(),
+        y_label: "return".into(),
+        series: vec![
+            Series {
+                name: "meta".into(),
+                points: meta,
+                band: Some(band),
+            },
+            Series {
+                name: "fixed:0.01".into(),
+                points: fixed,
+                band: None,
+            },
+        ],
+    }
+}
+
+/// Checks that every tag is closed in order, like an XML parser would (no attributes with
+/// `<` or `>` inside, which the writer escapes).
+fn assert_balanced(svg: &str) {
+    let mut stack: Vec<String> = Vec::new();
+    let mut rest = svg;
+    while let Some(start) = rest.find('<') {
+        let end = rest[start..].find('>').expect("unclosed <") + start;
+        let tag = &rest[start + 1..end];
+        assert!(!tag.contains('<'), "nested < in {tag}");
+        if let Some(name) = tag.strip_prefix('/') {
+            assert_eq!(
+                stack.pop().as_deref(),
+                Some(name.trim()),
+                "mismatched </{name}>"
+            );
+        } else if !tag.ends_with('/') {
+            let name = tag.split_whitespace().next().unwrap().to_string();
+            stack.push(name);
+        }
+        // Attribute quotes are balanced.
+        assert_eq!(tag.matches('"').count() % 2, 0, "odd quotes in <{tag}>");
+        rest = &rest[end + 1..];
+    }
+    assert!(stack.is_empty(), "unclosed: {stack:?}");
+}
+
+#[test]
+fn svg_is_well_formed_and_has_axes_legend_and_band() {
+    let svg = plot().to_svg().unwrap();
+    assert!(svg.starts_with("<svg xmlns=\"http://www.w3.org/2000/svg\""));
+    assert!(svg.ends_with("</svg>\n"));
+    assert_balanced(&svg);
+    assert!(svg.contains("Minigolf &lt;unseen&gt; &amp; &quot;linear&quot;"));
+    assert!(svg.contains(">meta</text>") && svg.contains(">fixed:0.01</text>"));
+    assert!(svg.contains("fill-opacity=\"0.18\""), "band drawn");
+    // The NaN splits the fixed series into two paths: 3 curve paths + 1 band path in total.
+    assert_eq!(svg.matches("<path").count(), 4);
+    assert!(!svg.contains("NaN") && !svg.contains("inf"));
+    // Nice ticks: y spans -50..-12 → ticks at multiples of 10.
+    assert!(svg.contains(">-50</text>") && svg.contains(">-10</text>"));
+}
+
+#[test]
+fn svg_output_is_deterministic() {
+    let a = plot().to_svg().unwrap();
+    let b = plot().to_svg().unwrap();
+    assert_eq!(a, b);
+}
+
+#[test]
+fn degenerate_plots_still_render() {
+    let empty = LinePlot::default().to_svg().unwrap();
+    assert_balanced(&empty);
+    let flat = LinePlot {
+        series: vec![Series {
+            name: "one".into(),
+            points: vec![(3.0, 7.0)],
+            band: None,
+        }],
+        ..Default::default()
+    };
+    let svg = flat.to_svg().unwrap();
+    assert_balanced(&svg);
+    assert!(svg.contains("<circle"));
+}
+
+#[test]
+fn band_of_the_wrong_length_is_an_error() {
+    let mut p = plot();
+    p.series[0].band.as_mut().unwrap().pop();
+    let err = p.to_svg().unwrap_err();
+    assert!(err.to_string().contains("meta"), "{err}");
+}
