@@ -1,0 +1,715 @@
+//! Extremely randomised trees for regression (Geurts, Ernst, Wehenkel 2006), with the
+//! semantics of scikit-learn's `ExtraTreesRegressor` (criterion "squared_error",
+//! `bootstrap=False`, `min_samples_leaf=1`, no depth limit):
+//!
+//! - every tree sees the whole training set (no bootstrap);
+//! - at each node, candidate features are drawn without replacement (Fisher–Yates), as in
+//!   scikit-learn's `RandomSplitter.node_split`: it stops after `max_features` draws as soon as
+//!   at least one drawn feature was non-constant, where constant means a spread
+//!   `max − min ≤ 1e-7` in the node; features found constant in a node are remembered and
+//!   never drawn again below it;
+//! - one threshold per candidate, uniform in [min, max) of the node's values
+//!   ([`Rng::uniform`]); a threshold that rounds to max becomes min, so both sides are
+//!   non-empty; samples with `x ≤ threshold` go left;
+//! - the best candidate maximises the variance-reduction proxy
+//!   Σ_left²/n_left + Σ_right²/n_right (scikit-learn's `proxy_impurity_improvement`); the first
+//!   candidate wins ties;
+//! - a node is a leaf when it has fewer than `min_samples_split = max(2, ⌈ψ·n⌉)` samples, when
+//!   its target variance is ≤ f64::EPSILON (scikit-learn's `impurity <= EPSILON`), or when
+//!   every feature is constant in it; a leaf predicts the mean of its targets;
+//! - the forest predicts the average of its trees, summed in tree order.
+//!
+//! Tree i draws from its own stream `Rng::new(derive(seed, [("tree", i)]))`; trees are grown in
+//! parallel and collected in tree order, so a fit is bit-identical for any thread count.
+//!
+//! A fitted tree is three flat arrays (feature, left child, threshold-or-value): the two
+//! children of a node are adjacent, so the right child is `left + 1`.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::FitError;
+use crate::coords;
+use crate::rng::Rng;
+use crate::seed::derive;
+
+/// A feature whose spread in a node is at most this is constant there (scikit-learn
+/// `sklearn/tree/_partitioner.pxd`: `FEATURE_THRESHOLD = 1e-7`).
+pub const FEATURE_THRESHOLD: f64 = 1e-7;
+
+/// `feature` value marking a leaf.
+const LEAF: u32 = u32::MAX;
+
+/// Rows per parallel prediction job.
+const PREDICT_CHUNK: usize = 256;
+
+/// Hyper-parameters of an Extra Trees forest.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ExtraTreesConfig {
+    /// Number of trees M (≥ 1).
+    pub trees: usize,
+    /// ψ ∈ [0, 1]: a node with fewer than `max(2, ⌈ψ·n⌉)` samples is a leaf (scikit-learn's
+    /// float `min_samples_split`; n is the training-set size).
+    pub min_split: f64,
+    /// Candidate features drawn per node, K ∈ [1, n_features]; **0 means all features**
+    /// (scikit-learn's regressor default, `max_features=1.0`).
+    pub max_features: usize,
+}
+
+impl ExtraTreesConfig {
+    /// `min_samples_split` for a training set of `n` samples: `max(2, ⌈ψ·n⌉)`, as scikit-learn
+    /// maps a float `min_samples_split` (`sklearn/tree/_classes.py`).
+    pub fn min_samples_split(&self, n: usize) -> usize {
+        let m = (self.min_split * n as f64).ceil();
+        // ψ ≤ 1 is validated by `fit`; the cast saturates for anything else.
+        (m as usize).max(2)
+    }
+
+    /// Candidate features per node for `n_features` inputs (resolves 0 to all).
+    pub fn candidates(&self, n_features: usize) -> usize {
+        if self.max_features == 0 {
+            n_features
+        } else {
+            self.max_features
+        }
+    }
+
+    fn validate(&self, n_features: usize) -> Result<(), FitError> {
+        if self.trees == 0 {
+            return Err(FitError::Config(
+                "extra trees: trees must be at least 1".into(),
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.min_split) {
+            return Err(FitError::Config(format!(
+                "extra trees: min_split ψ must be in [0, 1], got {}",
+                self.min_split
+            )));
+        }
+        if self.max_features > n_features {
+            return Err(FitError::Config(format!(
+                "extra trees: max_features {} exceeds the {} features (0 means all)",
+                self.max_features, n_features
+            )));
+        }
+        Ok(())
+    }
+
+    /// Fits a forest on `x` (row-major, `y.len()` rows × `n_features` columns) and targets `y`.
+    ///
+    /// Errors: empty data, `x.len() != y.len() · n_features`, NaN/±∞ anywhere in `x` or `y`,
+    /// or hyper-parameters out of range.
+    pub fn fit(
+        &self,
+        x: &[f64],
+        n_features: usize,
+        y: &[f64],
+        seed: u64,
+    ) -> Result<ExtraTrees, FitError> {
+        if n_features == 0 {
+            return Err(FitError::Shape(
+                "extra trees: n_features must be at least 1".into(),
+            ));
+        }
+        self.validate(n_features)?;
+        let n = y.len();
+        if n == 0 {
+            return Err(FitError::Empty("extra trees: no training samples".into()));
+        }
+        if x.len() != n * n_features {
+            return Err(FitError::Shape(format!(
+                "extra trees: x has {} values, expected {} rows × {} features = {}",
+                x.len(),
+                n,
+                n_features,
+                n * n_features
+            )));
+        }
+        if n > u32::MAX as usize {
+            return Err(FitError::Shape(format!(
+                "extra trees: {n} samples exceed the supported {}",
+                u32::MAX
+            )));
+        }
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            return Err(FitError::NonFinite(format!(
+                "extra trees: x[row {}, feature {}] = {}",
+                i / n_features,
+                i % n_features,
+                x[i]
+            )));
+        }
+        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+            return Err(FitError::NonFinite(format!(
+                "extra trees: y[{i}] = {}",
+                y[i]
+            )));
+        }
+
+        // Column-major copy: a candidate feature's values in a node are gathered from one
+        // contiguous column (n · 8 bytes) instead of strided rows.
+        let mut cols = vec![0.0; n * n_features];
+        for (i, row) in x.chunks_exact(n_features).enumerate() {
+            for (f, &v) in row.iter().enumerate() {
+                cols[f * n + i] = v;
+            }
+        }
+        let grower = Grower {
+            cols: &cols,
+            n,
+            max_features: self.candidates(n_features),
+            n_features,
+            min_samples_split: self.min_samples_split(n),
+        };
+        let trees: Vec<Tree> = (0..self.trees)
+            .into_par_iter()
+            .map(|i| {
+                let mut rng = Rng::new(derive(seed, &coords![("tree", i)]));
+                grower.grow(y, &mut rng)
+            })
+            .collect();
+        Ok(ExtraTrees { n_features, trees })
+    }
+}
+
+/// A fitted forest: an immutable value. Deserialisation checks its structure.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "UncheckedForest")]
+pub struct ExtraTrees {
+    n_features: usize,
+    trees: Vec<Tree>,
+}
+
+/// One fitted tree as flat node arrays. Node 0 is the root; an internal node k sends a row
+/// with `row[feature[k]] ≤ value[k]` to `left[k]`, otherwise to `left[k] + 1`; a leaf
+/// (`feature[k] == u32::MAX`) predicts `value[k]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tree {
+    feature: Vec<u32>,
+    left: Vec<u32>,
+    value: Vec<f64>,
+}
+
+/// A node of a [`Tree`], for inspection.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Node {
+    Leaf {
+        value: f64,
+    },
+    Split {
+        feature: usize,
+        threshold: f64,
+        left: usize,
+        right: usize,
+    },
+}
+
+impl ExtraTrees {
+    /// Width of a row.
+    pub fn n_features(&self) -> usize {
+        self.n_features
+    }
+
+    /// The trees, in the order they are averaged.
+    pub fn trees(&self) -> &[Tree] {
+        &self.trees
+    }
+
+    /// Predictions for `rows` (row-major, `n_features` per row), in row order; parallel over
+    /// blocks of rows, each row summed over the trees in tree order (thread-count independent,
+    /// equal bit for bit to [`ExtraTrees::predict_one`]).
+    ///
+    /// # Panics
+    /// If `rows.len()` is not a multiple of `n_features` (a programming error; see
+    /// [`ExtraTrees::try_predict`]).
+    pub fn predict(&self, rows: &[f64]) -> Vec<f64> {
+        let d = self.n_features;
+        assert!(
+            rows.len() % d == 0,
+            "ExtraTrees::predict: {} values are not whole rows of {} features",
+            rows.len(),
+            d
+        );
+        let mut out = vec![0.0; rows.len() / d];
+        out.par_chunks_mut(PREDICT_CHUNK)
+            .zip(rows.par_chunks(PREDICT_CHUNK * d))
+            .for_each(|(out, rows)| self.predict_block(rows, out));
+        out
+    }
+
+    /// [`ExtraTrees::predict`] with the row width and finiteness of `rows` checked.
+    pub fn try_predict(&self, rows: &[f64]) -> Result<Vec<f64>, FitError> {
+        if rows.len() % self.n_features != 0 {
+            return Err(FitError::Shape(format!(
+                "extra trees: {} values are not whole rows of {} features",
+                rows.len(),
+                self.n_features
+            )));
+        }
+        if let Some(i) = rows.iter().position(|v| !v.is_finite()) {
+            return Err(FitError::NonFinite(format!(
+                "extra trees: row {}, feature {} = {}",
+                i / self.n_features,
+                i % self.n_features,
+                rows[i]
+            )));
+        }
+        Ok(self.predict(rows))
+    }
+
+    /// The prediction for one row of `n_features` values.
+    ///
+    /// # Panics
+    /// If `row.len() != n_features`.
+    pub fn predict_one(&self, row: &[f64]) -> f64 {
+        assert_eq!(
+            row.len(),
+            self.n_features,
+            "ExtraTrees::predict_one: row width"
+        );
+        let mut sum = 0.0;
+        for tree in &self.trees {
+            sum += tree.predict_row(row);
+        }
+        sum / self.trees.len() as f64
+    }
+
+    fn predict_block(&self, rows: &[f64], out: &mut [f64]) {
+        // Tree-major inside a block: each tree stays in cache while it routes the block's rows;
+        // every row still accumulates the trees in tree order.
+        for tree in &self.trees {
+            for (o, row) in out.iter_mut().zip(rows.chunks_exact(self.n_features)) {
+                *o += tree.predict_row(row);
+            }
+        }
+        let m = self.trees.len() as f64;
+        for o in out {
+            *o /= m;
+        }
+    }
+}
+
+impl Tree {
+    /// Number of nodes (internal and leaves).
+    pub fn node_count(&self) -> usize {
+        self.feature.len()
+    }
+
+    /// Node `k` (`k < node_count()`).
+    pub fn node(&self, k: usize) -> Node {
+        if self.feature[k] == LEAF {
+            Node::Leaf {
+                value: self.value[k],
+            }
+        } else {
+            let left = self.left[k] as usize;
+            Node::Split {
+                feature: self.feature[k] as usize,
+                threshold: self.value[k],
+                left,
+                right: left + 1,
+            }
+        }
+    }
+
+    /// The leaf `row` falls into, and the nodes on its path from the root (root first).
+    pub fn path(&self, row: &[f64]) -> Vec<usize> {
+        let mut k = 0;
+        let mut path = vec![0];
+        while self.feature[k] != LEAF {
+            k = self.child(k, row);
+            path.push(k);
+        }
+        path
+    }
+
+    /// Longest root-to-leaf path, in edges (a single leaf has depth 0).
+    pub fn depth(&self) -> usize {
+        let mut deepest = 0;
+        let mut stack = vec![(0usize, 0usize)];
+        while let Some((k, depth)) = stack.pop() {
+            deepest = deepest.max(depth);
+            if self.feature[k] != LEAF {
+                let l = self.left[k] as usize;
+                stack.push((l, depth + 1));
+                stack.push((l + 1, depth + 1));
+            }
+        }
+        deepest
+    }
+
+    /// This tree's prediction for `row`.
+    pub fn predict_row(&self, row: &[f64]) -> f64 {
+        let mut k = 0;
+        while self.feature[k] != LEAF {
+            k = self.child(k, row);
+        }
+        self.value[k]
+    }
+
+    #[inline]
+    fn child(&self, k: usize, row: &[f64]) -> usize {
+        let l = self.left[k] as usize;
+        if row[self.feature[k] as usize] <= self.value[k] {
+            l
+        } else {
+            l + 1
+        }
+    }
+
+    /// Structural checks for a deserialised tree: equal array lengths, children after their
+    /// parent and in range (so every path ends), features in range, finite values.
+    fn check(&self, n_features: usize) -> Result<(), String> {
+        let len = self.feature.len();
+        if len == 0 || self.left.len() != len || self.value.len() != len {
+            return Err(format!(
+                "node arrays of lengths {}, {}, {}",
+                len,
+                self.left.len(),
+                self.value.len()
+            ));
+        }
+        for k in 0..len {
+            if !self.value[k].is_finite() {
+                return Err(format!("node {k} holds {}", self.value[k]));
+            }
+            if self.feature[k] == LEAF {
+                continue;
+            }
+            let l = self.left[k] as usize;
+            if l <= k || l + 1 >= len {
+                return Err(format!(
+                    "node {k} has children {l}, {} of {len} nodes",
+                    l + 1
+                ));
+            }
+            if self.feature[k] as usize >= n_features {
+                return Err(format!(
+                    "node {k} splits on feature {} of {n_features}",
+                    self.feature[k]
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The serialised form of [`ExtraTrees`], checked before it becomes a model.
+#[derive(Deserialize)]
+struct UncheckedForest {
+    n_features: usize,
+    trees: Vec<Tree>,
+}
+
+impl TryFrom<UncheckedForest> for ExtraTrees {
+    type Error = FitError;
+
+    fn try_from(u: UncheckedForest) -> Result<Self, FitError> {
+        if u.n_features == 0 || u.trees.is_empty() {
+            return Err(FitError::Corrupt(format!(
+                "extra trees: {} features, {} trees",
+                u.n_features,
+                u.trees.len()
+            )));
+        }
+        for (i, tree) in u.trees.iter().enumerate() {
+            tree.check(u.n_features)
+                .map_err(|m| FitError::Corrupt(format!("extra trees: tree {i}: {m}")))?;
+        }
+        Ok(ExtraTrees {
+            n_features: u.n_features,
+            trees: u.trees,
+        })
+    }
+}
+
+/// The shared, read-only training data and settings every tree grows from.
+struct Grower<'a> {
+    /// Column-major features: `cols[f * n + i]` is feature f of sample i.
+    cols: &'a [f64],
+    n: usize,
+    n_features: usize,
+    max_features: usize,
+    min_samples_split: usize,
+}
+
+/// A node waiting to be grown: its samples are `samples[start..end]`; the first `n_constant`
+/// entries of the feature order are features known to be constant in it.
+struct Frame {
+    node: usize,
+    start: usize,
+    end: usize,
+    n_constant: usize,
+}
+
+/// The chosen split of a node.
+struct Split {
+    feature: usize,
+    threshold: f64,
+}
+
+impl Grower<'_> {
+    /// Grows one tree depth first (left child first), partitioning a sample-index array in
+    /// place; the targets are permuted alongside so a node's targets are contiguous.
+    fn grow(&self, y: &[f64], rng: &mut Rng) -> Tree {
+        let n = self.n;
+        let mut samples: Vec<u32> = (0..n as u32).collect();
+        let mut ys = y.to_vec();
+        let mut xf = vec![0.0; n];
+        // scikit-learn's feature bookkeeping: `features` is the current draw order;
+        // `constant` remembers the prefix of features known constant for the node being grown.
+        let mut features: Vec<usize> = (0..self.n_features).collect();
+        let mut constant = vec![0usize; self.n_features];
+        let mut tree = Tree {
+            feature: vec![LEAF],
+            left: vec![0],
+            value: vec![0.0],
+        };
+        let mut stack = vec![Frame {
+            node: 0,
+            start: 0,
+            end: n,
+            n_constant: 0,
+        }];
+        while let Some(frame) = stack.pop() {
+            let Frame {
+                node,
+                start,
+                end,
+                n_constant,
+            } = frame;
+            let count = end - start;
+            let y_node = &ys[start..end];
+            let sum = sum4(y_node);
+            // Constant targets predict their value exactly (a rounded mean might not).
+            let constant_y = y_node.iter().all(|&v| v == y_node[0]);
+            let mean = if constant_y {
+                y_node[0]
+            } else {
+                sum / count as f64
+            };
+            let mut split = None;
+            if count >= self.min_samples_split
+                && !constant_y
+                && variance(y_node, mean) > f64::EPSILON
+            {
+                let (best, n_constant_child) = self.best_split(
+                    &samples[start..end],
+                    y_node,
+                    sum,
+                    &mut xf[..count],
+                    &mut features,
+                    &mut constant,
+                    n_constant,
+                    rng,
+                );
+                split = best.map(|s| (s, n_constant_child));
+            }
+            match split {
+                None => tree.value[node] = mean,
+                Some((s, n_constant_child)) => {
+                    let pos = start
+                        + self.partition(
+                            s.feature,
+                            s.threshold,
+                            &mut samples[start..end],
+                            &mut ys[start..end],
+                        );
+                    let left = tree.feature.len();
+                    tree.feature.extend([LEAF, LEAF]);
+                    tree.left.extend([0, 0]);
+                    tree.value.extend([0.0, 0.0]);
+                    tree.feature[node] = s.feature as u32;
+                    tree.left[node] = left as u32;
+                    tree.value[node] = s.threshold;
+                    // Pushed right first so the left child is grown first.
+                    stack.push(Frame {
+                        node: left + 1,
+                        start: pos,
+                        end,
+                        n_constant: n_constant_child,
+                    });
+                    stack.push(Frame {
+                        node: left,
+                        start,
+                        end: pos,
+                        n_constant: n_constant_child,
+                    });
+                }
+            }
+        }
+        tree
+    }
+
+    /// scikit-learn's `RandomSplitter.node_split`: draws candidate features without
+    /// replacement, one random threshold each, keeps the best proxy improvement. Returns the
+    /// split (None when every feature is constant in the node) and the number of features
+    /// known constant for the children.
+    #[allow(clippy::too_many_arguments)]
+    fn best_split(
+        &self,
+        samples: &[u32],
+        y_node: &[f64],
+        sum: f64,
+        xf: &mut [f64],
+        features: &mut [usize],
+        constant: &mut [usize],
+        n_known: usize,
+        rng: &mut Rng,
+    ) -> (Option<Split>, usize) {
+        let n = self.n;
+        let count = samples.len();
+        // Invariant of `features` (scikit-learn's): [0, drawn) drawn known constants;
+        // [drawn, n_known) known constants not yet drawn; [n_known, total) constants found
+        // here; [total, f_i) not yet drawn; [f_i, d) drawn and non-constant.
+        let mut f_i = features.len();
+        let (mut visited, mut found, mut drawn) = (0usize, 0usize, 0usize);
+        let mut total = n_known;
+        let mut best: Option<Split> = None;
+        let mut best_proxy = f64::NEG_INFINITY;
+        while f_i > total && (visited < self.max_features || visited <= found + drawn) {
+            visited += 1;
+            let mut f_j = drawn + rng.below(f_i - found - drawn);
+            if f_j < n_known {
+                features.swap(drawn, f_j);
+                drawn += 1;
+                continue;
+            }
+            f_j += found;
+            let f = features[f_j];
+            let col = &self.cols[f * n..(f + 1) * n];
+            let (lo, hi) = gather_min_max(col, samples, xf);
+            if hi <= lo + FEATURE_THRESHOLD {
+                features.swap(f_j, total);
+                found += 1;
+                total += 1;
+                continue;
+            }
+            f_i -= 1;
+            features.swap(f_i, f_j);
+            let mut threshold = rng.uniform(lo, hi);
+            if threshold >= hi {
+                // Rounding reached max: scikit-learn falls back to min (left keeps the minima).
+                threshold = lo;
+            }
+            let (sum_left, n_left) = sum_below(xf, y_node, threshold);
+            let n_right = count - n_left;
+            let sum_right = sum - sum_left;
+            let proxy =
+                sum_left * sum_left / n_left as f64 + sum_right * sum_right / n_right as f64;
+            if proxy > best_proxy {
+                best_proxy = proxy;
+                best = Some(Split {
+                    feature: f,
+                    threshold,
+                });
+            }
+        }
+        // Restore the known-constant prefix in its original order for the siblings, and
+        // append the constants found here for the children.
+        features[..n_known].copy_from_slice(&constant[..n_known]);
+        constant[n_known..n_known + found].copy_from_slice(&features[n_known..n_known + found]);
+        (best, total)
+    }
+
+    /// Partitions a node's samples and targets so rows with `x_f ≤ threshold` come first;
+    /// returns how many did.
+    fn partition(&self, f: usize, threshold: f64, samples: &mut [u32], ys: &mut [f64]) -> usize {
+        let col = &self.cols[f * self.n..(f + 1) * self.n];
+        let mut i = 0;
+        let mut j = samples.len();
+        while i < j {
+            if col[samples[i] as usize] <= threshold {
+                i += 1;
+            } else {
+                j -= 1;
+                samples.swap(i, j);
+                ys.swap(i, j);
+            }
+        }
+        i
+    }
+}
+
+/// Copies `col[samples[i]]` into `xf[i]` and returns (min, max). Four independent lanes keep
+/// the comparisons from forming one serial dependency chain.
+fn gather_min_max(col: &[f64], samples: &[u32], xf: &mut [f64]) -> (f64, f64) {
+    let mut lo = [f64::INFINITY; 4];
+    let mut hi = [f64::NEG_INFINITY; 4];
+    let mut s4 = samples.chunks_exact(4);
+    let mut x4 = xf.chunks_exact_mut(4);
+    for (s, x) in (&mut s4).zip(&mut x4) {
+        for l in 0..4 {
+            let v = col[s[l] as usize];
+            x[l] = v;
+            lo[l] = lo[l].min(v);
+            hi[l] = hi[l].max(v);
+        }
+    }
+    for (&s, x) in s4.remainder().iter().zip(x4.into_remainder()) {
+        let v = col[s as usize];
+        *x = v;
+        lo[0] = lo[0].min(v);
+        hi[0] = hi[0].max(v);
+    }
+    (
+        lo[0].min(lo[1]).min(lo[2].min(lo[3])),
+        hi[0].max(hi[1]).max(hi[2].max(hi[3])),
+    )
+}
+
+/// (Σ y over x ≤ threshold, their count), in a fixed four-lane order.
+fn sum_below(xf: &[f64], ys: &[f64], threshold: f64) -> (f64, usize) {
+    let mut acc = [0.0; 4];
+    let mut cnt = [0usize; 4];
+    let mut x4 = xf.chunks_exact(4);
+    let mut y4 = ys.chunks_exact(4);
+    for (x, y) in (&mut x4).zip(&mut y4) {
+        for l in 0..4 {
+            let go = x[l] <= threshold;
+            acc[l] += if go { y[l] } else { 0.0 };
+            cnt[l] += go as usize;
+        }
+    }
+    for (&x, &y) in x4.remainder().iter().zip(y4.remainder()) {
+        let go = x <= threshold;
+        acc[0] += if go { y } else { 0.0 };
+        cnt[0] += go as usize;
+    }
+    (
+        (acc[0] + acc[1]) + (acc[2] + acc[3]),
+        cnt[0] + cnt[1] + cnt[2] + cnt[3],
+    )
+}
+
+/// Σ y in a fixed four-lane order.
+fn sum4(ys: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let mut y4 = ys.chunks_exact(4);
+    for y in &mut y4 {
+        for l in 0..4 {
+            acc[l] += y[l];
+        }
+    }
+    for &y in y4.remainder() {
+        acc[0] += y;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// Mean squared deviation from `mean` (two-pass: no cancellation of large sums).
+fn variance(ys: &[f64], mean: f64) -> f64 {
+    let mut acc = [0.0; 4];
+    let mut y4 = ys.chunks_exact(4);
+    for y in &mut y4 {
+        for l in 0..4 {
+            let d = y[l] - mean;
+            acc[l] += d * d;
+        }
+    }
+    for &y in y4.remainder() {
+        let d = y - mean;
+        acc[0] += d * d;
+    }
+    ((acc[0] + acc[1]) + (acc[2] + acc[3])) / ys.len() as f64
+}
