@@ -174,12 +174,6 @@ impl Sources<'_> {
             .chars()
             .map(|c| if c == '\t' { ' ' } else { c })
             .collect();
-        if let SourceId::Set(i) = loc.source {
-            notes.push(format!(
-                "in `--set {}`",
-                self.sets.get(i).map(|s| s.as_str()).unwrap_or("")
-            ));
-        }
         if let Some(p) = &loc.profile {
             notes.push(format!("note: this value comes from profile `{p}`"));
         }

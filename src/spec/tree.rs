@@ -288,7 +288,7 @@ pub(crate) fn parse_set(i: usize, arg: &str) -> Result<SetEdit, SetProblem> {
     let doc = match toml_edit::ImDocument::parse(doc_text.as_str()) {
         Ok(d) => d,
         Err(e) => {
-            let mut notes = vec![format!("expected a TOML value: {}", e.message().trim())];
+            let mut notes = vec![format!("expected a TOML value: {}", one_line(e.message()))];
             if value_text
                 .chars()
                 .all(|c| c.is_alphanumeric() || c == '_' || c == '-')
@@ -359,6 +359,15 @@ fn shift_tree(n: &mut Node, offset: usize) {
         }
         _ => {}
     }
+}
+
+/// A multi-line parser message on one line.
+pub(crate) fn one_line(s: &str) -> String {
+    s.split('\n')
+        .map(|l| l.trim())
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 fn in_quotes(s: &str, at: usize) -> bool {

@@ -466,25 +466,9 @@ impl ArchitectureSpec {
         }
     }
 
-    /// Table label, the same format as `policy::Architecture::label`: `linear`, `mlp(2,32)`
-    /// for uniform widths, `mlp[64,32]` for mixed widths, `,relu` inside the brackets.
+    /// Table label (`linear`, `mlp(2,32)`, `mlp[64,32]`): `policy::Architecture::label`.
     pub fn label(&self) -> String {
-        let relu = if self.activation == ActivationName::Relu {
-            ",relu"
-        } else {
-            ""
-        };
-        match self.hidden.as_slice() {
-            // The activation is irrelevant without hidden layers.
-            [] => "linear".to_string(),
-            [w, rest @ ..] if rest.iter().all(|x| x == w) => {
-                format!("mlp({},{}{relu})", self.hidden.len(), w)
-            }
-            hs => {
-                let ws: Vec<String> = hs.iter().map(|h| h.to_string()).collect();
-                format!("mlp[{}{relu}]", ws.join(","))
-            }
-        }
+        self.to_architecture().label()
     }
 }
 
