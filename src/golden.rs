@@ -1,1 +1,734 @@
-//! (to be written)
+//! Golden snapshots: compare a run's result tables with `golden/<spec>/<profile>/` and bless
+//! new ones.
+//!
+//! Comparison is byte for byte by default, which is what CI uses: a result table is a pure
+//! function of the spec, so any moved byte is a regression or a deliberate change to bless.
+//! With a relative tolerance (for paper-scale comparisons across trmeta versions) numeric CSV
+//! cells, and numeric tokens of text files, may differ by at most `rel · max(|golden|,
+//! |actual|)`.
+//!
+//! A mismatch is meant to be read by a reviewer: for a CSV file, the first differing rows with
+//! their identifying cells, and per differing cell the golden and actual values side by side
+//! with the absolute and relative change, plus how many rows differ; for other files (the
+//! Markdown summaries) the first differing lines of a line diff.
+//!
+//! Files are always listed in sorted order of their relative `/`-separated paths, never in
+//! `read_dir` order, so the rendered diff is itself deterministic.
+
+use std::fmt::Write as _;
+use std::fs;
+use std::io;
+use std::path::Path;
+
+use crate::report::table::parse_csv;
+use crate::store::write_atomic;
+
+/// How many differing rows (CSV) or lines (text) a diff shows per file.
+pub const SHOWN: usize = 10;
+
+/// The outcome of comparing a golden directory with a run's output directory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Comparison {
+    /// Every file considered, sorted (relative paths with `/`).
+    pub files: Vec<String>,
+    /// The files that do not match, in the order of `files`.
+    pub mismatches: Vec<FileMismatch>,
+    /// The relative tolerance used, `None` for byte-exact.
+    pub tolerance: Option<f64>,
+}
+
+/// One file that does not match.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FileMismatch {
+    /// Relative path of the file (`curves.csv`).
+    pub file: String,
+    pub kind: Mismatch,
+}
+
+/// Why a file does not match.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Mismatch {
+    /// A golden file the run did not produce.
+    MissingActual,
+    /// A file the run produced that has no golden counterpart.
+    MissingGolden,
+    /// A golden file outside the list of files this comparison expects.
+    Stale,
+    /// A CSV file with differing cells, rows or header.
+    Csv(CsvDiff),
+    /// Any other file (or an unparsable CSV) with differing lines.
+    Text(TextDiff),
+}
+
+/// The differences between two CSV files.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CsvDiff {
+    /// Data rows (header excluded) in each file.
+    pub golden_rows: usize,
+    pub actual_rows: usize,
+    /// `Some((golden, actual))` when the headers differ.
+    pub header: Option<(Vec<String>, Vec<String>)>,
+    /// How many data rows differ (rows present on one side only included).
+    pub differing_rows: usize,
+    /// The first [`SHOWN`] differing rows.
+    pub rows: Vec<RowDiff>,
+    /// Set when the bytes differ but every cell is equal (quoting, line ends, final newline).
+    pub note: Option<String>,
+}
+
+/// One differing data row, compared by position.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RowDiff {
+    /// 1-based data row (the header is row 0).
+    pub row: usize,
+    /// 1-based line in each file, `None` where the row is absent.
+    pub golden_line: Option<usize>,
+    pub actual_line: Option<usize>,
+    /// The row's equal, non-float cells (`method=meta`, `step=3`): which row this is.
+    pub context: Vec<(String, String)>,
+    /// The differing cells.
+    pub cells: Vec<CellDiff>,
+}
+
+/// One differing cell.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CellDiff {
+    pub column: String,
+    /// The cell text, `None` where the row or column is absent.
+    pub golden: Option<String>,
+    pub actual: Option<String>,
+    /// `actual − golden`, when both are finite numbers.
+    pub abs_change: Option<f64>,
+    /// `(actual − golden) / |golden|`, when both are finite numbers and golden ≠ 0.
+    pub rel_change: Option<f64>,
+}
+
+/// The first differences of a line diff.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TextDiff {
+    pub golden_lines: usize,
+    pub actual_lines: usize,
+    /// Lines removed plus lines added.
+    pub differing_lines: usize,
+    /// The first [`SHOWN`] removed or added lines, in file order.
+    pub lines: Vec<LineDiff>,
+    pub note: Option<String>,
+}
+
+/// One line of a line diff, with its 1-based line number in its file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum LineDiff {
+    Removed { line: usize, text: String },
+    Added { line: usize, text: String },
+}
+
+impl Comparison {
+    /// Whether every file matches.
+    pub fn is_match(&self) -> bool {
+        self.mismatches.is_empty()
+    }
+
+    /// A readable report of every mismatch (empty string when everything matches).
+    pub fn render(&self) -> String {
+        let mut out = String::new();
+        for m in &self.mismatches {
+            render_mismatch(&mut out, m);
+        }
+        if !self.mismatches.is_empty() {
+            let _ = writeln!(
+                out,
+                "{} of {} files differ{}",
+                self.mismatches.len(),
+                self.files.len(),
+                match self.tolerance {
+                    Some(t) => format!(" (relative tolerance {t:e})"),
+                    None => " (byte-exact comparison)".to_string(),
+                }
+            );
+        }
+        out
+    }
+}
+
+/// Relative paths (with `/`) of the regular files under `dir`, recursively, sorted.
+/// A missing directory has no files. Temporary files of [`write_atomic`] are skipped.
+pub fn list_files(dir: &Path) -> io::Result<Vec<String>> {
+    let mut out = Vec::new();
+    if !dir.exists() {
+        return Ok(out);
+    }
+    walk(dir, "", &mut out)?;
+    out.sort();
+    Ok(out)
+}
+
+fn walk(dir: &Path, prefix: &str, out: &mut Vec<String>) -> io::Result<()> {
+    let entries = fs::read_dir(dir).map_err(|e| with_path(e, "list", dir))?;
+    for entry in entries {
+        let entry = entry.map_err(|e| with_path(e, "list", dir))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name.starts_with(".tmp-") {
+            continue;
+        }
+        let path = entry.path();
+        let rel = if prefix.is_empty() {
+            name
+        } else {
+            format!("{prefix}/{name}")
+        };
+        let meta = fs::metadata(&path).map_err(|e| with_path(e, "inspect", &path))?;
+        if meta.is_dir() {
+            walk(&path, &rel, out)?;
+        } else if meta.is_file() {
+            out.push(rel);
+        }
+    }
+    Ok(())
+}
+
+fn with_path(e: io::Error, op: &str, path: &Path) -> io::Error {
+    io::Error::new(e.kind(), format!("cannot {op} {}: {e}", path.display()))
+}
+
+fn read(path: &Path) -> io::Result<Vec<u8>> {
+    fs::read(path).map_err(|e| with_path(e, "read", path))
+}
+
+/// Compares the golden files under `golden` with the run's files under `actual`.
+///
+/// With `files = Some(list)`, exactly those relative paths are expected: each must exist on
+/// both sides, golden files outside the list are [`Mismatch::Stale`], and other files of the
+/// run (the full dataset, the manifest) are ignored. With `None`, every file on either side
+/// is compared. `tolerance = Some(rel)` accepts numeric differences up to `rel` relative.
+pub fn compare_dirs(
+    golden: &Path,
+    actual: &Path,
+    files: Option<&[&str]>,
+    tolerance: Option<f64>,
+) -> io::Result<Comparison> {
+    if let Some(t) = tolerance {
+        if !(t >= 0.0 && t.is_finite()) {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!("tolerance {t} must be a finite number ≥ 0"),
+            ));
+        }
+    }
+    let golden_files = list_files(golden)?;
+    let actual_files = list_files(actual)?;
+    let (expected, stale): (Vec<String>, Vec<String>) = match files {
+        Some(list) => {
+            let mut e: Vec<String> = list.iter().map(|s| s.to_string()).collect();
+            e.sort();
+            e.dedup();
+            let s = golden_files
+                .iter()
+                .filter(|g| !e.contains(g))
+                .cloned()
+                .collect();
+            (e, s)
+        }
+        None => {
+            let mut e: Vec<String> = golden_files.iter().chain(&actual_files).cloned().collect();
+            e.sort();
+            e.dedup();
+            (e, Vec::new())
+        }
+    };
+    let mut all: Vec<String> = expected.iter().chain(&stale).cloned().collect();
+    all.sort();
+    let mut mismatches = Vec::new();
+    for file in &all {
+        let kind = if stale.contains(file) {
+            Some(Mismatch::Stale)
+        } else {
+            let in_golden = golden_files.contains(file);
+            let in_actual = actual_files.contains(file);
+            match (in_golden, in_actual) {
+                // Listed but absent on both sides: the run's failure to produce it comes first.
+                (_, false) => Some(Mismatch::MissingActual),
+                (false, true) => Some(Mismatch::MissingGolden),
+                (true, true) => {
+                    let g = read(&golden.join(file))?;
+                    let a = read(&actual.join(file))?;
+                    compare_bytes(file, &g, &a, tolerance)
+                }
+            }
+        };
+        if let Some(kind) = kind {
+            mismatches.push(FileMismatch {
+                file: file.clone(),
+                kind,
+            });
+        }
+    }
+    Ok(Comparison {
+        files: all,
+        mismatches,
+        tolerance,
+    })
+}
+
+/// Compares one file's golden and actual bytes; `None` when they match.
+pub fn compare_bytes(
+    file: &str,
+    golden: &[u8],
+    actual: &[u8],
+    tolerance: Option<f64>,
+) -> Option<Mismatch> {
+    if golden == actual {
+        return None;
+    }
+    let (Ok(g), Ok(a)) = (std::str::from_utf8(golden), std::str::from_utf8(actual)) else {
+        return Some(Mismatch::Text(TextDiff {
+            golden_lines: 0,
+            actual_lines: 0,
+            differing_lines: 0,
+            lines: Vec::new(),
+            note: Some(format!(
+                "binary content differs ({} vs {} bytes)",
+                golden.len(),
+                actual.len()
+            )),
+        }));
+    };
+    if file.ends_with(".csv") {
+        if let (Ok(gr), Ok(ar)) = (parse_csv(g), parse_csv(a)) {
+            return csv_diff(&gr, &ar, tolerance).map(Mismatch::Csv);
+        }
+        let mut t = text_diff(g, a, tolerance)?;
+        t.note = Some("not parsable as CSV; showing a line diff".to_string());
+        return Some(Mismatch::Text(t));
+    }
+    text_diff(g, a, tolerance).map(Mismatch::Text)
+}
+
+fn parse_num(s: &str) -> Option<f64> {
+    s.trim().parse::<f64>().ok()
+}
+
+/// Whether two cells (or numeric tokens) are equal: same text, or with a tolerance, two
+/// finite numbers within `rel · max(|g|, |a|)`.
+fn cells_equal(g: &str, a: &str, tolerance: Option<f64>) -> bool {
+    if g == a {
+        return true;
+    }
+    match (tolerance, parse_num(g), parse_num(a)) {
+        (Some(rel), Some(x), Some(y)) if x.is_finite() && y.is_finite() => {
+            (y - x).abs() <= rel * x.abs().max(y.abs())
+        }
+        _ => false,
+    }
+}
+
+/// Looks like a float (not an integer index or a name), so it is not row context.
+fn is_float_text(s: &str) -> bool {
+    parse_num(s).is_some() && s.contains(['.', 'e', 'E', 'N', 'n'])
+}
+
+fn csv_diff(
+    golden: &[crate::report::table::Record],
+    actual: &[crate::report::table::Record],
+    tolerance: Option<f64>,
+) -> Option<CsvDiff> {
+    let empty = Vec::new();
+    let gh = golden.first().map(|r| &r.fields).unwrap_or(&empty);
+    let ah = actual.first().map(|r| &r.fields).unwrap_or(&empty);
+    let header = (gh != ah).then(|| (gh.clone(), ah.clone()));
+    let column_name = |j: usize| -> String {
+        gh.get(j)
+            .or_else(|| ah.get(j))
+            .cloned()
+            .unwrap_or_else(|| format!("#{}", j + 1))
+    };
+    let g_rows = golden.get(1..).unwrap_or(&[]);
+    let a_rows = actual.get(1..).unwrap_or(&[]);
+    let mut differing = 0usize;
+    let mut rows = Vec::new();
+    for i in 0..g_rows.len().max(a_rows.len()) {
+        let g = g_rows.get(i);
+        let a = a_rows.get(i);
+        let gf = g.map(|r| r.fields.as_slice()).unwrap_or(&[]);
+        let af = a.map(|r| r.fields.as_slice()).unwrap_or(&[]);
+        let ncol = gf.len().max(af.len());
+        let mut cells = Vec::new();
+        let mut context = Vec::new();
+        for j in 0..ncol {
+            let gc = if g.is_some() { gf.get(j) } else { None };
+            let ac = if a.is_some() { af.get(j) } else { None };
+            match (gc, ac) {
+                (Some(x), Some(y)) if cells_equal(x, y, tolerance) => {
+                    if !is_float_text(x) && context.len() < 8 {
+                        context.push((column_name(j), x.clone()));
+                    }
+                }
+                _ => {
+                    let (abs_change, rel_change) =
+                        match (gc.and_then(|s| parse_num(s)), ac.and_then(|s| parse_num(s))) {
+                            (Some(x), Some(y)) if x.is_finite() && y.is_finite() => {
+                                (Some(y - x), (x != 0.0).then(|| (y - x) / x.abs()))
+                            }
+                            _ => (None, None),
+                        };
+                    cells.push(CellDiff {
+                        column: column_name(j),
+                        golden: gc.cloned(),
+                        actual: ac.cloned(),
+                        abs_change,
+                        rel_change,
+                    });
+                }
+            }
+        }
+        if !cells.is_empty() {
+            differing += 1;
+            if rows.len() < SHOWN {
+                rows.push(RowDiff {
+                    row: i + 1,
+                    golden_line: g.map(|r| r.line),
+                    actual_line: a.map(|r| r.line),
+                    context,
+                    cells,
+                });
+            }
+        }
+    }
+    let header_differs = header
+        .as_ref()
+        .is_some_and(|(g, a)| g.len() != a.len() || g.iter().zip(a).any(|(x, y)| x != y));
+    if differing == 0 && !header_differs {
+        if tolerance.is_some() {
+            return None;
+        }
+        return Some(CsvDiff {
+            golden_rows: g_rows.len(),
+            actual_rows: a_rows.len(),
+            header: None,
+            differing_rows: 0,
+            rows,
+            note: Some(
+                "bytes differ but every cell is equal (quoting, line ends or final newline)"
+                    .to_string(),
+            ),
+        });
+    }
+    Some(CsvDiff {
+        golden_rows: g_rows.len(),
+        actual_rows: a_rows.len(),
+        header,
+        differing_rows: differing,
+        rows,
+        note: None,
+    })
+}
+
+/// Splits a line into alternating number-like and other runs, for tolerant text compare.
+fn tokens(line: &str) -> Vec<&str> {
+    let is_num = |c: char| c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E');
+    let mut out = Vec::new();
+    let mut start = 0;
+    let mut kind: Option<bool> = None;
+    for (i, c) in line.char_indices() {
+        let k = is_num(c);
+        if kind.is_some_and(|p| p != k) {
+            out.push(&line[start..i]);
+            start = i;
+        }
+        kind = Some(k);
+    }
+    if start < line.len() {
+        out.push(&line[start..]);
+    }
+    out
+}
+
+fn lines_equal(g: &str, a: &str, tolerance: Option<f64>) -> bool {
+    if g == a {
+        return true;
+    }
+    if tolerance.is_none() {
+        return false;
+    }
+    let (gt, at) = (tokens(g), tokens(a));
+    gt.len() == at.len()
+        && gt
+            .iter()
+            .zip(&at)
+            .all(|(x, y)| cells_equal(x, y, tolerance))
+}
+
+/// Largest LCS table computed; beyond it the diff aligns lines by position.
+const LCS_CELLS: usize = 4_000_000;
+
+fn text_diff(golden: &str, actual: &str, tolerance: Option<f64>) -> Option<TextDiff> {
+    let g: Vec<&str> = golden.split('\n').collect();
+    let a: Vec<&str> = actual.split('\n').collect();
+    let (n, m) = (g.len(), a.len());
+    let mut ops: Vec<LineDiff> = Vec::new();
+    if (n + 1).saturating_mul(m + 1) <= LCS_CELLS {
+        // lcs[i][j] = LCS length of g[i..] and a[j..].
+        let w = m + 1;
+        let mut lcs = vec![0u32; (n + 1) * w];
+        for i in (0..n).rev() {
+            for j in (0..m).rev() {
+                lcs[i * w + j] = if lines_equal(g[i], a[j], tolerance) {
+                    lcs[(i + 1) * w + j + 1] + 1
+                } else {
+                    lcs[(i + 1) * w + j].max(lcs[i * w + j + 1])
+                };
+            }
+        }
+        let (mut i, mut j) = (0, 0);
+        while i < n || j < m {
+            if i < n && j < m && lines_equal(g[i], a[j], tolerance) {
+                i += 1;
+                j += 1;
+            } else if i < n && (j == m || lcs[(i + 1) * w + j] >= lcs[i * w + j + 1]) {
+                // On ties remove first, so a changed line reads as "- old" then "+ new".
+                ops.push(LineDiff::Removed {
+                    line: i + 1,
+                    text: g[i].to_string(),
+                });
+                i += 1;
+            } else {
+                ops.push(LineDiff::Added {
+                    line: j + 1,
+                    text: a[j].to_string(),
+                });
+                j += 1;
+            }
+        }
+    } else {
+        for k in 0..n.max(m) {
+            match (g.get(k), a.get(k)) {
+                (Some(x), Some(y)) if lines_equal(x, y, tolerance) => {}
+                (x, y) => {
+                    if let Some(x) = x {
+                        ops.push(LineDiff::Removed {
+                            line: k + 1,
+                            text: x.to_string(),
+                        });
+                    }
+                    if let Some(y) = y {
+                        ops.push(LineDiff::Added {
+                            line: k + 1,
+                            text: y.to_string(),
+                        });
+                    }
+                }
+            }
+        }
+    }
+    let mut ordered = ops;
+    // Count lines without the final empty piece after a trailing newline.
+    let count = |v: &[&str]| v.len() - usize::from(v.last() == Some(&""));
+    let differing = ordered.len();
+    if differing == 0 {
+        return if tolerance.is_some() {
+            None
+        } else {
+            Some(TextDiff {
+                golden_lines: count(&g),
+                actual_lines: count(&a),
+                differing_lines: 0,
+                lines: Vec::new(),
+                note: Some("bytes differ but no line does (line ends?)".to_string()),
+            })
+        };
+    }
+    ordered.truncate(SHOWN);
+    Some(TextDiff {
+        golden_lines: count(&g),
+        actual_lines: count(&a),
+        differing_lines: differing,
+        lines: ordered,
+        note: None,
+    })
+}
+
+fn fmt_change(x: Option<f64>) -> String {
+    match x {
+        Some(v) => format!("{v:+.3e}"),
+        None => "-".to_string(),
+    }
+}
+
+fn render_mismatch(out: &mut String, m: &FileMismatch) {
+    let f = &m.file;
+    match &m.kind {
+        Mismatch::MissingActual => {
+            let _ = writeln!(out, "{f}: golden file not produced by the run");
+        }
+        Mismatch::MissingGolden => {
+            let _ = writeln!(out, "{f}: produced by the run but has no golden file (new)");
+        }
+        Mismatch::Stale => {
+            let _ = writeln!(
+                out,
+                "{f}: golden file that this comparison does not expect (stale)"
+            );
+        }
+        Mismatch::Csv(d) => render_csv(out, f, d),
+        Mismatch::Text(d) => {
+            let _ = writeln!(
+                out,
+                "{f}: {} lines differ (golden {} lines, actual {} lines)",
+                d.differing_lines, d.golden_lines, d.actual_lines
+            );
+            if let Some(note) = &d.note {
+                let _ = writeln!(out, "  note: {note}");
+            }
+            for l in &d.lines {
+                match l {
+                    LineDiff::Removed { line, text } => {
+                        let _ = writeln!(out, "  - golden {line:>5} | {text}");
+                    }
+                    LineDiff::Added { line, text } => {
+                        let _ = writeln!(out, "  + actual {line:>5} | {text}");
+                    }
+                }
+            }
+            if d.differing_lines > d.lines.len() {
+                let _ = writeln!(out, "  … {} more", d.differing_lines - d.lines.len());
+            }
+        }
+    }
+}
+
+fn render_csv(out: &mut String, f: &str, d: &CsvDiff) {
+    let _ = writeln!(
+        out,
+        "{f}: {} of {} rows differ (golden {} rows, actual {} rows)",
+        d.differing_rows,
+        d.golden_rows.max(d.actual_rows),
+        d.golden_rows,
+        d.actual_rows
+    );
+    if let Some(note) = &d.note {
+        let _ = writeln!(out, "  note: {note}");
+    }
+    if let Some((g, a)) = &d.header {
+        let _ = writeln!(out, "  header golden: {}", g.join(","));
+        let _ = writeln!(out, "  header actual: {}", a.join(","));
+    }
+    for r in &d.rows {
+        let line = |l: Option<usize>| l.map_or("absent".to_string(), |l| format!("line {l}"));
+        let ctx: Vec<String> = r.context.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let _ = writeln!(
+            out,
+            "  row {} (golden {}, actual {}){}{}",
+            r.row,
+            line(r.golden_line),
+            line(r.actual_line),
+            if ctx.is_empty() { "" } else { ": " },
+            ctx.join(", ")
+        );
+        // Side by side: one line per differing cell, columns padded to align.
+        let mut grid = vec![[
+            "column".to_string(),
+            "golden".to_string(),
+            "actual".to_string(),
+            "abs change".to_string(),
+            "rel change".to_string(),
+        ]];
+        for c in &r.cells {
+            grid.push([
+                c.column.clone(),
+                c.golden.clone().unwrap_or_else(|| "(absent)".into()),
+                c.actual.clone().unwrap_or_else(|| "(absent)".into()),
+                fmt_change(c.abs_change),
+                fmt_change(c.rel_change),
+            ]);
+        }
+        let mut width = [0usize; 5];
+        for row in &grid {
+            for (k, cell) in row.iter().enumerate() {
+                width[k] = width[k].max(cell.chars().count());
+            }
+        }
+        for row in &grid {
+            let mut s = String::from("    ");
+            for (k, cell) in row.iter().enumerate() {
+                s.push_str(cell);
+                if k + 1 < row.len() {
+                    s.push_str(&" ".repeat(width[k] - cell.chars().count() + 2));
+                }
+            }
+            let _ = writeln!(out, "{}", s.trim_end());
+        }
+    }
+    if d.differing_rows > d.rows.len() {
+        let _ = writeln!(
+            out,
+            "  … {} more differing rows",
+            d.differing_rows - d.rows.len()
+        );
+    }
+}
+
+/// Makes `golden` hold exactly the run's files: copies each file (all of `actual`'s, or
+/// `files`) atomically, removes golden files not among them, and returns the diff of what
+/// changed (as [`Comparison::render`]) or `"unchanged"`. Nothing is written when a file to
+/// bless is missing from the run.
+pub fn bless(golden: &Path, actual: &Path, files: Option<&[&str]>) -> io::Result<String> {
+    let set: Vec<String> = match files {
+        Some(list) => {
+            let mut v: Vec<String> = list.iter().map(|s| s.to_string()).collect();
+            v.sort();
+            v.dedup();
+            v
+        }
+        None => list_files(actual)?,
+    };
+    for f in &set {
+        let p = actual.join(f);
+        if !p.is_file() {
+            return Err(io::Error::new(
+                io::ErrorKind::NotFound,
+                format!("cannot bless {f}: the run did not produce {}", p.display()),
+            ));
+        }
+    }
+    let comparison = compare_dirs(
+        golden,
+        actual,
+        Some(&set.iter().map(String::as_str).collect::<Vec<_>>()),
+        None,
+    )?;
+    for f in &set {
+        let bytes = read(&actual.join(f))?;
+        let dst = golden.join(f);
+        if fs::read(&dst).ok().as_deref() != Some(bytes.as_slice()) {
+            write_atomic(&dst, &bytes)?;
+        }
+    }
+    for f in list_files(golden)? {
+        if !set.contains(&f) {
+            let p = golden.join(&f);
+            fs::remove_file(&p).map_err(|e| with_path(e, "remove stale golden file", &p))?;
+        }
+    }
+    Ok(if comparison.is_match() {
+        "unchanged".to_string()
+    } else {
+        comparison.render()
+    })
+}
+
+/// SHA-256 of a file's bytes as lowercase hex (golden keeps the digest of `dataset.csv`
+/// rather than the dataset).
+pub fn digest_file(path: &Path) -> io::Result<String> {
+    Ok(crate::store::sha256_hex(&read(path)?))
+}
+
+/// Writes `dst` as a `sha256sum`-compatible line for `src`: `"<hex>  <file name>\n"`, so
+/// `sha256sum -c` verifies it and the golden diff shows the digest moving.
+pub fn write_digest(src: &Path, dst: &Path) -> io::Result<()> {
+    let name = src
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let line = format!("{}  {name}\n", digest_file(src)?);
+    write_atomic(dst, line.as_bytes())?;
+    Ok(())
+}
