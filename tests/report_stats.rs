@@ -132,7 +132,7 @@ fn ci_half_width_matches_a_hand_computation() {
     assert!(close(ci.std_dev, 77.5f64.sqrt(), 1e-14));
     let expected = 1.6991270265334972 * (77.5f64 / 30.0).sqrt();
     assert!(close(ci.half_width, expected, 1e-12), "{}", ci.half_width);
-    assert!(close(ci.half_width, 2.7309646070755763, 1e-12));
+    assert!(close(ci.half_width, 2.730964607075576, 1e-12));
     assert_eq!(ci.lo(), ci.mean - ci.half_width);
     assert_eq!(ci.hi(), ci.mean + ci.half_width);
 

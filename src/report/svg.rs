@@ -188,6 +188,14 @@ impl LinePlot {
         let sx = |x: f64| LEFT + (x - xa.lo) / (xa.hi - xa.lo) * pw;
         let sy = |y: f64| TOP + (ya.hi - y) / (ya.hi - ya.lo) * ph;
 
+        // The clip-path id must be unique when several figures are inlined in one HTML page,
+        // and deterministic: derive it from the plot's text.
+        let clip_id = format!(
+            "plot-{}",
+            &crate::store::sha256_hex(
+                format!("{}\u{0}{}\u{0}{}", self.title, self.x_label, self.y_label).as_bytes()
+            )[..12]
+        );
         let mut o = String::new();
         // `write!` into a String cannot fail.
         let _ = writeln!(
@@ -200,7 +208,7 @@ impl LinePlot {
         );
         let _ = writeln!(
             o,
-            r#"<defs><clipPath id="plot-area"><rect x="{LEFT:.2}" y="{TOP:.2}" width="{pw:.2}" height="{ph:.2}"/></clipPath></defs>"#
+            r#"<defs><clipPath id="{clip_id}"><rect x="{LEFT:.2}" y="{TOP:.2}" width="{pw:.2}" height="{ph:.2}"/></clipPath></defs>"#
         );
         // Grid and ticks.
         let _ = writeln!(o, r##"<g stroke="#dddddd" stroke-width="1">"##);
@@ -249,7 +257,7 @@ impl LinePlot {
             r#"<rect x="{LEFT:.2}" y="{TOP:.2}" width="{pw:.2}" height="{ph:.2}" fill="none" stroke="black" stroke-width="1"/>"#
         );
         // Bands first, so every curve lies on top of every band.
-        let _ = writeln!(o, r#"<g clip-path="url(#plot-area)">"#);
+        let _ = writeln!(o, r#"<g clip-path="url(#{clip_id})">"#);
         for (k, s) in self.series.iter().enumerate() {
             let Some(band) = &s.band else { continue };
             let colour = PALETTE[k % PALETTE.len()];
