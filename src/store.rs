@@ -49,7 +49,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use serde::de::DeserializeOwned;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 /// Magic prefix of every artifact file; the trailing version lets the format evolve.
@@ -172,6 +172,19 @@ impl Key {
     /// The 64 hex digits.
     pub fn as_str(&self) -> &str {
         &self.0
+    }
+}
+
+impl Serialize for Key {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.0)
+    }
+}
+
+impl<'de> Deserialize<'de> for Key {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Key, D::Error> {
+        let s = String::deserialize(d)?;
+        Key::from_hex(&s).map_err(serde::de::Error::custom)
     }
 }
 
@@ -318,12 +331,30 @@ impl Store {
         Ok(matches!(self.lookup(key)?, Lookup::Hit(_)))
     }
 
-    /// Stores `value` as JSON. Non-finite floats need [`json_f64`] (see the module doc).
-    pub fn put_json<T: Serialize + ?Sized>(&self, key: &Key, value: &T) -> Result<(), StoreError> {
+    /// Stores `value` as JSON.
+    ///
+    /// The bytes are decoded back as `T` before they are written: a plain `f64` field holding
+    /// NaN or ±∞ (which `serde_json` writes as `null`) is an [`StoreError::Encode`] naming
+    /// [`json_f64`], instead of an artifact that could never be read back. (An `Option<f64>`
+    /// holding NaN would come back as `None`; use `json_f64` there too.)
+    pub fn put_json<T: Serialize + DeserializeOwned>(
+        &self,
+        key: &Key,
+        value: &T,
+    ) -> Result<(), StoreError> {
         let bytes = serde_json::to_vec(value).map_err(|e| StoreError::Encode {
             key: key.to_string(),
             message: e.to_string(),
         })?;
+        if let Err(e) = serde_json::from_slice::<T>(&bytes) {
+            return Err(StoreError::Encode {
+                key: key.to_string(),
+                message: format!(
+                    "the JSON does not decode back ({e}); a NaN or infinite f64 is written as \
+                     null: encode such fields with trmeta::store::json_f64"
+                ),
+            });
+        }
         self.put(key, &bytes)
     }
 

@@ -270,3 +270,35 @@ fn store_is_shareable_across_threads() {
         }
     });
 }
+
+#[derive(Debug, Serialize, Deserialize)]
+struct Plain {
+    x: f64,
+}
+
+#[test]
+fn put_json_refuses_a_plain_nan_field_instead_of_writing_an_unreadable_artifact() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(dir.path()).unwrap();
+    let k = key("nan");
+    let err = store.put_json(&k, &Plain { x: f64::NAN }).unwrap_err();
+    assert!(matches!(err, StoreError::Encode { .. }));
+    assert!(err.to_string().contains("json_f64"), "{err}");
+    assert_eq!(
+        store.lookup(&k).unwrap(),
+        Lookup::Missing,
+        "nothing written"
+    );
+    store.put_json(&k, &Plain { x: -0.0 }).unwrap();
+    let back: Plain = store.get_json(&k).unwrap().unwrap();
+    assert_eq!(back.x.to_bits(), (-0.0f64).to_bits());
+}
+
+#[test]
+fn key_serializes_as_its_hex_string_and_validates_on_read() {
+    let k = key("serde");
+    let json = serde_json::to_string(&k).unwrap();
+    assert_eq!(json, format!("\"{k}\""));
+    assert_eq!(serde_json::from_str::<Key>(&json).unwrap(), k);
+    assert!(serde_json::from_str::<Key>("\"nothex\"").is_err());
+}
