@@ -333,28 +333,23 @@ impl Store {
 
     /// Stores `value` as JSON.
     ///
-    /// The bytes are decoded back as `T` before they are written: a plain `f64` field holding
-    /// NaN or ±∞ (which `serde_json` writes as `null`) is an [`StoreError::Encode`] naming
-    /// [`json_f64`], instead of an artifact that could never be read back. (An `Option<f64>`
-    /// holding NaN would come back as `None`; use `json_f64` there too.)
-    pub fn put_json<T: Serialize + DeserializeOwned>(
-        &self,
-        key: &Key,
-        value: &T,
-    ) -> Result<(), StoreError> {
+    /// A NaN or infinite `f64` anywhere in `value` outside a [`json_f64`] field is an
+    /// [`StoreError::Encode`] naming where it is (`NaN at .returns[3]`): `serde_json` would
+    /// write it as `null` and the artifact could never be read back.
+    pub fn put_json<T: Serialize + ?Sized>(&self, key: &Key, value: &T) -> Result<(), StoreError> {
+        if let Err(at) = finite::check(value) {
+            return Err(StoreError::Encode {
+                key: key.to_string(),
+                message: format!(
+                    "non-finite float {at}; JSON cannot hold it: encode the field with \
+                     trmeta::store::json_f64"
+                ),
+            });
+        }
         let bytes = serde_json::to_vec(value).map_err(|e| StoreError::Encode {
             key: key.to_string(),
             message: e.to_string(),
         })?;
-        if let Err(e) = serde_json::from_slice::<T>(&bytes) {
-            return Err(StoreError::Encode {
-                key: key.to_string(),
-                message: format!(
-                    "the JSON does not decode back ({e}); a NaN or infinite f64 is written as \
-                     null: encode such fields with trmeta::store::json_f64"
-                ),
-            });
-        }
         self.put(key, &bytes)
     }
 
@@ -574,6 +569,265 @@ pub mod json_f64 {
             Ok(v.into_iter()
                 .map(|xs| xs.into_iter().map(|x| x.0).collect())
                 .collect())
+        }
+    }
+}
+
+/// Finds a non-finite `f64`/`f32` anywhere in a serializable value, which `serde_json` would
+/// silently write as `null`: a walk with a serializer that writes nothing.
+mod finite {
+    use serde::ser::{self, Serialize};
+    use std::fmt;
+
+    #[derive(Debug)]
+    pub struct Found(pub String);
+
+    impl fmt::Display for Found {
+        fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str(&self.0)
+        }
+    }
+    impl std::error::Error for Found {}
+    impl ser::Error for Found {
+        fn custom<T: fmt::Display>(msg: T) -> Self {
+            Found(msg.to_string())
+        }
+    }
+
+    /// `Err(path)` naming where the first non-finite float is, e.g. `.returns[3]`.
+    pub fn check<T: Serialize + ?Sized>(value: &T) -> Result<(), String> {
+        let mut c = Checker { path: Vec::new() };
+        value.serialize(&mut c).map_err(|e| e.0)
+    }
+
+    struct Checker {
+        path: Vec<String>,
+    }
+
+    impl Checker {
+        fn float(&self, x: f64) -> Result<(), Found> {
+            if x.is_finite() {
+                Ok(())
+            } else {
+                let at = if self.path.is_empty() {
+                    "the value".to_string()
+                } else {
+                    self.path.concat()
+                };
+                Err(Found(format!("{x} at {at}")))
+            }
+        }
+        fn nested<T: Serialize + ?Sized>(&mut self, seg: String, v: &T) -> Result<(), Found> {
+            self.path.push(seg);
+            let r = v.serialize(&mut *self);
+            self.path.pop();
+            r
+        }
+    }
+
+    struct Compound<'a> {
+        c: &'a mut Checker,
+        index: usize,
+    }
+
+    macro_rules! ok {
+        ($($name:ident($t:ty)),*) => {
+            $(fn $name(self, _v: $t) -> Result<(), Found> { Ok(()) })*
+        };
+    }
+
+    impl<'a> ser::Serializer for &'a mut Checker {
+        type Ok = ();
+        type Error = Found;
+        type SerializeSeq = Compound<'a>;
+        type SerializeTuple = Compound<'a>;
+        type SerializeTupleStruct = Compound<'a>;
+        type SerializeTupleVariant = Compound<'a>;
+        type SerializeMap = Compound<'a>;
+        type SerializeStruct = Compound<'a>;
+        type SerializeStructVariant = Compound<'a>;
+
+        ok!(
+            serialize_bool(bool),
+            serialize_i8(i8),
+            serialize_i16(i16),
+            serialize_i32(i32),
+            serialize_i64(i64),
+            serialize_u8(u8),
+            serialize_u16(u16),
+            serialize_u32(u32),
+            serialize_u64(u64),
+            serialize_char(char),
+            serialize_str(&str),
+            serialize_bytes(&[u8]),
+            serialize_unit_struct(&'static str)
+        );
+
+        fn serialize_f32(self, v: f32) -> Result<(), Found> {
+            self.float(f64::from(v))
+        }
+        fn serialize_f64(self, v: f64) -> Result<(), Found> {
+            self.float(v)
+        }
+        fn serialize_none(self) -> Result<(), Found> {
+            Ok(())
+        }
+        fn serialize_some<T: Serialize + ?Sized>(self, v: &T) -> Result<(), Found> {
+            v.serialize(self)
+        }
+        fn serialize_unit(self) -> Result<(), Found> {
+            Ok(())
+        }
+        fn serialize_unit_variant(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+        ) -> Result<(), Found> {
+            Ok(())
+        }
+        fn serialize_newtype_struct<T: Serialize + ?Sized>(
+            self,
+            _: &'static str,
+            v: &T,
+        ) -> Result<(), Found> {
+            v.serialize(self)
+        }
+        fn serialize_newtype_variant<T: Serialize + ?Sized>(
+            self,
+            _: &'static str,
+            _: u32,
+            variant: &'static str,
+            v: &T,
+        ) -> Result<(), Found> {
+            self.nested(format!("::{variant}"), v)
+        }
+        fn serialize_seq(self, _: Option<usize>) -> Result<Compound<'a>, Found> {
+            Ok(Compound { c: self, index: 0 })
+        }
+        fn serialize_tuple(self, _: usize) -> Result<Compound<'a>, Found> {
+            Ok(Compound { c: self, index: 0 })
+        }
+        fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Compound<'a>, Found> {
+            Ok(Compound { c: self, index: 0 })
+        }
+        fn serialize_tuple_variant(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Compound<'a>, Found> {
+            Ok(Compound { c: self, index: 0 })
+        }
+        fn serialize_map(self, _: Option<usize>) -> Result<Compound<'a>, Found> {
+            Ok(Compound { c: self, index: 0 })
+        }
+        fn serialize_struct(self, _: &'static str, _: usize) -> Result<Compound<'a>, Found> {
+            Ok(Compound { c: self, index: 0 })
+        }
+        fn serialize_struct_variant(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Compound<'a>, Found> {
+            Ok(Compound { c: self, index: 0 })
+        }
+    }
+
+    impl Compound<'_> {
+        fn element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Found> {
+            let seg = format!("[{}]", self.index);
+            self.index += 1;
+            self.c.nested(seg, v)
+        }
+        fn field<T: Serialize + ?Sized>(&mut self, name: &str, v: &T) -> Result<(), Found> {
+            self.c.nested(format!(".{name}"), v)
+        }
+    }
+
+    impl ser::SerializeSeq for Compound<'_> {
+        type Ok = ();
+        type Error = Found;
+        fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Found> {
+            self.element(v)
+        }
+        fn end(self) -> Result<(), Found> {
+            Ok(())
+        }
+    }
+    impl ser::SerializeTuple for Compound<'_> {
+        type Ok = ();
+        type Error = Found;
+        fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Found> {
+            self.element(v)
+        }
+        fn end(self) -> Result<(), Found> {
+            Ok(())
+        }
+    }
+    impl ser::SerializeTupleStruct for Compound<'_> {
+        type Ok = ();
+        type Error = Found;
+        fn serialize_field<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Found> {
+            self.element(v)
+        }
+        fn end(self) -> Result<(), Found> {
+            Ok(())
+        }
+    }
+    impl ser::SerializeTupleVariant for Compound<'_> {
+        type Ok = ();
+        type Error = Found;
+        fn serialize_field<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Found> {
+            self.element(v)
+        }
+        fn end(self) -> Result<(), Found> {
+            Ok(())
+        }
+    }
+    impl ser::SerializeMap for Compound<'_> {
+        type Ok = ();
+        type Error = Found;
+        fn serialize_key<T: Serialize + ?Sized>(&mut self, k: &T) -> Result<(), Found> {
+            // Keys are strings or integers in JSON; a float key is checked like a value.
+            k.serialize(&mut *self.c)
+        }
+        fn serialize_value<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Found> {
+            self.element(v)
+        }
+        fn end(self) -> Result<(), Found> {
+            Ok(())
+        }
+    }
+    impl ser::SerializeStruct for Compound<'_> {
+        type Ok = ();
+        type Error = Found;
+        fn serialize_field<T: Serialize + ?Sized>(
+            &mut self,
+            name: &'static str,
+            v: &T,
+        ) -> Result<(), Found> {
+            self.field(name, v)
+        }
+        fn end(self) -> Result<(), Found> {
+            Ok(())
+        }
+    }
+    impl ser::SerializeStructVariant for Compound<'_> {
+        type Ok = ();
+        type Error = Found;
+        fn serialize_field<T: Serialize + ?Sized>(
+            &mut self,
+            name: &'static str,
+            v: &T,
+        ) -> Result<(), Found> {
+            self.field(name, v)
+        }
+        fn end(self) -> Result<(), Found> {
+            Ok(())
         }
     }
 }

@@ -294,6 +294,38 @@ fn put_json_refuses_a_plain_nan_field_instead_of_writing_an_unreadable_artifact(
     assert_eq!(back.x.to_bits(), (-0.0f64).to_bits());
 }
 
+#[derive(Debug, Serialize, Deserialize)]
+struct Nested {
+    name: String,
+    sessions: Vec<Plain>,
+    tagged: Option<(u32, f64)>,
+}
+
+#[test]
+fn put_json_names_where_a_nested_nonfinite_float_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(dir.path()).unwrap();
+    let v = Nested {
+        name: "n".into(),
+        sessions: vec![
+            Plain { x: 1.0 },
+            Plain {
+                x: f64::NEG_INFINITY,
+            },
+        ],
+        tagged: None,
+    };
+    let err = store.put_json(&key("nested"), &v).unwrap_err().to_string();
+    assert!(err.contains("-inf at .sessions[1].x"), "{err}");
+    let v = Nested {
+        name: "n".into(),
+        sessions: vec![],
+        tagged: Some((3, f64::NAN)),
+    };
+    let err = store.put_json(&key("nested"), &v).unwrap_err().to_string();
+    assert!(err.contains("NaN at .tagged[1]"), "{err}");
+}
+
 #[test]
 fn key_serializes_as_its_hex_string_and_validates_on_read() {
     let k = key("serde");
