@@ -732,3 +732,35 @@ pub fn write_digest(src: &Path, dst: &Path) -> io::Result<()> {
     write_atomic(dst, line.as_bytes())?;
     Ok(())
 }
+
+/// Builds in `view` what golden keeps of a results directory: each file of `copy` verbatim,
+/// and for each file of `digest` (e.g. `dataset.csv`) a `<name>.sha256` line instead of the
+/// file. Returns the relative names golden must hold, sorted, to pass as `files` to
+/// [`compare_dirs`] and [`bless`] with `actual = view`. A file absent from `results` is not
+/// written but still listed, so the comparison reports it as not produced by the run.
+pub fn golden_view(
+    results: &Path,
+    view: &Path,
+    copy: &[&str],
+    digest: &[&str],
+) -> io::Result<Vec<String>> {
+    let mut names = Vec::new();
+    for f in copy {
+        let src = results.join(f);
+        if src.is_file() {
+            write_atomic(&view.join(f), &read(&src)?)?;
+        }
+        names.push(f.to_string());
+    }
+    for f in digest {
+        let src = results.join(f);
+        let name = format!("{f}.sha256");
+        if src.is_file() {
+            write_digest(&src, &view.join(&name))?;
+        }
+        names.push(name);
+    }
+    names.sort();
+    names.dedup();
+    Ok(names)
+}

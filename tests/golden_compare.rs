@@ -326,3 +326,58 @@ fn digest_is_sha256_and_written_in_sha256sum_format() {
     );
     assert!(digest_file(&d.path().join("absent.csv")).is_err());
 }
+
+#[test]
+fn golden_view_copies_tables_and_digests_the_dataset() {
+    let results = tempfile::tempdir().unwrap();
+    let view = tempfile::tempdir().unwrap();
+    let golden = tempfile::tempdir().unwrap();
+    write(results.path(), "curves.csv", CURVES);
+    write(results.path(), "dataset.csv", "abc");
+    write(results.path(), "manifest.json", "{}");
+    let files = trmeta::golden::golden_view(
+        results.path(),
+        view.path(),
+        &["curves.csv", "claims.md"],
+        &["dataset.csv"],
+    )
+    .unwrap();
+    assert_eq!(files, vec!["claims.md", "curves.csv", "dataset.csv.sha256"]);
+    assert_eq!(
+        list_files(view.path()).unwrap(),
+        vec!["curves.csv", "dataset.csv.sha256"]
+    );
+    let names: Vec<&str> = files.iter().map(String::as_str).collect();
+    let c = compare_dirs(golden.path(), view.path(), Some(&names), None).unwrap();
+    assert!(c
+        .mismatches
+        .iter()
+        .any(|m| m.file == "claims.md" && m.kind == Mismatch::MissingActual));
+    // Once blessed (without the missing file), a rerun with the same dataset matches, and a
+    // changed dataset moves the digest.
+    bless(
+        golden.path(),
+        view.path(),
+        Some(&["curves.csv", "dataset.csv.sha256"]),
+    )
+    .unwrap();
+    let ok = ["curves.csv", "dataset.csv.sha256"];
+    assert!(compare_dirs(golden.path(), view.path(), Some(&ok), None)
+        .unwrap()
+        .is_match());
+    write(results.path(), "dataset.csv", "abd");
+    trmeta::golden::golden_view(
+        results.path(),
+        view.path(),
+        &["curves.csv"],
+        &["dataset.csv"],
+    )
+    .unwrap();
+    let c = compare_dirs(golden.path(), view.path(), Some(&ok), None).unwrap();
+    assert_eq!(c.mismatches.len(), 1);
+    assert!(
+        c.render().contains("dataset.csv.sha256: 2 lines differ"),
+        "{}",
+        c.render()
+    );
+}
