@@ -1,0 +1,66 @@
+//! Shared helpers of the `pipeline_*` tests: a tiny in-code spec that runs end to end in
+//! seconds. (Included with `#[path]`; as a test target of its own it has no tests.)
+
+#![allow(dead_code)]
+
+use trmeta::spec::{parse_str, Spec};
+
+/// A tiny Minigolf experiment: every stage, every method kind, an unseen test architecture.
+pub const TINY: &str = r#"
+name = "tiny"
+seed = 7
+[env]
+kind = "minigolf"
+horizon = 6
+gamma = 1.0
+[env.task]
+putter_length = { uniform = [0.7, 1.0] }
+friction = { uniform = [0.065, 0.196] }
+[policy]
+init_mean = 2.5
+init_std = 1.0
+train = [{ hidden = [] }, { hidden = [4] }]
+test = [{ hidden = [] }, { hidden = [3, 3] }]
+[inner]
+algorithm = "xtrpo"
+trajectories = 6
+cg_iterations = 4
+cg_damping = 0.1
+line_search_steps = 5
+gae_lambda = 1.0
+baseline = "linear"
+[meta]
+lambda_min = 0.01
+lambda_max = 1.0
+sampling = "log_uniform"
+grid = { log_space = { min = 0.01, max = 1.0, count = 4 } }
+knn_k = 2
+sample_cap = 60
+[dataset]
+sessions = 4
+steps = 3
+[fqi]
+horizon = [1, 2]
+min_split = [0.1, 0.3]
+trees = 3
+[validation]
+tasks = 1
+runs = 1
+steps = 2
+criterion = "mean_return"
+[test]
+runs = 2
+steps = 3
+fixed = [0.1, 1.0]
+random = true
+schedule = [{ lambda0 = 1.0, kappa = 0.5 }]
+"#;
+
+/// [`TINY`] with `--set` overrides.
+pub fn tiny(sets: &[&str]) -> Spec {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    match parse_str(TINY, "tiny.toml", None, &sets) {
+        Ok(s) => s,
+        Err(e) => panic!("tiny spec does not load: {}", e.message()),
+    }
+}

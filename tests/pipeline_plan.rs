@@ -1,0 +1,145 @@
+//! The plan's cache keys depend on exactly the spec fragment each job reads.
+
+#[path = "pipeline_common.rs"]
+mod common;
+
+use std::collections::BTreeSet;
+
+use trmeta::plan::{self, Job, Plan, Stage, Work};
+
+fn keys(p: &Plan, s: Stage) -> Vec<String> {
+    p.stage(s).jobs.iter().map(|j| j.key.to_string()).collect()
+}
+
+fn is_meta_or_model(j: &Job) -> bool {
+    matches!(
+        &j.work,
+        Work::Test { method: plan::Method::Meta, .. }
+            | Work::Validate { candidate: plan::Candidate::Model(_), .. }
+    )
+}
+
+#[test]
+fn job_counts_follow_the_spec() {
+    let p = plan::build(&common::tiny(&[]));
+    assert_eq!(p.stage(Stage::Collect).jobs.len(), 4);
+    assert_eq!(p.stage(Stage::Train).jobs.len(), 4);
+    // (4 models + 2 fixed λ) × 1 task × 2 validation architectures × 1 run
+    assert_eq!(p.stage(Stage::Validate).jobs.len(), 12);
+    // 2 architectures × 2 runs × (meta + 2 fixed + random + 1 schedule)
+    assert_eq!(p.stage(Stage::Test).jobs.len(), 20);
+    // Collect: 4 sessions × (3 + 1) batches × 6 trajectories × 6 steps.
+    assert_eq!(p.stage(Stage::Collect).env_steps, 4 * 4 * 6 * 6);
+    assert_eq!(p.stage(Stage::Collect).trpo_updates, 12);
+    assert_eq!(p.stage(Stage::Train).forests, 1 + 1 + 2 + 2);
+    let all: BTreeSet<String> = Stage::ALL.iter().flat_map(|&s| keys(&p, s)).collect();
+    assert_eq!(all.len(), p.job_count(), "keys are unique");
+}
+
+#[test]
+fn changing_test_runs_keeps_every_existing_key() {
+    let a = plan::build(&common::tiny(&[]));
+    let b = plan::build(&common::tiny(&["test.runs=3"]));
+    for s in [Stage::Collect, Stage::Train, Stage::Validate] {
+        assert_eq!(keys(&a, s), keys(&b, s), "{s:?}");
+    }
+    // The runs that existed keep their keys; only the new run's jobs are new.
+    let old: BTreeSet<String> = keys(&a, Stage::Test).into_iter().collect();
+    let new: BTreeSet<String> = keys(&b, Stage::Test).into_iter().collect();
+    assert!(old.is_subset(&new));
+    assert_eq!(new.len() - old.len(), 2 * 5);
+}
+
+#[test]
+fn changing_fqi_trees_changes_only_what_reads_the_models() {
+    let a = plan::build(&common::tiny(&[]));
+    let b = plan::build(&common::tiny(&["fqi.trees=4"]));
+    assert_eq!(keys(&a, Stage::Collect), keys(&b, Stage::Collect));
+    let ta = keys(&a, Stage::Train);
+    let tb = keys(&b, Stage::Train);
+    assert!(ta.iter().zip(&tb).all(|(x, y)| x != y), "every model changes");
+    for s in [Stage::Validate, Stage::Test] {
+        for (ja, jb) in a.stage(s).jobs.iter().zip(&b.stage(s).jobs) {
+            assert_eq!(ja.work, jb.work);
+            if is_meta_or_model(ja) {
+                assert_ne!(ja.key, jb.key, "{}", ja.describe());
+            } else {
+                assert_eq!(ja.key, jb.key, "{}", ja.describe());
+            }
+        }
+    }
+}
+
+#[test]
+fn changing_dataset_sessions_keeps_existing_sessions() {
+    let a = plan::build(&common::tiny(&[]));
+    let b = plan::build(&common::tiny(&["dataset.sessions=5"]));
+    let ca = keys(&a, Stage::Collect);
+    assert_eq!(ca[..], keys(&b, Stage::Collect)[..4]);
+    assert_ne!(keys(&a, Stage::Train), keys(&b, Stage::Train));
+}
+
+#[test]
+fn changing_an_inner_setting_changes_every_session_job() {
+    let a = plan::build(&common::tiny(&[]));
+    let b = plan::build(&common::tiny(&["inner.cg_iterations=5"]));
+    for s in Stage::ALL {
+        for (x, y) in keys(&a, s).iter().zip(keys(&b, s)) {
+            assert_ne!(*x, y, "{s:?}");
+        }
+    }
+}
+
+#[test]
+fn validation_criterion_reaches_only_the_meta_tests() {
+    let a = plan::build(&common::tiny(&[]));
+    let b = plan::build(&common::tiny(&["validation.criterion=\"final_return\""]));
+    for s in [Stage::Collect, Stage::Train, Stage::Validate] {
+        assert_eq!(keys(&a, s), keys(&b, s));
+    }
+    for (ja, jb) in a.stage(Stage::Test).jobs.iter().zip(&b.stage(Stage::Test).jobs) {
+        let meta = matches!(&ja.work, Work::Test { method: plan::Method::Meta, .. });
+        assert_eq!(ja.key != jb.key, meta, "{}", ja.describe());
+    }
+}
+
+#[test]
+fn seeds_are_derived_from_named_coordinates() {
+    let spec = common::tiny(&[]);
+    let p = plan::build(&spec);
+    let j = &p.stage(Stage::Collect).jobs[2];
+    assert_eq!(
+        j.seed,
+        trmeta::seed::derive(7, &trmeta::coords![("stage", "collect"), ("session", 2usize)])
+    );
+    let t = &p.stage(Stage::Test).jobs[1];
+    assert_eq!(t.describe(), "stage=test architecture=linear run=0 method=fixed:0.1");
+    assert_eq!(
+        t.seed,
+        trmeta::seed::derive(
+            7,
+            &trmeta::coords![
+                ("stage", "test"),
+                ("architecture", "linear"),
+                ("run", 0usize),
+                ("method", "fixed:0.1")
+            ]
+        )
+    );
+}
+
+#[test]
+fn render_lists_stages_and_jobs_as_text_and_json() {
+    let p = plan::build(&common::tiny(&[]));
+    let text = plan::render(&p, false, false);
+    assert!(text.contains("collect"), "{text}");
+    assert!(text.lines().any(|l| l.starts_with("test") && l.contains(" 20 ")), "{text}");
+    let with_jobs = plan::render(&p, true, false);
+    let k = p.stage(Stage::Train).jobs[0].key.to_string();
+    assert!(with_jobs.contains(&k));
+    let json: serde_json::Value =
+        serde_json::from_str(&plan::render(&p, true, true)).expect("valid JSON");
+    assert_eq!(json["stages"][3]["job_count"], 20);
+    assert_eq!(json["stages"][1]["jobs"][0]["key"], serde_json::Value::String(k));
+    assert_eq!(json["total"]["job_count"], p.job_count());
+}
