@@ -491,6 +491,20 @@ impl de::Error for DeError {
             notes: unknown_name_notes(variant, expected),
         }
     }
+    fn invalid_type(unexp: de::Unexpected, exp: &dyn de::Expected) -> Self {
+        DeError::custom(format!(
+            "wrong type: found {}, expected {}",
+            found(&unexp),
+            expected(exp)
+        ))
+    }
+    fn invalid_value(unexp: de::Unexpected, exp: &dyn de::Expected) -> Self {
+        DeError::custom(format!(
+            "invalid value: found {}, expected {}",
+            found(&unexp),
+            expected(exp)
+        ))
+    }
     fn missing_field(field: &'static str) -> Self {
         DeError {
             message: format!("missing key `{field}`"),
@@ -498,6 +512,34 @@ impl de::Error for DeError {
             path: None,
             notes: Vec::new(),
         }
+    }
+}
+
+/// A found value in TOML words.
+fn found(u: &de::Unexpected) -> String {
+    match u {
+        de::Unexpected::Str(s) => format!("string {s:?}"),
+        de::Unexpected::Signed(i) => format!("integer `{i}`"),
+        de::Unexpected::Unsigned(i) => format!("integer `{i}`"),
+        de::Unexpected::Float(x) => format!("float `{x}`"),
+        de::Unexpected::Bool(b) => format!("boolean `{b}`"),
+        de::Unexpected::Map => "a table".to_string(),
+        de::Unexpected::Seq => "an array".to_string(),
+        other => other.to_string(),
+    }
+}
+
+/// What serde expected, in TOML words (`usize` → a non-negative integer).
+fn expected(exp: &dyn de::Expected) -> String {
+    let e = exp.to_string();
+    match e.as_str() {
+        "usize" | "u64" | "u32" | "u16" | "u8" => "a non-negative integer".to_string(),
+        "i64" | "i32" => "an integer".to_string(),
+        "f64" | "f32" => "a number".to_string(),
+        "a sequence" => "an array".to_string(),
+        "a map" => "a table".to_string(),
+        _ if e.starts_with("struct ") => "a table".to_string(),
+        _ => e,
     }
 }
 

@@ -247,13 +247,31 @@ impl ParamDist {
     }
 }
 
-/// The table forms of a distribution, `{ uniform = [a, b] }` etc.
-#[derive(Deserialize, Serialize)]
-#[serde(rename_all = "snake_case", deny_unknown_fields)]
+/// The keys of the table forms of a distribution.
+const DIST_KEYS: &[&str] = &["uniform", "log_uniform", "choice"];
+
+/// The table forms of a distribution, `{ uniform = [a, b] }` etc. (serialization only).
+#[derive(Serialize)]
+#[serde(rename_all = "snake_case")]
 enum DistForm {
     Uniform([f64; 2]),
     LogUniform([f64; 2]),
     Choice(Vec<f64>),
+}
+
+/// Reads a table key that must be one of `keys` (so that an unknown key is reported at the
+/// key, with the nearest valid one).
+struct KeyOneOf(&'static [&'static str]);
+
+impl<'de> de::DeserializeSeed<'de> for KeyOneOf {
+    type Value = &'static str;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<&'static str, D::Error> {
+        let k = String::deserialize(d)?;
+        match self.0.iter().find(|c| **c == k) {
+            Some(c) => Ok(c),
+            None => Err(de::Error::unknown_field(&k, self.0)),
+        }
+    }
 }
 
 impl Serialize for ParamDist {
@@ -283,13 +301,29 @@ impl<'de> Visitor<'de> for ParamDistVisitor {
     fn visit_u64<E: de::Error>(self, v: u64) -> Result<ParamDist, E> {
         Ok(ParamDist::Const(v as f64))
     }
-    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<ParamDist, A::Error> {
-        let form = DistForm::deserialize(de::value::MapAccessDeserializer::new(map))?;
-        Ok(match form {
-            DistForm::Uniform([a, b]) => ParamDist::Uniform(a, b),
-            DistForm::LogUniform([a, b]) => ParamDist::LogUniform(a, b),
-            DistForm::Choice(vs) => ParamDist::Choice(vs),
-        })
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<ParamDist, A::Error> {
+        let Some(key) = map.next_key_seed(KeyOneOf(DIST_KEYS))? else {
+            return Err(de::Error::custom(
+                "empty table: expected `{ uniform = [a, b] }`, `{ log_uniform = [a, b] }` or `{ choice = [..] }`",
+            ));
+        };
+        let d = match key {
+            "uniform" => {
+                let [a, b]: [f64; 2] = map.next_value()?;
+                ParamDist::Uniform(a, b)
+            }
+            "log_uniform" => {
+                let [a, b]: [f64; 2] = map.next_value()?;
+                ParamDist::LogUniform(a, b)
+            }
+            _ => ParamDist::Choice(map.next_value()?),
+        };
+        if let Some(extra) = map.next_key::<String>()? {
+            return Err(de::Error::custom(format!(
+                "a distribution has exactly one key; found `{key}` and `{extra}`"
+            )));
+        }
+        Ok(d)
     }
 }
 
