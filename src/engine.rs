@@ -176,6 +176,11 @@ pub struct TestArchitecture {
 ///
 /// Serializes deterministically (serde_json; non-finite floats as `"NaN"`/`"inf"`/`"-inf"`),
 /// so two outcomes can be compared by their bytes.
+///
+/// Every session is a [`crate::session::SessionLog`]: per step t, Ĵ(B_t), its variance, λ_t,
+/// the KL reached, halvings, accepted, non_finite, φ_t and l_t; then Ĵ(B_T). A session that
+/// met a non-finite value has `stopped` set and fewer steps than planned (its curve is
+/// shorter): the report must count such sessions rather than assume full curves.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Outcome {
     /// `spec.name`.
@@ -317,15 +322,14 @@ impl<'a> Engine<'a> {
         fresh: bool,
     ) -> Result<Vec<Slot<A>>, EngineError> {
         let store = self.store;
-        let found: Vec<Result<Lookup<A>, StoreError>> = if fresh {
+        if fresh {
             return Ok(jobs.iter().map(|_| Slot::Missing).collect());
-        } else {
-            self.pool.install(|| {
-                jobs.par_iter()
-                    .map(|j| store.lookup_json::<A>(&j.key))
-                    .collect()
-            })
-        };
+        }
+        let found: Vec<Result<Lookup<A>, StoreError>> = self.pool.install(|| {
+            jobs.par_iter()
+                .map(|j| store.lookup_json::<A>(&j.key))
+                .collect()
+        });
         let mut out = Vec::with_capacity(jobs.len());
         let st = &mut self.stats[stage as usize];
         for (job, r) in jobs.iter().zip(found) {
@@ -827,6 +831,27 @@ fn load_or_refit(
     let a = Arc::new(model);
     models.loaded[m] = Some(a.clone());
     Ok(a)
+}
+
+/// One line per reached stage for the CLI's stderr: `collect: 6 jobs, 4 cached, 2 computed`
+/// (plus corrupt ones recomputed and jobs left to other shards, when any).
+pub fn render_stats(stats: &[StageStats]) -> String {
+    let mut s = String::new();
+    for st in stats.iter().filter(|st| st.reached) {
+        let name = st.stage.map(Stage::name).unwrap_or("?");
+        s.push_str(&format!(
+            "{name}: {} jobs, {} cached, {} computed",
+            st.jobs, st.cached, st.computed
+        ));
+        if st.corrupt > 0 {
+            s.push_str(&format!(", {} corrupt (recomputed)", st.corrupt));
+        }
+        if st.left > 0 {
+            s.push_str(&format!(", {} left to other shards", st.left));
+        }
+        s.push('\n');
+    }
+    s
 }
 
 /// Builds the plan of `spec` and runs it: the CLI's `trmeta run`.
