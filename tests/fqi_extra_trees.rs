@@ -185,9 +185,8 @@ fn leaf_value_is_the_mean_of_its_training_targets() {
         sums[leaf].0 += t;
         sums[leaf].1 += 1;
     }
-    for k in 0..tree.node_count() {
+    for (k, &(s, c)) in sums.iter().enumerate() {
         if let Node::Leaf { value } = tree.node(k) {
-            let (s, c) = sums[k];
             assert!(c > 0, "leaf {k} receives no training sample");
             assert!(
                 (value - s / c as f64).abs() < 1e-12,
@@ -208,9 +207,9 @@ fn psi_half_on_ten_samples_gives_a_shallow_tree() {
         for tree in forest.trees() {
             assert!(tree.depth() <= 6, "depth {}", tree.depth());
             let counts = node_counts(tree, &x, 2);
-            for k in 0..tree.node_count() {
+            for (k, &count) in counts.iter().enumerate() {
                 if let Node::Split { .. } = tree.node(k) {
-                    assert!(counts[k] >= 5);
+                    assert!(count >= 5, "internal node {k} has {count} samples");
                 }
             }
         }

@@ -15,8 +15,9 @@
 //!   Σ_left²/n_left + Σ_right²/n_right (scikit-learn's `proxy_impurity_improvement`); the first
 //!   candidate wins ties;
 //! - a node is a leaf when it has fewer than `min_samples_split = max(2, ⌈ψ·n⌉)` samples, when
-//!   its target variance is ≤ f64::EPSILON (scikit-learn's `impurity <= EPSILON`), or when
-//!   every feature is constant in it; a leaf predicts the mean of its targets;
+//!   its targets are all equal or their variance is ≤ f64::EPSILON (scikit-learn's
+//!   `impurity <= EPSILON`), or when every feature is constant in it; a leaf predicts the mean
+//!   of its targets (their common value when they are all equal);
 //! - the forest predicts the average of its trees, summed in tree order.
 //!
 //! Tree i draws from its own stream `Rng::new(derive(seed, [("tree", i)]))`; trees are grown in
@@ -433,13 +434,35 @@ struct Grower<'a> {
     min_samples_split: usize,
 }
 
-/// A node waiting to be grown: its samples are `samples[start..end]`; the first `n_constant`
-/// entries of the feature order are features known to be constant in it.
+/// A node waiting to be grown: its samples are positions `start..end` of the node-ordered
+/// columns; the first `n_constant` entries of the feature order are features known to be
+/// constant in it.
 struct Frame {
     node: usize,
     start: usize,
     end: usize,
     n_constant: usize,
+    /// Which copy of the data holds this node's range.
+    side: Side,
+}
+
+/// Where a node's data lives: the shared input (the root only) or one of the two buffers a
+/// split alternates between (a split reads one and writes the other, so no copy-back).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Side {
+    Input,
+    A,
+    B,
+}
+
+impl Side {
+    /// The buffer a split of a node on this side writes its children into.
+    fn next(self) -> Side {
+        match self {
+            Side::A => Side::B,
+            Side::Input | Side::B => Side::A,
+        }
+    }
 }
 
 /// The chosen split of a node.
@@ -448,14 +471,72 @@ struct Split {
     threshold: f64,
 }
 
+/// One tree's working copies of the training set, kept in node order: the samples of every
+/// node on the stack occupy one contiguous range of each column and of the targets (in the
+/// buffer its `Side` names), so a candidate feature is scanned as a contiguous slice (no
+/// gathers) and a split is a stable partition of that range into the other buffer.
+struct Workspace<'a> {
+    /// The input, column-major: `x_in[f * n + i]`, and its targets.
+    x_in: &'a [f64],
+    y_in: &'a [f64],
+    /// Column-major, permuted: `xs[side][f * n + i]` is feature f of the sample at position i.
+    xs: [Vec<f64>; 2],
+    /// Targets at the same positions.
+    ys: [Vec<f64>; 2],
+    /// Scratch: the node's positions in their new order (left samples first, both sides in
+    /// their old order).
+    order: Vec<u32>,
+    /// Scratch: features known constant in the children (their columns are not moved).
+    skip: Vec<bool>,
+}
+
+impl Workspace<'_> {
+    /// All columns on `side` (index `f * n + i`).
+    fn xs(&self, side: Side) -> &[f64] {
+        on_side(self.x_in, &self.xs, side)
+    }
+
+    /// All targets on `side`.
+    fn ys(&self, side: Side) -> &[f64] {
+        on_side(self.y_in, &self.ys, side)
+    }
+}
+
+/// The data on `side`: the input or one of the buffers.
+fn on_side<'s>(input: &'s [f64], bufs: &'s [Vec<f64>; 2], side: Side) -> &'s [f64] {
+    match side {
+        Side::Input => input,
+        Side::A => &bufs[0],
+        Side::B => &bufs[1],
+    }
+}
+
+/// (data on `side`, the buffer a split on `side` writes into).
+fn read_write<'s>(
+    input: &'s [f64],
+    bufs: &'s mut [Vec<f64>; 2],
+    side: Side,
+) -> (&'s [f64], &'s mut [f64]) {
+    let [a, b] = bufs;
+    match side {
+        Side::Input => (input, a),
+        Side::A => (a, b),
+        Side::B => (b, a),
+    }
+}
+
 impl Grower<'_> {
-    /// Grows one tree depth first (left child first), partitioning a sample-index array in
-    /// place; the targets are permuted alongside so a node's targets are contiguous.
+    /// Grows one tree depth first (left child first).
     fn grow(&self, y: &[f64], rng: &mut Rng) -> Tree {
         let n = self.n;
-        let mut samples: Vec<u32> = (0..n as u32).collect();
-        let mut ys = y.to_vec();
-        let mut xf = vec![0.0; n];
+        let mut ws = Workspace {
+            x_in: self.cols,
+            y_in: y,
+            xs: [vec![0.0; self.cols.len()], vec![0.0; self.cols.len()]],
+            ys: [vec![0.0; n], vec![0.0; n]],
+            order: vec![0; n],
+            skip: vec![false; self.n_features],
+        };
         // scikit-learn's feature bookkeeping: `features` is the current draw order;
         // `constant` remembers the prefix of features known constant for the node being grown.
         let mut features: Vec<usize> = (0..self.n_features).collect();
@@ -470,6 +551,7 @@ impl Grower<'_> {
             start: 0,
             end: n,
             n_constant: 0,
+            side: Side::Input,
         }];
         while let Some(frame) = stack.pop() {
             let Frame {
@@ -477,9 +559,10 @@ impl Grower<'_> {
                 start,
                 end,
                 n_constant,
+                side,
             } = frame;
             let count = end - start;
-            let y_node = &ys[start..end];
+            let y_node = &ws.ys(side)[start..end];
             let sum = sum4(y_node);
             // Constant targets predict their value exactly (a rounded mean might not).
             let constant_y = y_node.iter().all(|&v| v == y_node[0]);
@@ -494,10 +577,11 @@ impl Grower<'_> {
                 && variance(y_node, mean) > f64::EPSILON
             {
                 let (best, n_constant_child) = self.best_split(
-                    &samples[start..end],
-                    y_node,
+                    &ws,
+                    side,
+                    start,
+                    end,
                     sum,
-                    &mut xf[..count],
                     &mut features,
                     &mut constant,
                     n_constant,
@@ -510,10 +594,12 @@ impl Grower<'_> {
                 Some((s, n_constant_child)) => {
                     let pos = start
                         + self.partition(
-                            s.feature,
-                            s.threshold,
-                            &mut samples[start..end],
-                            &mut ys[start..end],
+                            &mut ws,
+                            side,
+                            start,
+                            end,
+                            &s,
+                            &constant[..n_constant_child],
                         );
                     let left = tree.feature.len();
                     tree.feature.extend([LEAF, LEAF]);
@@ -528,12 +614,14 @@ impl Grower<'_> {
                         start: pos,
                         end,
                         n_constant: n_constant_child,
+                        side: side.next(),
                     });
                     stack.push(Frame {
                         node: left,
                         start,
                         end: pos,
                         n_constant: n_constant_child,
+                        side: side.next(),
                     });
                 }
             }
@@ -544,21 +632,24 @@ impl Grower<'_> {
     /// scikit-learn's `RandomSplitter.node_split`: draws candidate features without
     /// replacement, one random threshold each, keeps the best proxy improvement. Returns the
     /// split (None when every feature is constant in the node) and the number of features
-    /// known constant for the children.
+    /// known constant for the children (listed first in `constant` afterwards).
     #[allow(clippy::too_many_arguments)]
     fn best_split(
         &self,
-        samples: &[u32],
-        y_node: &[f64],
+        ws: &Workspace,
+        side: Side,
+        start: usize,
+        end: usize,
         sum: f64,
-        xf: &mut [f64],
         features: &mut [usize],
         constant: &mut [usize],
         n_known: usize,
         rng: &mut Rng,
     ) -> (Option<Split>, usize) {
         let n = self.n;
-        let count = samples.len();
+        let count = end - start;
+        let y_node = &ws.ys(side)[start..end];
+        let xs = ws.xs(side);
         // Invariant of `features` (scikit-learn's): [0, drawn) drawn known constants;
         // [drawn, n_known) known constants not yet drawn; [n_known, total) constants found
         // here; [total, f_i) not yet drawn; [f_i, d) drawn and non-constant.
@@ -577,8 +668,8 @@ impl Grower<'_> {
             }
             f_j += found;
             let f = features[f_j];
-            let col = &self.cols[f * n..(f + 1) * n];
-            let (lo, hi) = gather_min_max(col, samples, xf);
+            let x_node = &xs[f * n + start..f * n + end];
+            let (lo, hi) = min_max(x_node);
             if hi <= lo + FEATURE_THRESHOLD {
                 features.swap(f_j, total);
                 found += 1;
@@ -592,7 +683,7 @@ impl Grower<'_> {
                 // Rounding reached max: scikit-learn falls back to min (left keeps the minima).
                 threshold = lo;
             }
-            let (sum_left, n_left) = sum_below(xf, y_node, threshold);
+            let (sum_left, n_left) = sum_below(x_node, y_node, threshold);
             let n_right = count - n_left;
             let sum_right = sum - sum_left;
             let proxy =
@@ -612,45 +703,74 @@ impl Grower<'_> {
         (best, total)
     }
 
-    /// Partitions a node's samples and targets so rows with `x_f ≤ threshold` come first;
-    /// returns how many did.
-    fn partition(&self, f: usize, threshold: f64, samples: &mut [u32], ys: &mut [f64]) -> usize {
-        let col = &self.cols[f * self.n..(f + 1) * self.n];
-        let mut i = 0;
-        let mut j = samples.len();
-        while i < j {
-            if col[samples[i] as usize] <= threshold {
-                i += 1;
-            } else {
-                j -= 1;
-                samples.swap(i, j);
-                ys.swap(i, j);
+    /// Stable partition of positions `start..end` (every column not in `constant`, and the
+    /// targets) from `side` into `side.next()`, so samples with `x_f ≤ threshold` come first;
+    /// returns how many did. Columns of features constant in the node are never read below it,
+    /// so they are not moved.
+    fn partition(
+        &self,
+        ws: &mut Workspace,
+        side: Side,
+        start: usize,
+        end: usize,
+        split: &Split,
+        constant: &[usize],
+    ) -> usize {
+        let n = self.n;
+        let count = end - start;
+        let f = split.feature;
+        let x_split = &on_side(ws.x_in, &ws.xs, side)[f * n + start..f * n + end];
+        let order = &mut ws.order[..count];
+        // Branch-free (the comparison is data): each index is written to both destinations
+        // and only the matching cursor advances; the right part is built from the back.
+        let mut n_left = 0;
+        let mut n_right = 0;
+        for (i, &x) in x_split.iter().enumerate() {
+            let go = (x <= split.threshold) as usize;
+            order[n_left] = i as u32;
+            n_left += go;
+            order[count - 1 - n_right] = i as u32;
+            n_right += 1 - go;
+        }
+        order[n_left..].reverse();
+        ws.skip.fill(false);
+        for &c in constant {
+            ws.skip[c] = true;
+        }
+        let (src, dst) = read_write(ws.x_in, &mut ws.xs, side);
+        for g in 0..self.n_features {
+            if !ws.skip[g] {
+                let range = g * n + start..g * n + end;
+                permute(&src[range.clone()], order, &mut dst[range]);
             }
         }
-        i
+        let (src, dst) = read_write(ws.y_in, &mut ws.ys, side);
+        permute(&src[start..end], order, &mut dst[start..end]);
+        n_left
     }
 }
 
-/// Copies `col[samples[i]]` into `xf[i]` and returns (min, max). Four independent lanes keep
-/// the comparisons from forming one serial dependency chain.
-fn gather_min_max(col: &[f64], samples: &[u32], xf: &mut [f64]) -> (f64, f64) {
+/// `dst[i] = src[order[i]]` (independent loads, no dependency chain).
+fn permute(src: &[f64], order: &[u32], dst: &mut [f64]) {
+    for (d, &o) in dst.iter_mut().zip(order) {
+        *d = src[o as usize];
+    }
+}
+
+/// (min, max) of a non-empty slice, in four independent lanes.
+fn min_max(xs: &[f64]) -> (f64, f64) {
     let mut lo = [f64::INFINITY; 4];
     let mut hi = [f64::NEG_INFINITY; 4];
-    let mut s4 = samples.chunks_exact(4);
-    let mut x4 = xf.chunks_exact_mut(4);
-    for (s, x) in (&mut s4).zip(&mut x4) {
+    let mut x4 = xs.chunks_exact(4);
+    for x in &mut x4 {
         for l in 0..4 {
-            let v = col[s[l] as usize];
-            x[l] = v;
-            lo[l] = lo[l].min(v);
-            hi[l] = hi[l].max(v);
+            lo[l] = if x[l] < lo[l] { x[l] } else { lo[l] };
+            hi[l] = if x[l] > hi[l] { x[l] } else { hi[l] };
         }
     }
-    for (&s, x) in s4.remainder().iter().zip(x4.into_remainder()) {
-        let v = col[s as usize];
-        *x = v;
-        lo[0] = lo[0].min(v);
-        hi[0] = hi[0].max(v);
+    for &x in x4.remainder() {
+        lo[0] = if x < lo[0] { x } else { lo[0] };
+        hi[0] = if x > hi[0] { x } else { hi[0] };
     }
     (
         lo[0].min(lo[1]).min(lo[2].min(lo[3])),
@@ -658,27 +778,29 @@ fn gather_min_max(col: &[f64], samples: &[u32], xf: &mut [f64]) -> (f64, f64) {
     )
 }
 
-/// (Σ y over x ≤ threshold, their count), in a fixed four-lane order.
-fn sum_below(xf: &[f64], ys: &[f64], threshold: f64) -> (f64, usize) {
+/// (Σ y over x ≤ threshold, their count), in a fixed four-lane order. Branch-free (the
+/// comparison is data and would mispredict): y is masked by its bits, so the loop compiles to
+/// packed compare/and/add.
+fn sum_below(xs: &[f64], ys: &[f64], threshold: f64) -> (f64, usize) {
     let mut acc = [0.0; 4];
-    let mut cnt = [0usize; 4];
-    let mut x4 = xf.chunks_exact(4);
+    let mut cnt = [0u64; 4];
+    let mut x4 = xs.chunks_exact(4);
     let mut y4 = ys.chunks_exact(4);
     for (x, y) in (&mut x4).zip(&mut y4) {
         for l in 0..4 {
-            let go = x[l] <= threshold;
-            acc[l] += if go { y[l] } else { 0.0 };
-            cnt[l] += go as usize;
+            let go = (x[l] <= threshold) as u64;
+            acc[l] += f64::from_bits(y[l].to_bits() & go.wrapping_neg());
+            cnt[l] += go;
         }
     }
     for (&x, &y) in x4.remainder().iter().zip(y4.remainder()) {
-        let go = x <= threshold;
-        acc[0] += if go { y } else { 0.0 };
-        cnt[0] += go as usize;
+        let go = (x <= threshold) as u64;
+        acc[0] += f64::from_bits(y.to_bits() & go.wrapping_neg());
+        cnt[0] += go;
     }
     (
         (acc[0] + acc[1]) + (acc[2] + acc[3]),
-        cnt[0] + cnt[1] + cnt[2] + cnt[3],
+        (cnt[0] + cnt[1] + cnt[2] + cnt[3]) as usize,
     )
 }
 
