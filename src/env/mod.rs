@@ -386,7 +386,8 @@ mod tests {
 
     #[test]
     fn bad_parameters_are_errors_that_name_them() {
-        let cases: [(EnvKind, &[(&str, f64)], &str); 6] = [
+        type Case = (EnvKind, &'static [(&'static str, f64)], &'static str);
+        let cases: [Case; 6] = [
             (EnvKind::Cartpole, &[("pole_mas", 0.1)], "pole_mas"),
             (EnvKind::Cartpole, &[("pole_mass", -0.1)], "pole_mass"),
             (EnvKind::Cartpole, &[("cart_mass", f64::NAN)], "cart_mass"),
