@@ -337,22 +337,15 @@ impl Policy {
         )
     }
 
-    /// y = x·W_ℓ + b_ℓ for m rows (sum over inputs in index order).
+    /// y = x·W_ℓ + b_ℓ for m rows (each sum starts at b_j and adds inputs in index order).
     fn affine(&self, l: usize, x: &[f64], m: usize) -> Vec<f64> {
         let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
         let (w, b) = self.layer(l);
-        let mut y = vec![0.0; m * fan_out];
-        for s in 0..m {
-            let y_row = &mut y[s * fan_out..(s + 1) * fan_out];
-            y_row.copy_from_slice(b);
-            let x_row = &x[s * fan_in..(s + 1) * fan_in];
-            for (i, &x_i) in x_row.iter().enumerate() {
-                let w_row = &w[i * fan_out..(i + 1) * fan_out];
-                for (y_j, &w_ij) in y_row.iter_mut().zip(w_row) {
-                    *y_j += x_i * w_ij;
-                }
-            }
+        let mut y = Vec::with_capacity(m * fan_out);
+        for _ in 0..m {
+            y.extend_from_slice(b);
         }
+        matmul_acc(x, w, &mut y, m, fan_in, fan_out);
         y
     }
 
@@ -389,27 +382,18 @@ impl Policy {
         for l in (0..self.layers()).rev() {
             let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
             let (w_off, b_off) = self.layer_offsets(l);
-            let x = &acts[l];
             let (grad_w, grad_rest) = grad[w_off..].split_at_mut(b_off - w_off);
-            let grad_b = &mut grad_rest[..fan_out];
-            // ∂/∂W_ij = Σ_s x_si g_sj, ∂/∂b_j = Σ_s g_sj: samples in order, outputs inner.
-            for s in 0..m {
-                let g_row = &g[s * fan_out..(s + 1) * fan_out];
-                for (b_j, &g_j) in grad_b.iter_mut().zip(g_row) {
+            // ∂/∂W_ij = Σ_s x_si g_sj and ∂/∂b_j = Σ_s g_sj, samples in order.
+            matmul_t_acc(&acts[l], &g, grad_w, m, fan_in, fan_out);
+            for g_row in g.chunks_exact(fan_out) {
+                for (b_j, &g_j) in grad_rest[..fan_out].iter_mut().zip(g_row) {
                     *b_j += g_j;
-                }
-                for i in 0..fan_in {
-                    let x_i = x[s * fan_in + i];
-                    let gw_row = &mut grad_w[i * fan_out..(i + 1) * fan_out];
-                    for (gw_ij, &g_j) in gw_row.iter_mut().zip(g_row) {
-                        *gw_ij += x_i * g_j;
-                    }
                 }
             }
             if l == 0 {
                 break;
             }
-            // g ← (g·W_ℓᵀ) ⊙ act'(h_ℓ), with Wᵀ copied so the inner loop is contiguous.
+            // g ← (g·W_ℓᵀ) ⊙ act'(h_ℓ), with Wᵀ copied so the product runs on rows.
             let (w, _) = self.layer(l);
             let mut w_t = vec![0.0; fan_in * fan_out];
             for i in 0..fan_in {
@@ -418,16 +402,7 @@ impl Policy {
                 }
             }
             let mut g_prev = vec![0.0; m * fan_in];
-            for s in 0..m {
-                let prev_row = &mut g_prev[s * fan_in..(s + 1) * fan_in];
-                for j in 0..fan_out {
-                    let g_j = g[s * fan_out + j];
-                    let wt_row = &w_t[j * fan_in..(j + 1) * fan_in];
-                    for (p_i, &w_ji) in prev_row.iter_mut().zip(wt_row) {
-                        *p_i += g_j * w_ji;
-                    }
-                }
-            }
+            matmul_acc(&g, &w_t, &mut g_prev, m, fan_out, fan_in);
             self.times_activation_derivative(&mut g_prev, &acts[l]);
             g = g_prev;
         }
@@ -442,25 +417,14 @@ impl Policy {
             let (w_off, b_off) = self.layer_offsets(l);
             let (w, _) = self.layer(l);
             let (dw, db) = (&v[w_off..b_off], &v[b_off..b_off + fan_out]);
-            let x = &acts[l];
-            let mut y = vec![0.0; m * fan_out];
-            for s in 0..m {
-                let y_row = &mut y[s * fan_out..(s + 1) * fan_out];
-                y_row.copy_from_slice(db);
-                for i in 0..fan_in {
-                    let x_i = x[s * fan_in + i];
-                    let dw_row = &dw[i * fan_out..(i + 1) * fan_out];
-                    for (y_j, &dw_ij) in y_row.iter_mut().zip(dw_row) {
-                        *y_j += x_i * dw_ij;
-                    }
-                    if l > 0 {
-                        let t_i = t[s * fan_in + i];
-                        let w_row = &w[i * fan_out..(i + 1) * fan_out];
-                        for (y_j, &w_ij) in y_row.iter_mut().zip(w_row) {
-                            *y_j += t_i * w_ij;
-                        }
-                    }
-                }
+            // ẏ = db + x·dW + ẋ·W (ẋ = 0 for the observations).
+            let mut y = Vec::with_capacity(m * fan_out);
+            for _ in 0..m {
+                y.extend_from_slice(db);
+            }
+            matmul_acc(&acts[l], dw, &mut y, m, fan_in, fan_out);
+            if l > 0 {
+                matmul_acc(&t, w, &mut y, m, fan_in, fan_out);
             }
             if l + 1 < self.layers() {
                 self.times_activation_derivative(&mut y, &acts[l + 1]);
@@ -468,6 +432,105 @@ impl Policy {
             t = y;
         }
         t
+    }
+}
+
+/// Rows per register tile of the matrix products.
+const TILE_ROWS: usize = 2;
+/// Columns per register tile (independent outputs: the vectorised direction).
+const TILE_COLS: usize = 8;
+
+/// y += x·w for x (m × k), w (k × n), y (m × n), all row-major. Every y_sj adds its k terms
+/// x_si·w_ij in i order onto its old value, whatever the tiling: only independent outputs
+/// share a vector register, so the bits do not depend on the CPU. Tiles of 2 × 8 outputs are
+/// kept in registers across the k loop (plain loops; LLVM vectorises across the columns).
+fn matmul_acc(x: &[f64], w: &[f64], y: &mut [f64], m: usize, k: usize, n: usize) {
+    let mut s0 = 0;
+    while s0 < m {
+        let rows = TILE_ROWS.min(m - s0);
+        let mut j0 = 0;
+        while j0 < n {
+            let cols = TILE_COLS.min(n - j0);
+            if rows == TILE_ROWS && cols == TILE_COLS {
+                let mut acc = [[0.0; TILE_COLS]; TILE_ROWS];
+                for (r, acc_r) in acc.iter_mut().enumerate() {
+                    acc_r.copy_from_slice(&y[(s0 + r) * n + j0..(s0 + r) * n + j0 + TILE_COLS]);
+                }
+                for i in 0..k {
+                    let w_i: &[f64; TILE_COLS] = w[i * n + j0..i * n + j0 + TILE_COLS]
+                        .try_into()
+                        .unwrap_or(&[0.0; TILE_COLS]);
+                    for (r, acc_r) in acc.iter_mut().enumerate() {
+                        let x_ri = x[(s0 + r) * k + i];
+                        for c in 0..TILE_COLS {
+                            acc_r[c] += x_ri * w_i[c];
+                        }
+                    }
+                }
+                for (r, acc_r) in acc.iter().enumerate() {
+                    y[(s0 + r) * n + j0..(s0 + r) * n + j0 + TILE_COLS].copy_from_slice(acc_r);
+                }
+            } else {
+                for r in 0..rows {
+                    for c in 0..cols {
+                        let (s, j) = (s0 + r, j0 + c);
+                        let mut acc = y[s * n + j];
+                        for i in 0..k {
+                            acc += x[s * k + i] * w[i * n + j];
+                        }
+                        y[s * n + j] = acc;
+                    }
+                }
+            }
+            j0 += cols;
+        }
+        s0 += rows;
+    }
+}
+
+/// c += aᵀ·b for a (m × k), b (m × n), c (k × n): every c_ij adds a_si·b_sj in sample order s.
+/// Tiled like [`matmul_acc`].
+fn matmul_t_acc(a: &[f64], b: &[f64], c: &mut [f64], m: usize, k: usize, n: usize) {
+    let mut i0 = 0;
+    while i0 < k {
+        let rows = TILE_ROWS.min(k - i0);
+        let mut j0 = 0;
+        while j0 < n {
+            let cols = TILE_COLS.min(n - j0);
+            if rows == TILE_ROWS && cols == TILE_COLS {
+                let mut acc = [[0.0; TILE_COLS]; TILE_ROWS];
+                for (r, acc_r) in acc.iter_mut().enumerate() {
+                    acc_r.copy_from_slice(&c[(i0 + r) * n + j0..(i0 + r) * n + j0 + TILE_COLS]);
+                }
+                for s in 0..m {
+                    let b_s: &[f64; TILE_COLS] = b[s * n + j0..s * n + j0 + TILE_COLS]
+                        .try_into()
+                        .unwrap_or(&[0.0; TILE_COLS]);
+                    for (r, acc_r) in acc.iter_mut().enumerate() {
+                        let a_sr = a[s * k + i0 + r];
+                        for col in 0..TILE_COLS {
+                            acc_r[col] += a_sr * b_s[col];
+                        }
+                    }
+                }
+                for (r, acc_r) in acc.iter().enumerate() {
+                    c[(i0 + r) * n + j0..(i0 + r) * n + j0 + TILE_COLS].copy_from_slice(acc_r);
+                }
+            } else {
+                for r in 0..rows {
+                    for col in 0..cols {
+                        let (i, j) = (i0 + r, j0 + col);
+                        let mut acc = c[i * n + j];
+                        for s in 0..m {
+                            acc += a[s * k + i] * b[s * n + j];
+                        }
+                        c[i * n + j] = acc;
+                    }
+                }
+            }
+            j0 += cols;
+        }
+        i0 += rows;
     }
 }
 
@@ -908,6 +971,39 @@ mod tests {
         for s in [0, 255, 256, 699] {
             let one = p.means(&obs[s * 3..(s + 1) * 3]);
             assert_eq!(&all[s * 2..(s + 1) * 2], &one[..]);
+        }
+    }
+
+    #[test]
+    fn tiled_products_equal_naive_loops_bit_for_bit() {
+        // Odd sizes exercise the remainder tiles; the order of every sum is the naive one.
+        let (m, k, n) = (7, 5, 11);
+        let x = random_rows(m, k, 110);
+        let w = random_rows(k, n, 111);
+        let y0 = random_rows(m, n, 112);
+        let mut y = y0.clone();
+        matmul_acc(&x, &w, &mut y, m, k, n);
+        let b = random_rows(m, n, 113);
+        let mut c = w.iter().map(|v| 0.5 * v).collect::<Vec<_>>();
+        let c0 = c.clone();
+        matmul_t_acc(&x, &b, &mut c, m, k, n);
+        for s in 0..m {
+            for j in 0..n {
+                let mut acc = y0[s * n + j];
+                for i in 0..k {
+                    acc += x[s * k + i] * w[i * n + j];
+                }
+                assert_eq!(acc.to_bits(), y[s * n + j].to_bits());
+            }
+        }
+        for i in 0..k {
+            for j in 0..n {
+                let mut acc = c0[i * n + j];
+                for s in 0..m {
+                    acc += x[s * k + i] * b[s * n + j];
+                }
+                assert_eq!(acc.to_bits(), c[i * n + j].to_bits());
+            }
         }
     }
 }
