@@ -57,7 +57,7 @@ pub fn parse_str(
             _ => e.message.clone(),
         };
         SpecError {
-            diagnostics: vec![sources.diagnostic(e.loc.as_ref(), message, e.notes.clone())],
+            diagnostics: vec![sources.diagnostic(e.loc.as_deref(), message, e.notes.clone())],
         }
     })?;
     let problems = validate::validate(&spec);
@@ -85,6 +85,9 @@ pub fn parse_str(
     Err(SpecError { diagnostics })
 }
 
+/// `(profile, result)` pairs of [`load_all_profiles`]; `None` is the spec without a profile.
+pub type ProfileResults = Vec<(Option<String>, Result<Spec, SpecError>)>;
+
 /// Names of the profiles a spec file defines, in file order.
 pub fn profile_names(text: &str, file_name: &str) -> Result<Vec<String>, SpecError> {
     let sources = Sources {
@@ -101,9 +104,7 @@ pub fn profile_names(text: &str, file_name: &str) -> Result<Vec<String>, SpecErr
 
 /// Loads the spec at `path` without a profile and under each of its profiles (the
 /// `trmeta validate` check): `(profile, result)` pairs, `None` first.
-pub fn load_all_profiles(
-    path: &Path,
-) -> Result<Vec<(Option<String>, Result<Spec, SpecError>)>, SpecError> {
+pub fn load_all_profiles(path: &Path) -> Result<ProfileResults, SpecError> {
     let file_name = path.display().to_string();
     let text = std::fs::read_to_string(path)
         .map_err(|e| SpecError::plain(&file_name, format!("cannot read spec: {e}"), vec![]))?;

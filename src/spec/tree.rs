@@ -443,7 +443,7 @@ pub(crate) fn apply_set(root: &mut Node, edit: SetEdit) -> Result<(), SetProblem
 #[derive(Debug)]
 pub(crate) struct DeError {
     pub message: String,
-    pub loc: Option<Loc>,
+    pub loc: Option<Box<Loc>>,
     pub path: Option<String>,
     pub notes: Vec<String>,
 }
@@ -451,7 +451,7 @@ pub(crate) struct DeError {
 impl DeError {
     fn at(mut self, loc: &Option<Loc>, path: &str) -> DeError {
         if self.loc.is_none() && self.path.is_none() {
-            self.loc = loc.clone();
+            self.loc = loc.clone().map(Box::new);
             self.path = Some(path.to_string());
         }
         self
