@@ -23,6 +23,11 @@
 //! Tree i draws from its own stream `Rng::new(derive(seed, [("tree", i)]))`; trees are grown in
 //! parallel and collected in tree order, so a fit is bit-identical for any thread count.
 //!
+//! Growing keeps every pending node's samples contiguous in each column (two buffers per tree,
+//! a split reading one and writing the other), so a candidate costs two contiguous scans of
+//! the node and a split one stable permutation of its range: O(n_node · d) per node and no
+//! allocation per node.
+//!
 //! A fitted tree is three flat arrays (feature, left child, threshold-or-value): the two
 //! children of a node are adjacent, so the right child is `left + 1`.
 
@@ -147,8 +152,8 @@ impl ExtraTreesConfig {
             )));
         }
 
-        // Column-major copy: a candidate feature's values in a node are gathered from one
-        // contiguous column (n · 8 bytes) instead of strided rows.
+        // Column-major copy, shared by all trees: the root scans each feature as one
+        // contiguous column; splits then keep every node's range contiguous per column.
         let mut cols = vec![0.0; n * n_features];
         for (i, row) in x.chunks_exact(n_features).enumerate() {
             for (f, &v) in row.iter().enumerate() {
@@ -275,7 +280,9 @@ impl ExtraTrees {
         sum / self.trees.len() as f64
     }
 
-    fn predict_block(&self, rows: &[f64], out: &mut [f64]) {
+    /// Sequential predictions of whole `rows` into `out` (one per row), tree-major inside the
+    /// block; equal bit for bit to [`ExtraTrees::predict_one`] per row.
+    pub(super) fn predict_block(&self, rows: &[f64], out: &mut [f64]) {
         // Tree-major inside a block: each tree stays in cache while it routes the block's rows;
         // every row still accumulates the trees in tree order.
         for tree in &self.trees {
@@ -348,6 +355,8 @@ impl Tree {
         self.value[k]
     }
 
+    /// The child of internal node k that `row` goes to: `left` if `x ≤ threshold`, else the
+    /// adjacent right child.
     #[inline]
     fn child(&self, k: usize, row: &[f64]) -> usize {
         let l = self.left[k] as usize;

@@ -116,33 +116,49 @@ pub fn targets(
     }
 }
 
+/// Transitions per parallel job of [`max_next_q`].
+const NEXT_Q_BLOCK: usize = 32;
+
 /// max_{λ∈Λ} Q̂(φ_{t+1}, λ) per transition (0 for `last` tuples, whose value is unused);
-/// parallel over transitions, collected in order.
+/// parallel over blocks of transitions, collected in order. Each block routes all its rows
+/// through one tree before the next, so a tree stays in cache.
 fn max_next_q(q: &ExtraTrees, data: &[Transition], grid: &[f64]) -> Vec<f64> {
-    data.par_iter()
-        .map(|t| {
-            if t.last {
-                0.0
-            } else {
-                let values = q_over_grid(q, &t.next_phi, grid);
-                values[argmax(&values)]
+    let blocks: Vec<Vec<f64>> = data
+        .par_chunks(NEXT_Q_BLOCK)
+        .map(|block| {
+            let mut rows = Vec::with_capacity(block.len() * grid.len() * q.n_features());
+            for t in block.iter().filter(|t| !t.last) {
+                for &lambda in grid {
+                    rows.extend_from_slice(&t.next_phi);
+                    rows.push(libm::log10(lambda));
+                }
             }
+            let mut values = vec![0.0; rows.len() / q.n_features()];
+            q.predict_block(&rows, &mut values);
+            let mut per_transition = values.chunks_exact(grid.len());
+            block
+                .iter()
+                .map(|t| match (t.last, per_transition.next()) {
+                    (false, Some(v)) => v[argmax(v)],
+                    _ => 0.0,
+                })
+                .collect()
         })
-        .collect()
+        .collect();
+    blocks.concat()
 }
 
 /// Q̂(φ, λ) for every λ of the grid, in grid order.
 fn q_over_grid(q: &ExtraTrees, phi: &[f64], grid: &[f64]) -> Vec<f64> {
-    let mut row = Vec::with_capacity(phi.len() + 1);
-    row.extend_from_slice(phi);
-    row.push(0.0);
-    let last = phi.len();
-    grid.iter()
-        .map(|&lambda| {
-            row[last] = libm::log10(lambda);
-            q.predict_one(&row)
-        })
-        .collect()
+    assert_eq!(phi.len() + 1, q.n_features(), "FqiModel: φ length");
+    let mut rows = Vec::with_capacity(grid.len() * q.n_features());
+    for &lambda in grid {
+        rows.extend_from_slice(phi);
+        rows.push(libm::log10(lambda));
+    }
+    let mut values = vec![0.0; grid.len()];
+    q.predict_block(&rows, &mut values);
+    values
 }
 
 /// Index of the largest value; the first (smallest λ) among equals.
