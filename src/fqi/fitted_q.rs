@@ -136,12 +136,11 @@ fn max_next_q(q: &ExtraTrees, data: &[Transition], grid: &[f64]) -> Vec<f64> {
             let mut values = vec![0.0; rows.len() / q.n_features()];
             q.predict_block(&rows, &mut values);
             let mut per_transition = values.chunks_exact(grid.len());
+            // Only non-last transitions have rows, in block order.
+            let mut next_value = || per_transition.next().map_or(0.0, |v| v[argmax(v)]);
             block
                 .iter()
-                .map(|t| match (t.last, per_transition.next()) {
-                    (false, Some(v)) => v[argmax(v)],
-                    _ => 0.0,
-                })
+                .map(|t| if t.last { 0.0 } else { next_value() })
                 .collect()
         })
         .collect();
