@@ -4,6 +4,9 @@
 //! Targets (issue 4): ≤ 0.55 s on one thread, ≤ 0.30 s on two; scikit-learn 1.9.1's
 //! `ExtraTreesRegressor` takes 1.67 s (n_jobs=1) and 0.92 s (n_jobs=2) for the same shape.
 //!
+//! Also: predicting 150 000 rows (15 000 next states × a 10-point λ grid, one FQI iteration's
+//! bootstrap) with that forest, one thread (no target; for the FQI stage's budget).
+//!
 //! Run: `cargo bench --bench extra_trees`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -52,5 +55,27 @@ fn fit(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, fit);
+fn predict(c: &mut Criterion) {
+    let (x, y) = data();
+    let cfg = ExtraTreesConfig {
+        trees: 50,
+        min_split: 1e-3,
+        max_features: 0,
+    };
+    let forest = cfg.fit(&x, D, &y, 1).expect("fit");
+    let mut rng = Rng::new(7);
+    let rows: Vec<f64> = (0..10 * N * D).map(|_| rng.uniform01()).collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("thread pool");
+    let mut group = c.benchmark_group("extra_trees_predict_150000x21_50trees");
+    group.sample_size(10);
+    group.bench_function("threads_1", |b| {
+        b.iter(|| pool.install(|| forest.predict(&rows)))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, fit, predict);
 criterion_main!(benches);

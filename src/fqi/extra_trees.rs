@@ -49,6 +49,9 @@ const LEAF: u32 = u32::MAX;
 /// Rows per parallel prediction job.
 const PREDICT_CHUNK: usize = 256;
 
+/// Rows routed through a tree in lockstep.
+const LANES: usize = 8;
+
 /// Hyper-parameters of an Extra Trees forest.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ExtraTreesConfig {
@@ -285,8 +288,18 @@ impl ExtraTrees {
     pub(super) fn predict_block(&self, rows: &[f64], out: &mut [f64]) {
         // Tree-major inside a block: each tree stays in cache while it routes the block's rows;
         // every row still accumulates the trees in tree order.
+        let d = self.n_features;
         for tree in &self.trees {
-            for (o, row) in out.iter_mut().zip(rows.chunks_exact(self.n_features)) {
+            let mut row_groups = rows.chunks_exact(d * LANES);
+            let mut out_groups = out.chunks_exact_mut(LANES);
+            for (group, o) in (&mut row_groups).zip(&mut out_groups) {
+                let leaves = tree.leaves_of_group(group, d);
+                for (o, &k) in o.iter_mut().zip(&leaves) {
+                    *o += tree.value[k];
+                }
+            }
+            let rest = row_groups.remainder().chunks_exact(d);
+            for (o, row) in out_groups.into_remainder().iter_mut().zip(rest) {
                 *o += tree.predict_row(row);
             }
         }
@@ -344,6 +357,27 @@ impl Tree {
             }
         }
         deepest
+    }
+
+    /// The leaves of `LANES` rows (row-major, `d` per row), routed in lockstep: the lanes'
+    /// descents are independent, so their loads and comparisons overlap instead of each
+    /// level waiting on the previous (and on a mispredicted branch).
+    fn leaves_of_group(&self, group: &[f64], d: usize) -> [usize; LANES] {
+        let mut k = [0usize; LANES];
+        loop {
+            let mut moved = false;
+            for (l, k) in k.iter_mut().enumerate() {
+                let f = self.feature[*k];
+                if f != LEAF {
+                    let goes_left = group[l * d + f as usize] <= self.value[*k];
+                    *k = self.left[*k] as usize + 1 - goes_left as usize;
+                    moved = true;
+                }
+            }
+            if !moved {
+                return k;
+            }
+        }
     }
 
     /// This tree's prediction for `row`.
