@@ -311,3 +311,13 @@ fn unreadable_file_is_an_error_not_a_panic() {
     let e = load(Path::new("/nonexistent/spec.toml"), None, &[]).unwrap_err();
     assert!(e.to_string().contains("cannot read spec"), "{e}");
 }
+
+#[test]
+fn readme_spec_example_is_a_valid_spec() {
+    let readme = std::fs::read_to_string(root().join("README.md")).expect("readable");
+    let start = readme.find("```toml\n").expect("a toml block") + "```toml\n".len();
+    let len = readme[start..].find("```").expect("closed block");
+    let example = &readme[start..start + len];
+    parse_str(example, "README.md", None, &[]).unwrap_or_else(|e| panic!("{e}"));
+    parse_str(example, "README.md", Some("smoke"), &[]).unwrap_or_else(|e| panic!("{e}"));
+}
