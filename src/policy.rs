@@ -216,6 +216,12 @@ impl Policy {
         if d_a == 0 || n == 0 {
             return;
         }
+        if n <= CHUNK {
+            // One chunk (the rollout's per-step call): no trip through the thread pool.
+            let acts = self.forward(&obs[..n * d_s], n);
+            out[..n * d_a].copy_from_slice(&acts[self.layers()]);
+            return;
+        }
         out[..n * d_a]
             .par_chunks_mut(CHUNK * d_a)
             .enumerate()
@@ -286,14 +292,11 @@ impl Policy {
     pub fn forward_cache(&self, obs: &[f64]) -> ForwardCache<'_> {
         let d_s = self.obs_dim();
         let n = self.rows(obs);
-        let chunks = (0..n.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                let start = c * CHUNK;
-                let m = CHUNK.min(n - start);
-                self.forward(&obs[start * d_s..(start + m) * d_s], m)
-            })
-            .collect();
+        let chunks = map_chunks(n.div_ceil(CHUNK), |c| {
+            let start = c * CHUNK;
+            let m = CHUNK.min(n - start);
+            self.forward(&obs[start * d_s..(start + m) * d_s], m)
+        });
         ForwardCache {
             policy: self,
             n,
@@ -435,6 +438,16 @@ impl Policy {
     }
 }
 
+/// `f(0), f(1), …, f(chunks − 1)` in order: on the thread pool when there is more than one
+/// chunk, inline otherwise (small batches skip the pool's hand-off).
+fn map_chunks<T: Send>(chunks: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    if chunks <= 1 {
+        (0..chunks).map(f).collect()
+    } else {
+        (0..chunks).into_par_iter().map(f).collect()
+    }
+}
+
 /// Rows per register tile of the matrix products.
 const TILE_ROWS: usize = 2;
 /// Columns per register tile (independent outputs: the vectorised direction).
@@ -570,34 +583,30 @@ impl ForwardCache<'_> {
         let p = self.policy;
         let d_a = p.act_dim();
         let log_std = p.log_std();
-        let partials: Vec<(Vec<f64>, Vec<f64>)> = self
-            .chunks
-            .par_iter()
-            .enumerate()
-            .map(|(c, acts)| {
-                let start = c * CHUNK;
-                let mu = &acts[p.layers()];
-                let m = mu.len() / d_a.max(1);
-                let mut g = vec![0.0; m * d_a];
-                let mut grad_log_std = vec![0.0; d_a];
-                for s in 0..m {
-                    let w_s = weights.get(start + s).copied().unwrap_or(f64::NAN);
-                    for j in 0..d_a {
-                        let a = actions
-                            .get((start + s) * d_a + j)
-                            .copied()
-                            .unwrap_or(f64::NAN);
-                        let diff = a - mu[s * d_a + j];
-                        let z = diff * libm::exp(-log_std[j]);
-                        g[s * d_a + j] = w_s * diff * libm::exp(-2.0 * log_std[j]);
-                        grad_log_std[j] += w_s * (z * z - 1.0);
-                    }
+        let partials: Vec<(Vec<f64>, Vec<f64>)> = map_chunks(self.chunks.len(), |c| {
+            let acts = &self.chunks[c];
+            let start = c * CHUNK;
+            let mu = &acts[p.layers()];
+            let m = mu.len() / d_a.max(1);
+            let mut g = vec![0.0; m * d_a];
+            let mut grad_log_std = vec![0.0; d_a];
+            for s in 0..m {
+                let w_s = weights.get(start + s).copied().unwrap_or(f64::NAN);
+                for j in 0..d_a {
+                    let a = actions
+                        .get((start + s) * d_a + j)
+                        .copied()
+                        .unwrap_or(f64::NAN);
+                    let diff = a - mu[s * d_a + j];
+                    let z = diff * libm::exp(-log_std[j]);
+                    g[s * d_a + j] = w_s * diff * libm::exp(-2.0 * log_std[j]);
+                    grad_log_std[j] += w_s * (z * z - 1.0);
                 }
-                let mut grad = vec![0.0; p.num_params()];
-                p.backward(acts, m, g, &mut grad);
-                (grad, grad_log_std)
-            })
-            .collect();
+            }
+            let mut grad = vec![0.0; p.num_params()];
+            p.backward(acts, m, g, &mut grad);
+            (grad, grad_log_std)
+        });
         self.reduce(partials)
     }
 
@@ -614,22 +623,19 @@ impl ForwardCache<'_> {
             return vec![f64::NAN; k];
         }
         let precision: Vec<f64> = p.log_std().iter().map(|&ls| libm::exp(-2.0 * ls)).collect();
-        let partials: Vec<(Vec<f64>, Vec<f64>)> = self
-            .chunks
-            .par_iter()
-            .map(|acts| {
-                let m = acts[p.layers()].len() / d_a.max(1);
-                let mut jv = p.jvp(acts, m, v);
-                for row in jv.chunks_mut(d_a.max(1)) {
-                    for (u_j, &prec_j) in row.iter_mut().zip(&precision) {
-                        *u_j *= prec_j;
-                    }
+        let partials: Vec<(Vec<f64>, Vec<f64>)> = map_chunks(self.chunks.len(), |c| {
+            let acts = &self.chunks[c];
+            let m = acts[p.layers()].len() / d_a.max(1);
+            let mut jv = p.jvp(acts, m, v);
+            for row in jv.chunks_mut(d_a.max(1)) {
+                for (u_j, &prec_j) in row.iter_mut().zip(&precision) {
+                    *u_j *= prec_j;
                 }
-                let mut grad = vec![0.0; k];
-                p.backward(acts, m, jv, &mut grad);
-                (grad, Vec::new())
-            })
-            .collect();
+            }
+            let mut grad = vec![0.0; k];
+            p.backward(acts, m, jv, &mut grad);
+            (grad, Vec::new())
+        });
         let mut fv = self.reduce(partials);
         for j in 0..d_a {
             fv[k - d_a + j] = 2.0 * v[k - d_a + j];
