@@ -414,14 +414,21 @@ fn conjugate_gradient(old: &ForwardCache<'_>, g: &[f64], cfg: &TrpoConfig) -> Ve
     let mut p = g.to_vec(); // search direction
     let mut rr = dot(&r, &r);
     for _ in 0..cfg.cg_iterations {
-        if rr < cfg.cg_tolerance {
+        // rr = 0 is convergence too (with a zero tolerance the next α would be 0/0).
+        if rr < cfg.cg_tolerance || rr == 0.0 {
             break;
         }
         let mut fp = old.fisher_vector_product(&p);
         for (fp_k, p_k) in fp.iter_mut().zip(&p) {
             *fp_k += cfg.cg_damping * p_k;
         }
-        let alpha = rr / dot(&p, &fp);
+        let p_fp = dot(&p, &fp);
+        if !(p_fp > 0.0) {
+            // No positive curvature left along p (or a NaN, which xᵀFx will report): stop
+            // with the x reached so far rather than divide by it.
+            break;
+        }
+        let alpha = rr / p_fp;
         for k in 0..x.len() {
             x[k] += alpha * p[k];
             r[k] -= alpha * fp[k];
@@ -921,5 +928,39 @@ mod tests {
         assert_eq!(r1, r3);
         let bits = |q: &Policy| q.params().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&q1), bits(&q3));
+    }
+
+    #[test]
+    fn conjugate_gradient_solves_the_damped_fisher_system() {
+        let p = policy(&[5], 3, 100);
+        let b = regression_batch(&p, 200, 101);
+        let cache = p.forward_cache(&b.obs);
+        let adv = normalise(&gae(&b, b.gamma, 0.97, Baseline::None));
+        let g = cache.grad_log_prob(&b.actions, &adv);
+        let mut cfg = config(Algorithm::Xtrpo, Baseline::None);
+        cfg.cg_iterations = 3 * p.num_params();
+        cfg.cg_tolerance = 1e-24;
+        let x = conjugate_gradient(&cache, &g, &cfg);
+        let fx = cache.fisher_vector_product(&x);
+        let residual: f64 = (0..g.len())
+            .map(|k| (fx[k] + cfg.cg_damping * x[k] - g[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(residual < 1e-8 * dot(&g, &g).sqrt(), "residual {residual}");
+    }
+
+    #[test]
+    fn conjugate_gradient_stops_cleanly_at_exact_convergence() {
+        // One state 0: the weight has neither gradient nor curvature; with zero damping and
+        // zero tolerance CG converges exactly and must not divide 0 by 0.
+        let p = policy(&[], 1, 110);
+        let b = bandit_batch(&[0.5, -1.0, 2.0, 0.1], &[1.0, 0.0, 3.0, -1.0]);
+        let mut cfg = config(Algorithm::Xtrpo, Baseline::None);
+        cfg.cg_damping = 0.0;
+        cfg.cg_tolerance = 0.0;
+        cfg.cg_iterations = 50;
+        let (q, report) = step(&p, &b, 0.01, &cfg);
+        assert!(report.accepted && !report.non_finite, "{report:?}");
+        assert!(q.params().iter().all(|x| x.is_finite()));
     }
 }
