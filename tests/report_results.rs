@@ -1,0 +1,650 @@
+//! The results directory: every file is written, the tables are consistent with each other
+//! and with hand computations (Student-t half-widths, means of the per-run values), claims are
+//! evaluated, and the bytes depend only on the outcome.
+//!
+//! Most tests use an outcome built by hand (exact, known values, 30 runs like the paper); one
+//! runs a tiny spec through the engine end to end.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::Path;
+
+use trmeta::engine::{self, ChosenModel, Outcome, TestArchitecture, TestMethod};
+use trmeta::metafeatures::NAMES;
+use trmeta::report::results::{render_results, write_results, ReportError, RunFacts};
+use trmeta::report::table::parse_csv;
+use trmeta::session::{SessionLog, StepLog, Stopped};
+use trmeta::spec::{parse_str, CriterionName, Spec};
+use trmeta::stages::collect::CollectRecord;
+use trmeta::stages::test::TestRecord;
+use trmeta::stages::validate::{CandidateScore, ValidationRecord, ValidationSummary};
+use trmeta::store::sha256_hex;
+
+/// A tiny Minigolf experiment with claims: one that fails and is required (meta beats the
+/// best fixed λ, which the hand-built outcome makes false), one that holds.
+const SPEC: &str = r#"
+name = "tiny-report"
+seed = 11
+[env]
+kind = "minigolf"
+horizon = 5
+gamma = 1.0
+[env.task]
+putter_length = { uniform = [0.7, 1.0] }
+friction = { uniform = [0.065, 0.196] }
+[policy]
+init_mean = 2.5
+init_std = 1.0
+train = [{ hidden = [] }, { hidden = [4] }]
+test = [{ hidden = [] }, { hidden = [3, 3] }]
+[inner]
+algorithm = "xtrpo"
+trajectories = 6
+cg_iterations = 4
+cg_damping = 0.1
+line_search_steps = 5
+gae_lambda = 1.0
+baseline = "linear"
+[meta]
+lambda_min = 0.01
+lambda_max = 1.0
+sampling = "log_uniform"
+grid = { log_space = { min = 0.01, max = 1.0, count = 4 } }
+knn_k = 2
+sample_cap = 60
+[dataset]
+sessions = 3
+steps = 2
+[fqi]
+horizon = [1]
+min_split = [0.1, 0.3]
+trees = 3
+[validation]
+tasks = 1
+runs = 1
+steps = 2
+criterion = "mean_return"
+[test]
+runs = 30
+steps = 3
+fixed = [0.1, 1.0]
+random = true
+
+[[claims]]
+kind = "meta_beats_best_fixed"
+architectures = "all"
+required = true
+note = "Fails by construction: meta is one unit below the best fixed λ."
+
+[[claims]]
+kind = "meta_ge_random"
+architectures = "unseen"
+required = false
+"#;
+
+fn spec(sets: &[&str]) -> Spec {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    match parse_str(SPEC, "tiny-report.toml", None, &sets) {
+        Ok(s) => s,
+        Err(e) => panic!("spec does not load: {}", e.message()),
+    }
+}
+
+/// The hand-built return of method `k` on run `r` at step `s`: a method offset, a trend,
+/// and a run effect shared by all methods (common random numbers).
+fn ret(k: usize, r: usize, s: usize) -> f64 {
+    let offset = [0.0, 1.0, -2.0, -5.0][k];
+    offset + s as f64 + ((r * 7) % 11) as f64 * 0.5 + (k * r % 3) as f64 * 0.25
+}
+
+fn phi(x: f64) -> Vec<f64> {
+    (0..NAMES.len()).map(|i| x + i as f64 / 8.0).collect()
+}
+
+/// A session of `steps` updates with the returns `ret(k, r, ·)` and λ_t = `lambda(t)`.
+fn log(k: usize, r: usize, steps: usize, lambda: impl Fn(usize) -> f64) -> SessionLog {
+    SessionLog {
+        steps: (0..steps)
+            .map(|t| StepLog {
+                t,
+                return_mean: ret(k, r, t),
+                return_var: 0.5 + t as f64,
+                lambda: lambda(t),
+                kl: lambda(t) * 0.9,
+                surrogate_change: 0.01,
+                halvings: t % 2,
+                accepted: true,
+                non_finite: false,
+                phi: phi(t as f64),
+                reward: ret(k, r, t + 1) - ret(k, r, t),
+            })
+            .collect(),
+        final_return_mean: ret(k, r, steps),
+        final_return_var: 0.25,
+        final_phi: phi(steps as f64),
+        stopped: None,
+    }
+}
+
+/// An outcome for [`spec`] with `runs` runs and `steps` steps, methods meta, fixed:0.1,
+/// fixed:1, random; random's run 3 on the unseen architecture diverges after step 0.
+fn outcome(spec: &Spec) -> Outcome {
+    let runs = spec.test.runs;
+    let steps = spec.test.steps;
+    let methods = ["meta", "fixed:0.1", "fixed:1", "random"];
+    let test = [("linear", true), ("mlp(2,3)", false)]
+        .iter()
+        .map(|&(arch, seen)| TestArchitecture {
+            architecture: arch.to_string(),
+            seen_in_training: seen,
+            methods: methods
+                .iter()
+                .enumerate()
+                .map(|(k, &m)| TestMethod {
+                    method: m.to_string(),
+                    runs: (0..runs)
+                        .map(|r| {
+                            let mut l = log(k, r, steps, |t| match k {
+                                0 => 0.5 / (1 + t) as f64,
+                                1 => 0.1,
+                                2 => 1.0,
+                                _ => 0.01 + (r * 13 + t * 5) as f64 % 10.0 / 10.0,
+                            });
+                            if !seen && m == "random" && r == 3 {
+                                l.steps.truncate(1);
+                                l.final_return_mean = f64::NAN;
+                                l.final_return_var = f64::NAN;
+                                l.final_phi.clear();
+                                l.stopped = Some(Stopped {
+                                    step: 1,
+                                    reason: "non-finite return statistics of B_1".into(),
+                                });
+                            }
+                            TestRecord {
+                                architecture: arch.to_string(),
+                                run: r,
+                                method: m.to_string(),
+                                task: vec![
+                                    ("friction".into(), 0.1 + r as f64 / 1000.0),
+                                    ("putter_length".into(), 0.8),
+                                ],
+                                log: l,
+                            }
+                        })
+                        .collect(),
+                })
+                .collect(),
+        })
+        .collect();
+    let spec_toml = spec.canonical_toml();
+    let model = |i: usize, psi: f64, mean: f64, chosen| CandidateScore {
+        label: format!("fqi(1,{psi})"),
+        horizon: Some(1),
+        min_split: Some(psi),
+        lambda: None,
+        scores: vec![mean - 0.5, mean + 0.5, mean + i as f64],
+        mean: mean + i as f64 / 3.0,
+        chosen,
+    };
+    let fixed = |l: f64, scores: Vec<f64>, chosen| CandidateScore {
+        label: format!("fixed:{l}"),
+        horizon: None,
+        min_split: None,
+        lambda: Some(l),
+        mean: scores.iter().sum::<f64>() / scores.len() as f64,
+        scores,
+        chosen,
+    };
+    Outcome {
+        name: spec.name.clone(),
+        seed: spec.seed,
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        spec_hash: sha256_hex(spec_toml.as_bytes()),
+        spec_toml,
+        env: "minigolf".into(),
+        metafeature_names: NAMES.iter().map(|s| s.to_string()).collect(),
+        lambda_grid: spec.meta.lambda_grid(),
+        ci_level: spec.test.ci_level,
+        dataset: (0..2)
+            .map(|i| CollectRecord {
+                session: i,
+                task: vec![
+                    ("friction".into(), 0.07 + i as f64 / 100.0),
+                    ("putter_length".into(), 0.9),
+                ],
+                architecture: if i == 0 { "linear" } else { "mlp(1,4)" }.into(),
+                log: log(0, i, 2, |t| 0.02 * (t + 1) as f64),
+            })
+            .collect(),
+        validation_runs: vec![ValidationRecord {
+            candidate: "fqi(1,0.1)".into(),
+            task: 0,
+            task_values: vec![("friction".into(), 0.1), ("putter_length".into(), 0.75)],
+            architecture: "linear".into(),
+            run: 0,
+            log: log(0, 0, 2, |_| 0.1),
+        }],
+        validation: ValidationSummary {
+            criterion: CriterionName::MeanReturn,
+            candidates: vec![
+                model(0, 0.1, 3.0, true),
+                model(1, 0.3, 2.0, false),
+                fixed(0.1, vec![4.0, 5.0, 6.0], true),
+                fixed(1.0, vec![1.0, f64::NEG_INFINITY, 2.0], false),
+            ],
+            chosen_model: 0,
+            best_fixed: Some(0),
+        },
+        chosen_model: ChosenModel {
+            index: 0,
+            label: "fqi(1,0.1)".into(),
+            horizon: 1,
+            min_split: 0.1,
+        },
+        test,
+    }
+}
+
+fn read(dir: &Path, name: &str) -> String {
+    fs::read_to_string(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// Every file of a directory, by relative path.
+fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p
+                    .strip_prefix(dir)
+                    .unwrap()
+                    .to_string_lossy()
+                    .replace('\\', "/");
+                out.insert(rel, fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+/// CSV as (header, rows of fields).
+fn csv(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut recs = parse_csv(text).expect("valid CSV").into_iter();
+    let header = recs.next().expect("a header").fields;
+    (header, recs.map(|r| r.fields).collect())
+}
+
+fn col(header: &[String], name: &str) -> usize {
+    header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
+}
+
+const FILES: [&str; 12] = [
+    "curves.csv",
+    "runs.csv",
+    "validation.csv",
+    "validation_runs.csv",
+    "dataset.csv",
+    "summary.md",
+    "claims.md",
+    "manifest.json",
+    "figures/linear-return.svg",
+    "figures/linear-lambda.svg",
+    "figures/mlp-2-3-return.svg",
+    "figures/mlp-2-3-lambda.svg",
+];
+
+#[test]
+fn every_file_is_written_and_the_manifest_hashes_them() {
+    let spec = spec(&[]);
+    let out = outcome(&spec);
+    let dir = tempfile::tempdir().unwrap();
+    let w = write_results(&spec, &out, dir.path(), &RunFacts::new()).unwrap();
+    let files = tree(dir.path());
+    let names: Vec<&str> = files.keys().map(|s| s.as_str()).collect();
+    let mut expected = FILES.to_vec();
+    expected.sort();
+    assert_eq!(names, expected);
+    assert_eq!(w.files.len(), FILES.len());
+    let manifest: serde_json::Value =
+        serde_json::from_str(&read(dir.path(), "manifest.json")).unwrap();
+    let hashes = manifest["files"].as_object().unwrap();
+    assert_eq!(hashes.len(), FILES.len() - 1, "every file but the manifest");
+    for (name, h) in hashes {
+        assert_eq!(h.as_str().unwrap(), sha256_hex(&files[name]), "{name}");
+    }
+    assert_eq!(manifest["spec_hash"], out.spec_hash.as_str());
+    assert_eq!(manifest["master_seed"], 11);
+    assert_eq!(manifest["spec_toml"], out.spec_toml.as_str());
+    assert_eq!(manifest["target"]["arch"], std::env::consts::ARCH);
+    assert!(manifest["git_commit"].is_null());
+}
+
+#[test]
+fn curves_have_one_row_per_architecture_method_and_step() {
+    let spec = spec(&[]);
+    let out = outcome(&spec);
+    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let (header, rows) = csv(std::str::from_utf8(r.file("curves.csv").unwrap()).unwrap());
+    assert_eq!(
+        header,
+        [
+            "environment",
+            "architecture",
+            "seen_in_training",
+            "method",
+            "step",
+            "runs",
+            "diverged",
+            "return_mean",
+            "return_ci",
+            "lambda_mean",
+            "lambda_ci"
+        ]
+    );
+    assert_eq!(rows.len(), 2 * 4 * (spec.test.steps + 1));
+    // λ is chosen at steps 0..T−1 only: the last step's λ cells are empty.
+    for row in &rows {
+        let last = row[4] == spec.test.steps.to_string();
+        assert_eq!(row[9].is_empty(), last, "{row:?}");
+        assert_eq!(row[10].is_empty(), last, "{row:?}");
+    }
+}
+
+#[test]
+fn curve_means_are_the_means_of_the_per_run_values() {
+    let spec = spec(&[]);
+    let out = outcome(&spec);
+    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let (ch, curves) = csv(std::str::from_utf8(r.file("curves.csv").unwrap()).unwrap());
+    let (rh, runs) = csv(std::str::from_utf8(r.file("runs.csv").unwrap()).unwrap());
+    let (a, m, s, v) = (
+        col(&rh, "architecture"),
+        col(&rh, "method"),
+        col(&rh, "step"),
+        col(&rh, "return_mean"),
+    );
+    let mut checked = 0;
+    for row in &curves {
+        // Recompute from runs.csv: the finite values in run order, summed left to right.
+        let values: Vec<f64> = runs
+            .iter()
+            .filter(|x| x[a] == row[1] && x[m] == row[3] && x[s] == row[4])
+            .map(|x| x[v].parse::<f64>().unwrap())
+            .filter(|x| x.is_finite())
+            .collect();
+        assert_eq!(row[col(&ch, "runs")], values.len().to_string());
+        let mean = values.iter().sum::<f64>() / values.len() as f64;
+        let written: f64 = row[col(&ch, "return_mean")].parse().unwrap();
+        assert_eq!(written.to_bits(), mean.to_bits(), "{row:?}");
+        checked += 1;
+    }
+    assert_eq!(checked, curves.len());
+    // The diverged run: random on mlp(2,3), run 3 stopped after step 0.
+    let random_unseen: Vec<&Vec<String>> = curves
+        .iter()
+        .filter(|r| r[1] == "mlp(2,3)" && r[3] == "random")
+        .collect();
+    let diverged: Vec<&str> = random_unseen.iter().map(|r| r[6].as_str()).collect();
+    assert_eq!(diverged, ["0", "1", "1", "1"]);
+    assert_eq!(random_unseen[1][5], "29");
+}
+
+#[test]
+fn ci_half_width_is_the_student_t_quantile_times_the_standard_error() {
+    let spec = spec(&[]);
+    let out = outcome(&spec);
+    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let (_, curves) = csv(std::str::from_utf8(r.file("curves.csv").unwrap()).unwrap());
+    // linear, meta, step 0: the 30 values ret(0, r, 0).
+    let row = curves
+        .iter()
+        .find(|r| r[1] == "linear" && r[3] == "meta" && r[4] == "0")
+        .unwrap();
+    let xs: Vec<f64> = (0..30).map(|r| ret(0, r, 0)).collect();
+    let n = xs.len() as f64;
+    let mean = xs.iter().sum::<f64>() / n;
+    let sd = (xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0)).sqrt();
+    // t_{0.95, 29}, the 90% two-sided quantile for 30 runs (tables: 1.6991).
+    let t = 1.699_127_026_533_497_3;
+    let expected = t * sd / n.sqrt();
+    let written: f64 = row[8].parse().unwrap();
+    assert!(
+        (written - expected).abs() <= 1e-12 * expected,
+        "{written} vs {expected}"
+    );
+    assert!((written / (sd / n.sqrt()) - 1.6991).abs() < 1e-4);
+}
+
+#[test]
+fn a_failing_required_claim_is_reported() {
+    let spec = spec(&[]);
+    let out = outcome(&spec);
+    let dir = tempfile::tempdir().unwrap();
+    let w = write_results(&spec, &out, dir.path(), &RunFacts::new()).unwrap();
+    assert!(w.required_failed);
+    assert_eq!(w.claims.len(), 2);
+    let beats = &w.claims[0];
+    assert!(beats.required && !beats.holds);
+    assert_eq!(beats.architectures.len(), 2);
+    for a in &beats.architectures {
+        assert_eq!(a.baseline.as_deref(), Some("fixed:0.1"));
+        let p = a.paired.unwrap();
+        assert!(p.mean_diff < 0.0, "{p:?}");
+        assert!(!a.holds);
+    }
+    // meta − random on the unseen architecture: meta is 5 above; random diverged once, so
+    // the claim holds (random's mean is −∞) and the paired difference uses 29 runs.
+    let random = &w.claims[1];
+    assert!(random.holds && !random.required);
+    assert_eq!(random.architectures.len(), 1);
+    assert_eq!(random.architectures[0].base_diverged, 1);
+    assert_eq!(random.architectures[0].paired.unwrap().n, 29);
+    let claims = read(dir.path(), "claims.md");
+    assert!(claims.contains("required claims failing: 1"), "{claims}");
+    assert!(claims.contains("## Claim 1: meta_beats_best_fixed (required) — fails"));
+    assert!(claims.contains("Fails by construction"));
+
+    // Without the failing claim nothing required fails.
+    let spec2 = spec_with_claims(&spec, 1..2);
+    let mut out2 = out.clone();
+    out2.spec_toml = spec2.canonical_toml();
+    out2.spec_hash = sha256_hex(out2.spec_toml.as_bytes());
+    let r = render_results(&spec2, &out2, &RunFacts::new()).unwrap();
+    assert!(!r.required_failed());
+}
+
+fn spec_with_claims(spec: &Spec, keep: std::ops::Range<usize>) -> Spec {
+    let mut s = spec.clone();
+    s.claims = s.claims[keep].to_vec();
+    s
+}
+
+#[test]
+fn summary_marks_best_fixed_and_reports_paired_differences_and_divergence() {
+    let spec = spec(&[]);
+    let out = outcome(&spec);
+    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let s = std::str::from_utf8(r.file("summary.md").unwrap()).unwrap();
+    assert!(s.contains("## linear (seen in training)"), "{s}");
+    assert!(s.contains("## mlp(2,3) (unseen in training)"), "{s}");
+    assert!(s.contains("- diverged test sessions: 1 of 240"), "{s}");
+    assert!(s.contains("| validation, test |"), "{s}");
+    // Every run differs by exactly −1 (+ the k·r mod 3 term) between meta and fixed:0.1.
+    assert!(s.contains("meta − best fixed λ, paired over runs"), "{s}");
+}
+
+#[test]
+fn validation_table_lists_every_candidate_with_its_scores() {
+    let spec = spec(&[]);
+    let out = outcome(&spec);
+    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let (h, rows) = csv(std::str::from_utf8(r.file("validation.csv").unwrap()).unwrap());
+    let labels: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(labels, ["fqi(1,0.1)", "fqi(1,0.3)", "fixed:0.1", "fixed:1"]);
+    let chosen: Vec<&str> = rows.iter().map(|r| r[col(&h, "chosen")].as_str()).collect();
+    assert_eq!(chosen, ["true", "false", "true", "false"]);
+    // fixed:1 had a diverged session: its ranking mean is −∞, the CI is of the finite two.
+    let f1 = &rows[3];
+    assert_eq!(f1[col(&h, "diverged")], "1");
+    assert_eq!(f1[col(&h, "score_mean")], "-inf");
+    // fixed:0.1: scores 4, 5, 6 → mean 5, s = 1, t_{0.95,2} = 2.919986 → 1.685854.
+    let ci: f64 = rows[2][col(&h, "score_ci")].parse().unwrap();
+    assert!(
+        (ci - 2.919_985_580_353_725 / 3f64.sqrt()).abs() < 1e-12,
+        "{ci}"
+    );
+}
+
+#[test]
+fn dataset_csv_has_named_metafeature_columns_for_pandas() {
+    let spec = spec(&[]);
+    let out = outcome(&spec);
+    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let (h, rows) = csv(std::str::from_utf8(r.file("dataset.csv").unwrap()).unwrap());
+    assert_eq!(h.len(), 3 + 2 + 20 + 2 + 20 + 1);
+    assert_eq!(
+        &h[..5],
+        [
+            "session",
+            "step",
+            "architecture",
+            "task_friction",
+            "task_putter_length"
+        ]
+    );
+    assert_eq!(h[5], NAMES[0]);
+    assert_eq!(h[25], "lambda");
+    assert_eq!(h[26], "reward");
+    assert_eq!(h[27], format!("next_{}", NAMES[0]));
+    assert_eq!(h[47], "last");
+    assert_eq!(rows.len(), 4, "2 sessions × 2 tuples");
+    let last: Vec<&str> = rows.iter().map(|r| r[47].as_str()).collect();
+    assert_eq!(last, ["false", "true", "false", "true"]);
+    // The next φ of a tuple is the φ of the next one.
+    assert_eq!(rows[0][27..47], rows[1][5..25]);
+}
+
+#[test]
+fn output_is_byte_identical_when_written_twice_and_from_the_outcome_json() {
+    let spec = spec(&[]);
+    let out = outcome(&spec);
+    let facts = RunFacts {
+        profile: Some("smoke".into()),
+        git_commit: Some("0123abc".into()),
+        rustc: Some("rustc 1.0.0".into()),
+        cpu_features: vec!["sse2".into()],
+        threads: Some(2),
+        ..RunFacts::new()
+    };
+    let (a, b, c) = (
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+    );
+    write_results(&spec, &out, a.path(), &facts).unwrap();
+    write_results(&spec, &out, b.path(), &facts).unwrap();
+    let back: Outcome = serde_json::from_str(&out.to_json()).unwrap();
+    write_results(&spec, &back, c.path(), &facts).unwrap();
+    // Rewriting into the same directory changes nothing either.
+    write_results(&spec, &out, a.path(), &facts).unwrap();
+    let (ta, tb, tc) = (tree(a.path()), tree(b.path()), tree(c.path()));
+    assert_eq!(ta, tb);
+    assert_eq!(ta, tc);
+    // Machine facts appear in the manifest only.
+    for (name, bytes) in &ta {
+        let text = String::from_utf8_lossy(bytes);
+        let in_manifest = name == "manifest.json";
+        assert_eq!(text.contains("0123abc"), in_manifest, "{name}");
+        assert_eq!(text.contains("sse2"), in_manifest, "{name}");
+        assert!(!text.contains(&*a.path().to_string_lossy()), "{name}");
+    }
+}
+
+#[test]
+fn a_spec_that_does_not_match_the_outcome_is_refused_and_nothing_is_written() {
+    let spec = spec(&[]);
+    let out = outcome(&spec);
+    let dir = tempfile::tempdir().unwrap();
+    write_results(&spec, &out, dir.path(), &RunFacts::new()).unwrap();
+    let before = tree(dir.path());
+    let other = spec_with_claims(&spec, 0..0);
+    match write_results(&other, &out, dir.path(), &RunFacts::new()) {
+        Err(ReportError::Inconsistent(m)) => assert!(m.contains("another spec"), "{m}"),
+        other => panic!("expected an inconsistency, got {other:?}"),
+    }
+    assert_eq!(tree(dir.path()), before);
+}
+
+#[test]
+fn an_unwritable_directory_is_a_clear_error() {
+    let spec = spec(&[]);
+    let out = outcome(&spec);
+    let dir = tempfile::tempdir().unwrap();
+    let blocked = dir.path().join("not-a-dir");
+    fs::write(&blocked, b"a file where the results directory should be").unwrap();
+    let err = write_results(&spec, &out, &blocked, &RunFacts::new()).unwrap_err();
+    assert!(matches!(err, ReportError::Io(_)), "{err:?}");
+    assert!(err.to_string().contains("not-a-dir"), "{err}");
+}
+
+#[test]
+fn stale_figures_are_removed() {
+    let spec = spec(&[]);
+    let out = outcome(&spec);
+    let dir = tempfile::tempdir().unwrap();
+    fs::create_dir_all(dir.path().join("figures")).unwrap();
+    fs::write(dir.path().join("figures/gone-return.svg"), b"<svg/>").unwrap();
+    fs::write(dir.path().join("figures/notes.txt"), b"kept").unwrap();
+    write_results(&spec, &out, dir.path(), &RunFacts::new()).unwrap();
+    assert!(!dir.path().join("figures/gone-return.svg").exists());
+    assert!(dir.path().join("figures/notes.txt").exists());
+}
+
+#[test]
+fn small_curves_csv_snapshot() {
+    let spec = spec(&["test.runs=3", "test.steps=2"]);
+    let mut out = outcome(&spec);
+    out.test.truncate(1);
+    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let text = String::from_utf8(r.file("curves.csv").unwrap().to_vec()).unwrap();
+    insta::assert_snapshot!("curves_small", text);
+}
+
+/// The whole pipeline: a tiny spec through the engine, then the results directory.
+#[test]
+fn engine_outcome_writes_consistent_results() {
+    let spec = spec(&["test.runs=2", "test.steps=2"]);
+    let store = tempfile::tempdir().unwrap();
+    let mut opts = engine::Options::new(store.path());
+    opts.quiet = true;
+    opts.threads = Some(2);
+    let run = engine::run_experiment(&spec, &opts).expect("the tiny spec runs");
+    let out = run.outcome.expect("an unsharded run has an outcome");
+    let dir = tempfile::tempdir().unwrap();
+    let w = write_results(&spec, &out, dir.path(), &RunFacts::new()).unwrap();
+    assert_eq!(w.claims.len(), 2);
+    let files = tree(dir.path());
+    for f in FILES {
+        assert!(files.contains_key(f), "{f} missing");
+    }
+    let (_, curves) = csv(&read(dir.path(), "curves.csv"));
+    let methods = 1 + spec.test.fixed.len() + 1 + spec.test.schedule.len();
+    assert_eq!(
+        curves.len(),
+        spec.policy.test.len() * methods * (spec.test.steps + 1)
+    );
+    let (dh, dataset) = csv(&read(dir.path(), "dataset.csv"));
+    assert_eq!(dh.len(), 3 + 2 + 20 + 2 + 20 + 1);
+    assert_eq!(dataset.len(), out.dataset_rows().len());
+    let back: Outcome = serde_json::from_str(&out.to_json()).unwrap();
+    let again = tempfile::tempdir().unwrap();
+    write_results(&spec, &back, again.path(), &RunFacts::new()).unwrap();
+    assert_eq!(tree(again.path()), files);
+}
