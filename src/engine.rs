@@ -56,6 +56,9 @@ pub struct Options {
     pub shard: Option<(usize, usize)>,
     /// No progress bars.
     pub quiet: bool,
+    /// Stop after this stage (the stages before it are still looked up and completed): one
+    /// Slurm job array per stage runs `--shard i/n --stage S`.
+    pub last_stage: Option<Stage>,
 }
 
 impl Options {
@@ -67,6 +70,7 @@ impl Options {
             fresh: false,
             shard: None,
             quiet: false,
+            last_stage: None,
         }
     }
 }
@@ -109,7 +113,7 @@ impl From<StoreError> for EngineError {
 }
 
 /// What happened to one stage's jobs in a run.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct StageStats {
     pub stage: Option<Stage>,
     /// Jobs in the stage.
@@ -124,9 +128,13 @@ pub struct StageStats {
     pub left: usize,
     /// Whether this stage was reached.
     pub reached: bool,
+    /// Wall-clock seconds spent in the stage (lookups included). Varies between runs: never
+    /// part of the outcome.
+    pub seconds: f64,
 }
 
-/// The result of [`run`]: the outcome when every stage is complete (and the run unsharded),
+/// The result of [`run`]: the outcome when every stage is complete (and the run neither
+/// sharded nor stopped early by `last_stage`),
 /// with per-stage statistics (these vary between runs; the outcome does not).
 #[derive(Debug)]
 pub struct Run {
@@ -278,6 +286,7 @@ struct Engine<'a> {
     opts: &'a Options,
     stats: Vec<StageStats>,
     corruptions: Vec<String>,
+    clock: Option<(usize, std::time::Instant)>,
 }
 
 /// Per-job state after lookups.
@@ -456,7 +465,16 @@ impl<'a> Engine<'a> {
         Ok(left == 0)
     }
 
+    /// Stops the clock of the running stage.
+    fn tick(&mut self) {
+        if let Some((i, t)) = self.clock.take() {
+            self.stats[i].seconds = t.elapsed().as_secs_f64();
+        }
+    }
+
     fn begin(&mut self, stage: Stage, jobs: usize) {
+        self.tick();
+        self.clock = Some((stage as usize, std::time::Instant::now()));
         let st = &mut self.stats[stage as usize];
         st.reached = true;
         st.jobs = jobs;
@@ -537,8 +555,10 @@ pub fn run(plan: &Plan, opts: &Options) -> Result<Run, EngineError> {
             })
             .collect(),
         corruptions: Vec::new(),
+        clock: None,
     };
     let outcome = run_stages(&mut e, plan)?;
+    e.tick();
     let _ = store.take_corruptions();
     let mut corruptions = std::mem::take(&mut e.corruptions);
     corruptions.sort();
@@ -562,6 +582,10 @@ fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outcome>, Engine
     else {
         return Ok(None);
     };
+
+    if e.opts.last_stage == Some(Stage::Collect) {
+        return Ok(None);
+    }
 
     // 2. train: artifacts are checked, not decoded, unless a later job needs the model.
     let train_jobs = &plan.stage(Stage::Train).jobs;
@@ -620,6 +644,10 @@ fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outcome>, Engine
     }
     e.stats[Stage::Train as usize].left = left;
     if left > 0 {
+        return Ok(None);
+    }
+
+    if e.opts.last_stage == Some(Stage::Train) {
         return Ok(None);
     }
 
@@ -701,6 +729,10 @@ fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outcome>, Engine
         horizon: h,
         min_split: psi,
     };
+
+    if e.opts.last_stage == Some(Stage::Validate) {
+        return Ok(None);
+    }
 
     // 4. test
     let test_jobs = &plan.stage(Stage::Test).jobs;
@@ -840,8 +872,8 @@ pub fn render_stats(stats: &[StageStats]) -> String {
     for st in stats.iter().filter(|st| st.reached) {
         let name = st.stage.map(Stage::name).unwrap_or("?");
         s.push_str(&format!(
-            "{name}: {} jobs, {} cached, {} computed",
-            st.jobs, st.cached, st.computed
+            "{name}: {} jobs, {} cached, {} computed, {:.1} s",
+            st.jobs, st.cached, st.computed, st.seconds
         ));
         if st.corrupt > 0 {
             s.push_str(&format!(", {} corrupt (recomputed)", st.corrupt));

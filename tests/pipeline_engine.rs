@@ -75,12 +75,22 @@ fn outcome_is_complete_and_methods_share_their_runs_random_numbers() {
     assert_eq!(o.dataset.len(), 4);
     assert_eq!(o.dataset_rows().len(), 4 * 3);
     assert_eq!(o.validation.candidates.len(), 4 + 2);
-    assert_eq!(o.validation.candidates.iter().filter(|c| c.chosen).count(), 2);
+    assert_eq!(
+        o.validation.candidates.iter().filter(|c| c.chosen).count(),
+        2
+    );
     assert!(o.validation.candidates[o.chosen_model.index].chosen);
     assert_eq!(o.test.len(), 2);
     assert!(o.test[0].seen_in_training && !o.test[1].seen_in_training);
-    let labels: Vec<&str> = o.test[0].methods.iter().map(|m| m.method.as_str()).collect();
-    assert_eq!(labels, ["meta", "fixed:0.1", "fixed:1", "random", "schedule:1x0.5"]);
+    let labels: Vec<&str> = o.test[0]
+        .methods
+        .iter()
+        .map(|m| m.method.as_str())
+        .collect();
+    assert_eq!(
+        labels,
+        ["meta", "fixed:0.1", "fixed:1", "random", "schedule:1x0.5"]
+    );
     for arch in &o.test {
         let first = &arch.methods[0];
         for m in &arch.methods {
@@ -105,7 +115,11 @@ fn outcome_is_complete_and_methods_share_their_runs_random_numbers() {
         let sched = arch.methods[4].runs[0].log.lambdas();
         assert_eq!(sched, vec![1.0, 0.5, 0.25]);
         let grid = &o.lambda_grid;
-        assert!(arch.methods[0].runs[0].log.lambdas().iter().all(|l| grid.contains(l)));
+        assert!(arch.methods[0].runs[0]
+            .log
+            .lambdas()
+            .iter()
+            .all(|l| grid.contains(l)));
     }
 }
 
@@ -139,11 +153,19 @@ fn a_corrupt_artifact_is_detected_and_recomputed() {
     std::fs::write(&path, &bytes).expect("write");
     let ex = engine::explain(&p, &store).expect("explain");
     assert_eq!(ex[0].cached, 3);
-    assert!(ex[0].reasons.keys().any(|r| r.starts_with("corrupt")), "{ex:?}");
+    assert!(
+        ex[0].reasons.keys().any(|r| r.starts_with("corrupt")),
+        "{ex:?}"
+    );
     let again = run(&spec, &options(dir.path(), 2));
     assert_eq!(again.stats[0].corrupt, 1);
     assert_eq!(again.stats[0].computed, 1);
-    assert_eq!(computed(&again), 1, "nothing downstream changes: {:?}", again.stats);
+    assert_eq!(
+        computed(&again),
+        1,
+        "nothing downstream changes: {:?}",
+        again.stats
+    );
     assert_eq!(again.corruptions.len(), 1);
     assert_eq!(outcome(again).to_json(), clean);
     assert!(artifact_files(dir.path()).len() >= p.job_count());
@@ -164,11 +186,18 @@ fn two_shards_then_a_plain_run_give_the_unsharded_bytes() {
     for _ in 0..4 {
         for i in 0..2 {
             let r = run(&spec, &shard(i));
-            assert!(r.outcome.is_none(), "a sharded run never builds the outcome");
+            assert!(
+                r.outcome.is_none(),
+                "a sharded run never builds the outcome"
+            );
             total += computed(&r);
         }
     }
-    assert_eq!(total, plan::build(&spec).job_count(), "no job computed twice");
+    assert_eq!(
+        total,
+        plan::build(&spec).job_count(),
+        "no job computed twice"
+    );
     let last = run(&spec, &options(dir.path(), 2));
     assert_eq!(computed(&last), 0);
     assert_eq!(outcome(last).to_json(), plain);
@@ -190,7 +219,11 @@ fn explain_says_why_jobs_are_not_cached() {
     assert_eq!(ex[0].cached, 4);
     assert_eq!(ex[2].cached, ex[2].jobs);
     assert_eq!(ex[3].cached, 0);
-    assert_eq!(ex[3].reasons.get("spec changed: steps"), Some(&20), "{ex:?}");
+    assert_eq!(
+        ex[3].reasons.get("spec changed: steps"),
+        Some(&20),
+        "{ex:?}"
+    );
     let text = engine::render_explain(&ex);
     assert!(text.contains("spec changed: steps"), "{text}");
 }
@@ -215,4 +248,24 @@ fn bad_options_are_errors_not_panics() {
     ] {
         assert!(engine::run_experiment(&spec, &opts).is_err());
     }
+}
+
+#[test]
+fn last_stage_stops_after_that_stage() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let spec = common::tiny(&[]);
+    let r = run(
+        &spec,
+        &Options {
+            last_stage: Some(Stage::Train),
+            ..options(dir.path(), 2)
+        },
+    );
+    assert!(r.outcome.is_none());
+    assert_eq!(r.stats[0].computed, 4);
+    assert_eq!(r.stats[1].computed, 4);
+    assert!(!r.stats[2].reached && !r.stats[3].reached);
+    let rest = run(&spec, &options(dir.path(), 2));
+    assert_eq!(rest.stats[0].cached + rest.stats[1].cached, 8);
+    assert!(rest.outcome.is_some());
 }

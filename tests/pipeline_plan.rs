@@ -14,8 +14,13 @@ fn keys(p: &Plan, s: Stage) -> Vec<String> {
 fn is_meta_or_model(j: &Job) -> bool {
     matches!(
         &j.work,
-        Work::Test { method: plan::Method::Meta, .. }
-            | Work::Validate { candidate: plan::Candidate::Model(_), .. }
+        Work::Test {
+            method: plan::Method::Meta,
+            ..
+        } | Work::Validate {
+            candidate: plan::Candidate::Model(_),
+            ..
+        }
     )
 }
 
@@ -57,7 +62,10 @@ fn changing_fqi_trees_changes_only_what_reads_the_models() {
     assert_eq!(keys(&a, Stage::Collect), keys(&b, Stage::Collect));
     let ta = keys(&a, Stage::Train);
     let tb = keys(&b, Stage::Train);
-    assert!(ta.iter().zip(&tb).all(|(x, y)| x != y), "every model changes");
+    assert!(
+        ta.iter().zip(&tb).all(|(x, y)| x != y),
+        "every model changes"
+    );
     for s in [Stage::Validate, Stage::Test] {
         for (ja, jb) in a.stage(s).jobs.iter().zip(&b.stage(s).jobs) {
             assert_eq!(ja.work, jb.work);
@@ -97,8 +105,19 @@ fn validation_criterion_reaches_only_the_meta_tests() {
     for s in [Stage::Collect, Stage::Train, Stage::Validate] {
         assert_eq!(keys(&a, s), keys(&b, s));
     }
-    for (ja, jb) in a.stage(Stage::Test).jobs.iter().zip(&b.stage(Stage::Test).jobs) {
-        let meta = matches!(&ja.work, Work::Test { method: plan::Method::Meta, .. });
+    for (ja, jb) in a
+        .stage(Stage::Test)
+        .jobs
+        .iter()
+        .zip(&b.stage(Stage::Test).jobs)
+    {
+        let meta = matches!(
+            &ja.work,
+            Work::Test {
+                method: plan::Method::Meta,
+                ..
+            }
+        );
         assert_eq!(ja.key != jb.key, meta, "{}", ja.describe());
     }
 }
@@ -110,10 +129,16 @@ fn seeds_are_derived_from_named_coordinates() {
     let j = &p.stage(Stage::Collect).jobs[2];
     assert_eq!(
         j.seed,
-        trmeta::seed::derive(7, &trmeta::coords![("stage", "collect"), ("session", 2usize)])
+        trmeta::seed::derive(
+            7,
+            &trmeta::coords![("stage", "collect"), ("session", 2usize)]
+        )
     );
     let t = &p.stage(Stage::Test).jobs[1];
-    assert_eq!(t.describe(), "stage=test architecture=linear run=0 method=fixed:0.1");
+    assert_eq!(
+        t.describe(),
+        "stage=test architecture=linear run=0 method=fixed:0.1"
+    );
     assert_eq!(
         t.seed,
         trmeta::seed::derive(
@@ -133,13 +158,75 @@ fn render_lists_stages_and_jobs_as_text_and_json() {
     let p = plan::build(&common::tiny(&[]));
     let text = plan::render(&p, false, false);
     assert!(text.contains("collect"), "{text}");
-    assert!(text.lines().any(|l| l.starts_with("test") && l.contains(" 20 ")), "{text}");
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("test") && l.contains(" 20 ")),
+        "{text}"
+    );
     let with_jobs = plan::render(&p, true, false);
     let k = p.stage(Stage::Train).jobs[0].key.to_string();
     assert!(with_jobs.contains(&k));
     let json: serde_json::Value =
         serde_json::from_str(&plan::render(&p, true, true)).expect("valid JSON");
     assert_eq!(json["stages"][3]["job_count"], 20);
-    assert_eq!(json["stages"][1]["jobs"][0]["key"], serde_json::Value::String(k));
+    assert_eq!(
+        json["stages"][1]["jobs"][0]["key"],
+        serde_json::Value::String(k)
+    );
     assert_eq!(json["total"]["job_count"], p.job_count());
+}
+
+#[test]
+fn slurm_script_chains_one_array_per_stage_with_afterok() {
+    let p = plan::build(&common::tiny(&[]));
+    let script = plan::render_slurm(
+        &p,
+        &plan::SlurmOptions {
+            binary: "trmeta".into(),
+            spec_path: "specs/it's tiny.toml".into(),
+            profile: Some("smoke".into()),
+            sets: vec!["test.runs=2".into()],
+            tasks: 3,
+            cpus: 2,
+        },
+    );
+    // Run it against a fake sbatch that logs its arguments and script and prints a job id.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let fake = dir.path().join("sbatch");
+    std::fs::write(
+        &fake,
+        "#!/usr/bin/env bash\nn=$(( $(cat \"$LOG\".n 2>/dev/null || echo 0) + 1 ))\necho $n > \"$LOG\".n\n{ echo \"ARGS $*\"; cat; echo END; } >> \"$LOG\"\necho 10$n\n",
+    )
+    .expect("write fake sbatch");
+    std::process::Command::new("chmod")
+        .arg("+x")
+        .arg(&fake)
+        .status()
+        .expect("chmod");
+    let script_path = dir.path().join("submit.sh");
+    std::fs::write(&script_path, &script).expect("write script");
+    let log = dir.path().join("log");
+    let path = format!(
+        "{}:{}",
+        dir.path().display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let status = std::process::Command::new("bash")
+        .arg(&script_path)
+        .env("PATH", path)
+        .env("LOG", &log)
+        .status()
+        .expect("bash runs");
+    assert!(status.success(), "{script}");
+    let log = std::fs::read_to_string(&log).expect("log");
+    let args: Vec<&str> = log.lines().filter(|l| l.starts_with("ARGS")).collect();
+    assert_eq!(args.len(), 5, "{log}");
+    assert!(args[0].contains("--array=0-2") && !args[0].contains("dependency"));
+    assert!(args[1].contains("--array=0-2") && args[1].contains("--dependency=afterok:101"));
+    assert!(args[2].contains("--dependency=afterok:102"));
+    assert!(args[3].contains("--dependency=afterok:103"));
+    assert!(args[4].contains("--dependency=afterok:104") && !args[4].contains("--array"));
+    assert!(log.contains(
+        "exec 'trmeta' run 'specs/it'\\''s tiny.toml' --profile 'smoke' --set 'test.runs=2' --threads 2 --quiet --shard \"$SLURM_ARRAY_TASK_ID/3\" --stage collect"
+    ), "{log}");
 }

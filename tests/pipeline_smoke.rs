@@ -7,6 +7,17 @@ use trmeta::engine::{self, Options};
 
 #[test]
 fn every_specs_smoke_profile_runs_end_to_end() {
+    run_profile("smoke");
+}
+
+/// The golden `ci` profiles (slower: `cargo test --test pipeline_smoke -- --ignored`).
+#[test]
+#[ignore]
+fn every_specs_ci_profile_runs_end_to_end() {
+    run_profile("ci");
+}
+
+fn run_profile(profile: &str) {
     let mut specs: Vec<_> = std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("specs"))
         .expect("specs/ exists")
         .map(|e| e.expect("entry").path())
@@ -15,7 +26,7 @@ fn every_specs_smoke_profile_runs_end_to_end() {
     specs.sort();
     assert!(!specs.is_empty());
     for path in specs {
-        let spec = match trmeta::spec::load(&path, Some("smoke"), &[]) {
+        let spec = match trmeta::spec::load(&path, Some(profile), &[]) {
             Ok(s) => s,
             Err(e) => panic!("{}: {}", path.display(), e.message()),
         };
@@ -29,13 +40,24 @@ fn every_specs_smoke_profile_runs_end_to_end() {
             Ok(r) => r,
             Err(e) => panic!("{}: {e}", path.display()),
         };
-        eprintln!("{}: {:.2?} {:?}", path.display(), started.elapsed(), run.stats);
+        eprintln!(
+            "{}: {:.2?}\n{}",
+            path.display(),
+            started.elapsed(),
+            engine::render_stats(&run.stats)
+        );
         let o = run.outcome.expect("complete");
         assert_eq!(o.dataset.len(), spec.dataset.sessions);
         assert_eq!(o.test.len(), spec.policy.test.len());
         for arch in &o.test {
             for m in &arch.methods {
-                assert_eq!(m.runs.len(), spec.test.runs, "{} {}", arch.architecture, m.method);
+                assert_eq!(
+                    m.runs.len(),
+                    spec.test.runs,
+                    "{} {}",
+                    arch.architecture,
+                    m.method
+                );
             }
         }
         let stopped = o
