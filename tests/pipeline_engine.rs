@@ -269,3 +269,21 @@ fn last_stage_stops_after_that_stage() {
     assert_eq!(rest.stats[0].cached + rest.stats[1].cached, 8);
     assert!(rest.outcome.is_some());
 }
+
+#[test]
+fn a_run_interrupted_mid_stage_resumes_to_the_same_bytes() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let spec = common::tiny(&[]);
+    let clean = outcome(run(&spec, &options(dir.path(), 2))).to_json();
+    // A kill during the test stage leaves some of its artifacts unwritten.
+    let p = plan::build(&spec);
+    let store = Store::open(dir.path()).expect("store");
+    let test_jobs = &p.stage(Stage::Test).jobs;
+    for j in test_jobs.iter().skip(7) {
+        store.remove(&j.key).expect("remove");
+    }
+    let resumed = run(&spec, &options(dir.path(), 1));
+    assert_eq!(resumed.stats[3].cached, 7);
+    assert_eq!(computed(&resumed), test_jobs.len() - 7);
+    assert_eq!(outcome(resumed).to_json(), clean);
+}

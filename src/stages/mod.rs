@@ -1,7 +1,7 @@
 //! The four stages of an experiment, each a pure function of (resolved spec, job
 //! coordinates, inputs): [`collect`] (the meta-dataset), [`train`] (one FQI model per (H, ψ)),
 //! [`validate`] (each model, and each fixed λ, drives xTRPO on validation tasks; the best
-//! (H, ψ) is chosen) and [`test`] (the chosen model against the baselines).
+//! (H, ψ) is chosen) and [`test`](mod@test) (the chosen model against the baselines).
 //!
 //! Every stage runs the same [`crate::session`] loop; only the task distribution, the
 //! architecture and the λ chooser differ. All randomness comes from `seed::derive` with named
