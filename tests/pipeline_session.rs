@@ -36,8 +36,11 @@ fn config(steps: usize) -> SessionConfig {
 }
 
 fn task_and_policy() -> (Env, Policy) {
-    let env = Env::new(EnvKind::Minigolf, &[("putter_length", 0.9), ("friction", 0.1)])
-        .expect("valid task");
+    let env = Env::new(
+        EnvKind::Minigolf,
+        &[("putter_length", 0.9), ("friction", 0.1)],
+    )
+    .expect("valid task");
     let arch = Architecture {
         hidden: vec![4],
         activation: Activation::Tanh,
@@ -63,7 +66,11 @@ fn meta_reward_is_the_return_difference_of_consecutive_batches() {
     let curve = log.curve();
     for (t, s) in log.steps.iter().enumerate() {
         assert_eq!(s.t, t);
-        assert_eq!(s.reward.to_bits(), (curve[t + 1] - curve[t]).to_bits(), "l_{t}");
+        assert_eq!(
+            s.reward.to_bits(),
+            (curve[t + 1] - curve[t]).to_bits(),
+            "l_{t}"
+        );
         assert_eq!(s.phi.len(), metafeatures::COUNT);
     }
     assert_eq!(log.final_phi.len(), metafeatures::COUNT);
@@ -107,7 +114,11 @@ fn session_replays_by_hand_step_for_step() {
         let phi = metafeatures::compute(&b, prev.as_ref(), &cfg.metafeatures);
         let s = &log.steps[t];
         assert_eq!(s.lambda, *lambda);
-        assert_eq!(s.return_mean.to_bits(), b.return_mean().to_bits(), "J(B_{t})");
+        assert_eq!(
+            s.return_mean.to_bits(),
+            b.return_mean().to_bits(),
+            "J(B_{t})"
+        );
         assert_eq!(s.return_var.to_bits(), b.return_var().to_bits());
         assert_eq!(s.phi, phi.to_vec(), "phi_{t}");
         let (next_pi, report) = trpo::step(&pi, &b, *lambda, &cfg.trpo);
@@ -116,7 +127,10 @@ fn session_replays_by_hand_step_for_step() {
         assert_eq!(s.halvings, report.halvings);
         pi = next_pi;
         let next = sample(&pi, t + 1);
-        assert_eq!(s.reward.to_bits(), (next.return_mean() - b.return_mean()).to_bits());
+        assert_eq!(
+            s.reward.to_bits(),
+            (next.return_mean() - b.return_mean()).to_bits()
+        );
         prev = Some(std::mem::replace(&mut b, next));
     }
     assert_eq!(log.final_return_mean.to_bits(), b.return_mean().to_bits());
@@ -141,7 +155,10 @@ fn the_rollout_noise_does_not_depend_on_the_chooser() {
         },
         5,
     );
-    assert_eq!(a.steps[0].return_mean.to_bits(), b.steps[0].return_mean.to_bits());
+    assert_eq!(
+        a.steps[0].return_mean.to_bits(),
+        b.steps[0].return_mean.to_bits()
+    );
     assert_eq!(a.steps[0].phi, b.steps[0].phi);
     // Another base seed is other noise.
     let c = session::run(&env, policy, &cfg, &mut Fixed(0.01), 6);
@@ -171,7 +188,10 @@ fn session_logs_round_trip_non_finite_floats_exactly() {
     log.steps[1].surrogate_change = f64::NEG_INFINITY;
     log.steps[1].phi[3] = f64::INFINITY;
     let json = serde_json::to_string(&log).expect("serializes");
-    assert!(!json.replace("\"stopped\":null", "").contains("null"), "{json}");
+    assert!(
+        !json.replace("\"stopped\":null", "").contains("null"),
+        "{json}"
+    );
     let back: session::SessionLog = serde_json::from_str(&json).expect("deserializes");
     assert!(back.steps[0].kl.is_nan());
     assert_eq!(back.steps[1].surrogate_change, f64::NEG_INFINITY);
