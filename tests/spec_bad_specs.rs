@@ -12,7 +12,9 @@ fn directives(text: &str) -> (Option<String>, Vec<String>) {
     let mut profile = None;
     let mut sets = Vec::new();
     for line in text.lines() {
-        let Some(rest) = line.strip_prefix("# trmeta-test: ") else { continue };
+        let Some(rest) = line.strip_prefix("# trmeta-test: ") else {
+            continue;
+        };
         if let Some(p) = rest.strip_prefix("--profile ") {
             profile = Some(p.trim().to_string());
         } else if let Some(s) = rest.strip_prefix("--set ") {
@@ -49,7 +51,11 @@ fn base_of_the_bad_specs_is_valid_under_its_profile() {
 
 #[test]
 fn there_are_at_least_25_bad_specs() {
-    assert!(bad_spec_names().len() >= 25, "found {}", bad_spec_names().len());
+    assert!(
+        bad_spec_names().len() >= 25,
+        "found {}",
+        bad_spec_names().len()
+    );
 }
 
 #[test]
@@ -67,7 +73,10 @@ fn every_bad_spec_is_rejected_with_a_located_rendered_error() {
         // Only an unknown profile has no place in the text to point at.
         if name != "override_unknown_profile" {
             let d = &err.diagnostics[0];
-            assert!(d.line.is_some() && d.column.is_some(), "{file} has no line:col: {rendered}");
+            assert!(
+                d.line.is_some() && d.column.is_some(),
+                "{file} has no line:col: {rendered}"
+            );
             assert!(rendered.contains('^'), "{file} has no caret: {rendered}");
         }
         insta::assert_snapshot!(name.as_str(), rendered);

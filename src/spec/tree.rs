@@ -407,7 +407,14 @@ pub(crate) fn apply_set(root: &mut Node, edit: SetEdit) -> Result<(), SetProblem
                     walked.join(".")
                 ),
                 key_loc.clone(),
-                vec![],
+                if kind_name == "an array" {
+                    vec![format!(
+                        "help: --set cannot index arrays; replace the whole array: `{}=[..]`",
+                        walked.join(".")
+                    )]
+                } else {
+                    vec![]
+                },
             ));
         };
         let pos = entries.iter().position(|e| e.key == *key);

@@ -66,6 +66,7 @@ cases = {
     "override_wrong_type": [("HEADER", '# trmeta-test: --set test.runs="many"')],
     "override_out_of_range": [("HEADER", "# trmeta-test: --set meta.lambda_max=0.001")],
     "override_without_equals": [("HEADER", "# trmeta-test: --set test.runs")],
+    "override_index_into_array": [("HEADER", "# trmeta-test: --set claims.0.required=false")],
     "override_profiles_table": [("HEADER", "# trmeta-test: --set profiles.smoke.test.runs=1")],
     "override_second_set_is_bad": [("HEADER", "# trmeta-test: --set test.runs=4\n# trmeta-test: --set test.steps=0")],
 }
