@@ -230,3 +230,45 @@ fn slurm_script_chains_one_array_per_stage_with_afterok() {
         "exec 'trmeta' run 'specs/it'\\''s tiny.toml' --profile 'smoke' --set 'test.runs=2' --threads 2 --quiet --shard \"$SLURM_ARRAY_TASK_ID/3\" --stage collect"
     ), "{log}");
 }
+
+#[test]
+fn every_spec_and_profile_plans_with_consistent_counts() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("specs");
+    let mut paths: Vec<_> = std::fs::read_dir(dir)
+        .expect("specs/")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    paths.sort();
+    for path in paths {
+        let all = trmeta::spec::load_all_profiles(&path).expect("readable");
+        for (profile, spec) in all {
+            let spec = spec.unwrap_or_else(|e| panic!("{}: {}", path.display(), e.message()));
+            let p = plan::build(&spec);
+            let models = spec.fqi.horizon.len() * spec.fqi.min_split.len();
+            let methods = 1
+                + spec.test.fixed.len()
+                + usize::from(spec.test.random)
+                + spec.test.schedule.len();
+            assert_eq!(p.stage(Stage::Collect).jobs.len(), spec.dataset.sessions);
+            assert_eq!(p.stage(Stage::Train).jobs.len(), models);
+            assert_eq!(
+                p.stage(Stage::Validate).jobs.len(),
+                (models + spec.test.fixed.len())
+                    * spec.validation.tasks
+                    * spec.policy.validation_architectures().len()
+                    * spec.validation.runs
+            );
+            assert_eq!(
+                p.stage(Stage::Test).jobs.len(),
+                spec.policy.test.len() * spec.test.runs * methods
+            );
+            eprintln!(
+                "{} --profile {}\n{}",
+                path.display(),
+                profile.as_deref().unwrap_or("(none)"),
+                plan::render(&p, false, false)
+            );
+        }
+    }
+}
