@@ -380,7 +380,12 @@ fn curve_means_are_the_means_of_the_per_run_values() {
             .filter(|x| x.is_finite())
             .collect();
         assert_eq!(row[col(&ch, "runs")], values.len().to_string());
-        let mean = values.iter().sum::<f64>() / values.len() as f64;
+        // The documented rule: sum / n, or the value itself when all are the same.
+        let mean = if values.iter().all(|x| *x == values[0]) {
+            values[0]
+        } else {
+            values.iter().sum::<f64>() / values.len() as f64
+        };
         let written: f64 = row[col(&ch, "return_mean")].parse().unwrap();
         assert_eq!(written.to_bits(), mean.to_bits(), "{row:?}");
         checked += 1;
@@ -476,8 +481,17 @@ fn summary_marks_best_fixed_and_reports_paired_differences_and_divergence() {
     assert!(s.contains("## mlp(2,3) (unseen in training)"), "{s}");
     assert!(s.contains("- diverged test sessions: 1 of 240"), "{s}");
     assert!(s.contains("| validation, test |"), "{s}");
-    // Every run differs by exactly −1 (+ the k·r mod 3 term) between meta and fixed:0.1.
+    // The best fixed λ on validation is also the best on test: one pair of rows, not two.
     assert!(s.contains("meta − best fixed λ, paired over runs"), "{s}");
+    assert_eq!(
+        s.matches("| fixed:0.1 | validation, test | mean return  |    30 |")
+            .count(),
+        2,
+        "{s}"
+    );
+    assert!(!s.contains("| fixed:0.1 | test "), "{s}");
+    // meta − fixed:0.1 = −1 − 0.25·(r mod 3) per run: mean −1.25 over 30 runs.
+    assert!(s.contains("-1.250 ±"), "{s}");
 }
 
 #[test]

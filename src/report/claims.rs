@@ -132,7 +132,7 @@ fn selects(sel: &ArchitectureSelector, arch: &TestArchitecture) -> bool {
         ArchitectureSelector::All => true,
         ArchitectureSelector::Seen => arch.seen_in_training,
         ArchitectureSelector::Unseen => !arch.seen_in_training,
-        ArchitectureSelector::Labels(ls) => ls.iter().any(|l| *l == arch.architecture),
+        ArchitectureSelector::Labels(ls) => ls.contains(&arch.architecture),
     }
 }
 

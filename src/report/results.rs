@@ -21,7 +21,8 @@
 //! - A run's value at a step is *missing* when its session stopped before that step or the
 //!   value is non-finite. `runs` counts the runs with a finite value, `diverged` the others
 //!   (`runs + diverged = test.runs`); means and CIs are over the finite values only, in run
-//!   order (the order `runs.csv` lists them), so they can be recomputed from `runs.csv`. With
+//!   order (the order `runs.csv` lists them), so they can be recomputed from `runs.csv`
+//!   (`sum / n`, summed left to right; when every value is the same, exactly that value). With
 //!   no finite value the mean and CI cells are empty; with one, the CI half-width is 0.
 //! - CI half-widths are two-sided Student t at `test.ci_level`: `t_{(1+level)/2, n−1}·s/√n`.
 //! - A session's score (validation, summary, claims) is [`crate::stages::validate::score`]:
@@ -346,11 +347,21 @@ pub fn finite_part(xs: &[f64]) -> (Vec<f64>, usize) {
     (finite, dropped)
 }
 
-/// The CI of the finite values of `xs` (`None` when there are none).
+/// The CI of the finite values of `xs` (`None` when there are none). When they are all the
+/// same value, that value exactly with half-width 0 (a fixed λ's column reads `0.1`, not the
+/// rounding of `(0.1 + 0.1 + 0.1) / 3`).
 pub fn ci_of_finite(xs: &[f64], level: f64, what: &str) -> Result<Option<Ci>, ReportError> {
     let (finite, _) = finite_part(xs);
     if finite.is_empty() {
         return Ok(None);
+    }
+    if finite.iter().all(|x| x.to_bits() == finite[0].to_bits()) {
+        return Ok(Some(Ci {
+            n: finite.len(),
+            mean: finite[0],
+            std_dev: 0.0,
+            half_width: 0.0,
+        }));
     }
     mean_ci(&finite, level)
         .map(Some)
@@ -888,11 +899,16 @@ pub fn summary_markdown(spec: &Spec, outcome: &Outcome) -> Result<String, Report
             continue;
         };
         let mut baselines: Vec<(String, &str)> = Vec::new();
-        if let Some(b) = &best_val {
-            baselines.push((b.clone(), "validation"));
-        }
-        if let Some(b) = &best_test {
-            baselines.push((b.clone(), "test"));
+        match (&best_val, &best_test) {
+            (Some(v), Some(t)) if v == t => baselines.push((v.clone(), "validation, test")),
+            (v, t) => {
+                if let Some(b) = v {
+                    baselines.push((b.clone(), "validation"));
+                }
+                if let Some(b) = t {
+                    baselines.push((b.clone(), "test"));
+                }
+            }
         }
         if baselines.is_empty() {
             continue;
