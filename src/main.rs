@@ -162,6 +162,9 @@ struct SlurmArgs {
     shards: usize,
 }
 
+/// The artifact store, relative to the working directory.
+const STORE_DIR: &str = "runs";
+
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     let (i, n) = s
         .split_once('/')
@@ -188,6 +191,8 @@ enum Failure {
     SpecsReported,
     /// A subcommand not wired yet (exit 3).
     NotImplemented(&'static str),
+    /// Anything else (store, engine): exit 1.
+    Other(String),
 }
 
 fn fail(f: Failure) -> ExitCode {
@@ -197,6 +202,10 @@ fn fail(f: Failure) -> ExitCode {
             ExitCode::from(2)
         }
         Failure::SpecsReported => ExitCode::from(2),
+        Failure::Other(m) => {
+            eprintln!("error: {m}");
+            ExitCode::from(1)
+        }
         Failure::NotImplemented(what) => {
             eprintln!("error: `trmeta {what}` is not yet implemented");
             ExitCode::from(3)
@@ -221,11 +230,15 @@ fn dispatch(command: Command) -> Result<(), Failure> {
         }
         Command::Plan(a) => {
             let spec = a.spec.load()?;
-            if a.explain {
-                return Err(Failure::NotImplemented("plan --explain"));
-            }
             let plan = trmeta::plan::build(&spec);
             print!("{}", trmeta::plan::render(&plan, a.jobs, a.json));
+            if a.explain {
+                let store = trmeta::store::Store::open(Path::new(STORE_DIR))
+                    .map_err(|e| Failure::Other(format!("store: {e}")))?;
+                let ex = trmeta::engine::explain(&plan, &store)
+                    .map_err(|e| Failure::Other(e.to_string()))?;
+                print!("{}", trmeta::engine::render_explain(&ex));
+            }
             Ok(())
         }
         Command::Run(a) => {
