@@ -943,7 +943,10 @@ mod tests {
         let x = conjugate_gradient(&cache, &g, &cfg);
         let fx = cache.fisher_vector_product(&x);
         let residual: f64 = (0..g.len())
-            .map(|k| (fx[k] + cfg.cg_damping * x[k] - g[k]).powi(2))
+            .map(|k| {
+                let e = fx[k] + cfg.cg_damping * x[k] - g[k];
+                e * e
+            })
             .sum::<f64>()
             .sqrt();
         assert!(residual < 1e-8 * dot(&g, &g).sqrt(), "residual {residual}");
