@@ -14,7 +14,9 @@ use trmeta::metafeatures::NAMES;
 use trmeta::report::results::{render_results, write_results, ReportError, RunFacts};
 use trmeta::report::table::parse_csv;
 use trmeta::session::{SessionLog, StepLog, Stopped};
-use trmeta::spec::{parse_str, CriterionName, Spec};
+use trmeta::spec::{
+    parse_str, ArchitectureSelector, BestBy, ClaimKind, ClaimSpec, CriterionName, Margin, Spec,
+};
 use trmeta::stages::collect::CollectRecord;
 use trmeta::stages::test::TestRecord;
 use trmeta::stages::validate::{CandidateScore, ValidationRecord, ValidationSummary};
@@ -661,4 +663,84 @@ fn engine_outcome_writes_consistent_results() {
     let again = tempfile::tempdir().unwrap();
     write_results(&spec, &back, again.path(), &RunFacts::new()).unwrap();
     assert_eq!(tree(again.path()), files);
+}
+
+/// `out` re-keyed to `spec` (same results, the spec's claims changed).
+fn rekey(out: &Outcome, spec: &Spec) -> Outcome {
+    let mut o = out.clone();
+    o.spec_toml = spec.canonical_toml();
+    o.spec_hash = sha256_hex(o.spec_toml.as_bytes());
+    o
+}
+
+fn claim(kind: ClaimKind, margin: Margin, best_by: BestBy) -> ClaimSpec {
+    ClaimSpec {
+        kind,
+        architectures: ArchitectureSelector::Seen,
+        metric: CriterionName::MeanReturn,
+        margin,
+        best_by,
+        required: true,
+        note: String::new(),
+    }
+}
+
+#[test]
+fn meta_ge_best_fixed_compares_means_with_the_margin() {
+    // On linear, meta's mean return is 1.25 below fixed:0.1's (see the summary test).
+    let base = spec(&[]);
+    let out = outcome(&base);
+    let verdict = |margin: Margin| {
+        let mut s = base.clone();
+        s.claims = vec![claim(ClaimKind::MetaGeBestFixed, margin, BestBy::Test)];
+        let r = render_results(&s, &rekey(&out, &s), &RunFacts::new()).unwrap();
+        r.claims[0].clone()
+    };
+    assert!(verdict(Margin::Absolute(1.3)).holds);
+    assert!(!verdict(Margin::Absolute(1.2)).holds);
+    // The default margin is the baseline's CI half-width (≈ 0.5 here): fails.
+    let v = verdict(Margin::CiHalfWidth);
+    assert!(!v.holds);
+    let a = &v.architectures[0];
+    assert_eq!(a.architecture, "linear");
+    assert_eq!(a.margin, a.base.unwrap().half_width);
+    let gap = a.base.unwrap().mean - a.meta.unwrap().mean;
+    assert!((gap - 1.25).abs() < 1e-12, "{gap}");
+}
+
+#[test]
+fn a_claim_fails_where_meta_diverged() {
+    let base = spec(&[]);
+    let mut s = base.clone();
+    s.claims = vec![claim(
+        ClaimKind::MetaGeRandom,
+        Margin::Absolute(100.0),
+        BestBy::Validation,
+    )];
+    let mut out = rekey(&outcome(&base), &s);
+    let meta = &mut out.test[0].methods[0];
+    assert_eq!(meta.method, "meta");
+    meta.runs[5].log.stopped = Some(Stopped {
+        step: 2,
+        reason: "chooser returned lambda NaN at step 2".into(),
+    });
+    meta.runs[5].log.steps.truncate(2);
+    let r = render_results(&s, &out, &RunFacts::new()).unwrap();
+    assert!(!r.claims[0].holds);
+    assert!(r.required_failed());
+    assert_eq!(r.claims[0].architectures[0].meta_diverged, 1);
+    let runs = String::from_utf8(r.file("runs.csv").unwrap().to_vec()).unwrap();
+    assert!(runs.contains("step 2: chooser returned lambda NaN at step 2"));
+}
+
+#[test]
+fn figures_show_meta_the_best_fixed_and_random_but_not_other_fixed() {
+    let spec = spec(&[]);
+    let out = outcome(&spec);
+    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let svg = String::from_utf8(r.file("figures/linear-return.svg").unwrap().to_vec()).unwrap();
+    assert!(svg.starts_with("<svg"), "{svg}");
+    assert!(svg.contains("fixed:0.1 (best on validation and test)"));
+    assert!(svg.contains(">meta<") && svg.contains(">random<"), "{svg}");
+    assert!(!svg.contains("fixed:1"));
 }
