@@ -423,7 +423,7 @@ fn conjugate_gradient(old: &ForwardCache<'_>, g: &[f64], cfg: &TrpoConfig) -> Ve
             *fp_k += cfg.cg_damping * p_k;
         }
         let p_fp = dot(&p, &fp);
-        if !(p_fp > 0.0) {
+        if p_fp.is_nan() || p_fp <= 0.0 {
             // No positive curvature left along p (or a NaN, which xᵀFx will report): stop
             // with the x reached so far rather than divide by it.
             break;
