@@ -451,8 +451,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), StoreError> {
         _ => Path::new("."),
     };
     fs::create_dir_all(parent).map_err(io_err("create directory", parent))?;
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".tmp-")
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".tmp-");
+    // tempfile creates 0600 files; results and artifacts are ordinary files (0644 minus the
+    // umask, which the kernel applies at creation).
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(fs::Permissions::from_mode(0o644));
+    }
+    let mut tmp = builder
         .tempfile_in(parent)
         .map_err(io_err("create a temporary file in", parent))?;
     tmp.write_all(bytes).map_err(io_err("write", path))?;
