@@ -1,2 +1,110 @@
-//! Criterion bench (being written by its room owner).
-fn main() {}
+//! The metafeatures' hot path (issue 4 targets):
+//! - k-NN entropy, n = 5000, d = 8, k = 4, tree build included: ≤ 35 ms (scipy cKDTree 73 ms);
+//! - the full 20-feature vector of a Cartpole-shaped pair of batches, 12 800 samples each
+//!   (obs 4, act 1): ≤ 150 ms.
+//!
+//! Each runs on rayon's global pool and on a one-thread pool.
+//! `cargo bench --bench metafeatures`
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::hint::black_box;
+use trmeta::batch::Batch;
+use trmeta::metafeatures::estimators::entropy;
+use trmeta::metafeatures::kdtree::KdTree;
+use trmeta::metafeatures::{compute, MetafeatureConfig};
+use trmeta::rng::Rng;
+
+/// Cartpole (Barto, Sutton & Anderson 1983; the gym constants): Euler steps of τ = 0.02 s,
+/// g = 9.8, pole mass 0.1, half-length 0.5, cart mass 1, force 10 N; the episode ends when
+/// |x| > 2.4 or |θ| > 12°. Written out here so the bench does not depend on the env room.
+fn cartpole_step(s: &[f64; 4], a: f64) -> ([f64; 4], bool) {
+    let (g, m, l, big_m, tau) = (9.8, 0.1, 0.5, 1.0, 0.02);
+    let force = 10.0 * a.clamp(-1.0, 1.0);
+    let (x, x_dot, th, th_dot) = (s[0], s[1], s[2], s[3]);
+    let (sin, cos) = (libm::sin(th), libm::cos(th));
+    let temp = (force + m * l * th_dot * th_dot * sin) / (m + big_m);
+    let th_acc = (g * sin - cos * temp) / (l * (4.0 / 3.0 - m * cos * cos / (m + big_m)));
+    let x_acc = temp - m * l * th_acc * cos / (m + big_m);
+    let next = [
+        x + tau * x_dot,
+        x_dot + tau * x_acc,
+        th + tau * th_dot,
+        th_dot + tau * th_acc,
+    ];
+    let done = next[0].abs() > 2.4 || next[2].abs() > 12f64.to_radians();
+    (next, done)
+}
+
+/// `n` samples of a noisy linear policy a = K s + σ z (raw, unclipped actions), in episodes
+/// of at most 200 steps: the shape of one Cartpole batch of N = 64 trajectories.
+fn cartpole_batch(rng: &mut Rng, n: usize, gain: [f64; 4], sigma: f64) -> Batch {
+    let mut b = Batch {
+        obs_dim: 4,
+        act_dim: 1,
+        horizon: 200,
+        gamma: 0.99,
+        traj_starts: vec![0],
+        ..Batch::default()
+    };
+    let mut s = [0.0; 4];
+    let mut t = 0;
+    let mut ret = 0.0;
+    for x in s.iter_mut() {
+        *x = rng.uniform(-0.05, 0.05);
+    }
+    while b.rewards.len() < n {
+        let a = gain.iter().zip(&s).map(|(k, x)| k * x).sum::<f64>() + sigma * rng.normal();
+        let (next, done) = cartpole_step(&s, a);
+        b.obs.extend_from_slice(&s);
+        b.actions.push(a);
+        b.next_obs.extend_from_slice(&next);
+        b.rewards.push(1.0);
+        b.timesteps.push(t);
+        b.terminal.push(done);
+        ret += libm::pow(b.gamma, t as f64);
+        t += 1;
+        s = next;
+        if done || t == 200 || b.rewards.len() == n {
+            b.traj_starts.push(b.rewards.len());
+            b.returns.push(ret);
+            ret = 0.0;
+            t = 0;
+            for x in s.iter_mut() {
+                *x = rng.uniform(-0.05, 0.05);
+            }
+        }
+    }
+    b
+}
+
+fn benches(c: &mut Criterion) {
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a one-thread pool");
+
+    let mut rng = Rng::new(2026);
+    let d = 8;
+    let x: Vec<f64> = (0..5000 * d).map(|_| rng.normal()).collect();
+    let knn_entropy = || entropy(&KdTree::build(black_box(&x), d), 4, 1e-10);
+    c.bench_function("knn_entropy_n5000_d8_k4", |b| b.iter(knn_entropy));
+    c.bench_function("knn_entropy_n5000_d8_k4_1thread", |b| {
+        b.iter(|| one_thread.install(knn_entropy))
+    });
+
+    let b_prev = cartpole_batch(&mut rng, 12_800, [0.5, 1.0, 10.0, 2.0], 0.6);
+    let b_t = cartpole_batch(&mut rng, 12_800, [0.6, 1.1, 11.0, 2.2], 0.5);
+    let cfg = MetafeatureConfig::default();
+    let full = || compute(black_box(&b_t), Some(black_box(&b_prev)), &cfg);
+    c.bench_function("metafeatures_cartpole_12800x2", |b| b.iter(full));
+    c.bench_function("metafeatures_cartpole_12800x2_1thread", |b| {
+        b.iter(|| one_thread.install(full))
+    });
+}
+
+criterion_group! {
+    name = metafeatures;
+    config = Criterion::default().sample_size(20);
+    targets = benches
+}
+criterion_main!(metafeatures);

@@ -17,11 +17,7 @@ fn batch(
     act_dim: usize,
     traj_len: usize,
 ) -> Batch {
-    let n = if act_dim > 0 {
-        actions.len() / act_dim
-    } else {
-        0
-    };
+    let n = actions.len().checked_div(act_dim).unwrap_or(0);
     let mut traj_starts: Vec<usize> = (0..n).step_by(traj_len.max(1)).collect();
     traj_starts.push(n);
     let trajectories = traj_starts.len() - 1;
@@ -262,9 +258,9 @@ fn single_state_makes_the_state_distribution_a_point_mass() {
 fn all_duplicate_batches_are_point_masses() {
     let n = 300;
     let b = batch(
-        vec![0.5, -1.0].repeat(n),
+        [0.5, -1.0].repeat(n),
         vec![0.25; n],
-        vec![2.0, 3.0].repeat(n),
+        [2.0, 3.0].repeat(n),
         2,
         1,
         30,
@@ -280,9 +276,9 @@ fn duplicates_against_a_spread_batch_hit_the_distance_floor_but_stay_finite() {
     let spread = now.sample(&mut Rng::new(46), 500);
     let n = 500;
     let dup = batch(
-        vec![0.5, -1.0].repeat(n),
+        [0.5, -1.0].repeat(n),
         vec![0.25; n],
-        vec![2.0, 3.0].repeat(n),
+        [2.0, 3.0].repeat(n),
         2,
         1,
         30,

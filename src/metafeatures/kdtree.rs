@@ -16,7 +16,7 @@ use rayon::prelude::*;
 
 /// Leaves hold at most this many points (unless they are all identical). Tuned on the
 /// d = 4…9 shapes of the benches: smaller leaves prune better, larger ones recurse less.
-const LEAF_SIZE: usize = 12;
+const LEAF_SIZE: usize = 8;
 
 /// Marks a leaf in `Node::dim`.
 const LEAF: u32 = u32::MAX;

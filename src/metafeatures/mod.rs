@@ -177,9 +177,9 @@ pub fn try_compute(
     if cur.len() >= 2 {
         let ds = current.obs_dim;
         let da = current.act_dim;
-        let obs: Vec<Column> = (0..ds).map(|j| Column::Obs(j)).collect();
-        let act: Vec<Column> = (0..da).map(|j| Column::Act(j)).collect();
-        let next: Vec<Column> = (0..ds).map(|j| Column::Next(j)).collect();
+        let obs: Vec<Column> = (0..ds).map(Column::Obs).collect();
+        let act: Vec<Column> = (0..da).map(Column::Act).collect();
+        let next: Vec<Column> = (0..ds).map(Column::Next).collect();
         let s_cols = obs.clone();
         let sa_cols: Vec<Column> = obs.iter().chain(&act).copied().collect();
         let sas_cols: Vec<Column> = obs.iter().chain(&act).chain(&next).copied().collect();
