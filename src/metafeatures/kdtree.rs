@@ -254,22 +254,45 @@ impl KdTree {
         }
     }
 
+    /// Scans a leaf with the dimension as a compile-time constant where it is small (the
+    /// distance loop unrolls; the arithmetic, and so every result, is the same).
     #[inline]
     fn scan_leaf(&self, nd: &Node, q: &[f64], nb: &mut Neighbours, ex: u32) {
-        let dim = self.dim;
+        match self.dim {
+            1 => self.scan_leaf_dim::<1>(nd, q, nb, ex),
+            2 => self.scan_leaf_dim::<2>(nd, q, nb, ex),
+            3 => self.scan_leaf_dim::<3>(nd, q, nb, ex),
+            4 => self.scan_leaf_dim::<4>(nd, q, nb, ex),
+            5 => self.scan_leaf_dim::<5>(nd, q, nb, ex),
+            6 => self.scan_leaf_dim::<6>(nd, q, nb, ex),
+            7 => self.scan_leaf_dim::<7>(nd, q, nb, ex),
+            8 => self.scan_leaf_dim::<8>(nd, q, nb, ex),
+            9 => self.scan_leaf_dim::<9>(nd, q, nb, ex),
+            10 => self.scan_leaf_dim::<10>(nd, q, nb, ex),
+            11 => self.scan_leaf_dim::<11>(nd, q, nb, ex),
+            12 => self.scan_leaf_dim::<12>(nd, q, nb, ex),
+            _ => self.scan_leaf_dim::<0>(nd, q, nb, ex),
+        }
+    }
+
+    /// `D` = the dimension, or 0 for "read it from `self.dim`".
+    #[inline(always)]
+    fn scan_leaf_dim<const D: usize>(&self, nd: &Node, q: &[f64], nb: &mut Neighbours, ex: u32) {
+        let dim = if D == 0 { self.dim } else { D };
+        let q = &q[..dim];
         for t in nd.start as usize..nd.end as usize {
             let i = self.index[t];
             if i == ex {
                 continue;
             }
-            let p = &self.data[t * dim..(t + 1) * dim];
+            let p = &self.data[t * dim..t * dim + dim];
             let worst = nb.worst();
             // Partial sums of non-negative terms only grow, so stopping early when one exceeds
             // `worst` rejects exactly the points the full sum would reject.
             let mut d2 = 0.0;
             let mut rejected = false;
-            for (a, b) in q.iter().zip(p) {
-                let u = a - b;
+            for j in 0..dim {
+                let u = q[j] - p[j];
                 d2 += u * u;
                 if d2 > worst {
                     rejected = true;
