@@ -283,14 +283,13 @@ pub fn run(
             });
             break;
         }
-        let phi = metafeatures::compute(&current, previous.as_ref(), &cfg.metafeatures);
-        if !all_finite(&phi) {
-            stopped = Some(Stopped {
-                step: t,
-                reason: format!("non-finite metafeature in phi_{t}"),
-            });
-            break;
-        }
+        let phi = match features(&current, previous.as_ref(), &cfg.metafeatures, t) {
+            Ok(phi) => phi,
+            Err(reason) => {
+                stopped = Some(Stopped { step: t, reason });
+                break;
+            }
+        };
         let lambda = chooser.choose(&phi, t);
         if !(lambda.is_finite() && lambda > 0.0) {
             stopped = Some(Stopped {
@@ -331,14 +330,14 @@ pub fn run(
     }
     let mut final_phi = Vec::new();
     if stopped.is_none() && cfg.final_features {
-        let phi = metafeatures::compute(&current, previous.as_ref(), &cfg.metafeatures);
-        if all_finite(&phi) {
-            final_phi = phi.to_vec();
-        } else {
-            stopped = Some(Stopped {
-                step: cfg.steps,
-                reason: format!("non-finite metafeature in phi_{}", cfg.steps),
-            });
+        match features(&current, previous.as_ref(), &cfg.metafeatures, cfg.steps) {
+            Ok(phi) => final_phi = phi.to_vec(),
+            Err(reason) => {
+                stopped = Some(Stopped {
+                    step: cfg.steps,
+                    reason,
+                })
+            }
         }
     }
     SessionLog {
@@ -347,6 +346,23 @@ pub fn run(
         final_return_var,
         final_phi,
         stopped,
+    }
+}
+
+/// φ_t of `current` against `previous`, or why the session must stop: the estimator refused
+/// the batches (malformed input) or produced a non-finite feature.
+fn features(
+    current: &Batch,
+    previous: Option<&Batch>,
+    cfg: &MetafeatureConfig,
+    t: usize,
+) -> Result<Features, String> {
+    let phi = metafeatures::try_compute(current, previous, cfg)
+        .map_err(|e| format!("metafeatures of B_{t}: {e}"))?;
+    if all_finite(&phi) {
+        Ok(phi)
+    } else {
+        Err(format!("non-finite metafeature in phi_{t}"))
     }
 }
 
