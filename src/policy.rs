@@ -355,7 +355,7 @@ impl Policy {
     /// Applies the hidden nonlinearity in place.
     fn activate(&self, z: &mut [f64]) {
         match self.activation {
-            Activation::Tanh => z.iter_mut().for_each(|v| *v = libm::tanh(*v)),
+            Activation::Tanh => z.iter_mut().for_each(|v| *v = tanh(*v)),
             Activation::Relu => z.iter_mut().for_each(|v| *v = v.max(0.0)),
         }
     }
@@ -665,6 +665,83 @@ impl ForwardCache<'_> {
     }
 }
 
+// ---------------------------------------------------------------------------------------
+// tanh
+// ---------------------------------------------------------------------------------------
+
+/// ln 2 in two parts for the Cody–Waite reduction (fdlibm's `ln2_hi`, `ln2_lo`): `ln2_hi` has
+/// 21 trailing zero bits, so k·LN2_HI is exact for every k this function forms (k ≤ 73).
+const LN2_HI: f64 = 6.931_471_803_691_238_164_9e-1;
+const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+/// 1 / ln 2.
+const INV_LN2: f64 = std::f64::consts::LOG2_E;
+/// 1.5·2⁵²: adding it rounds a float of magnitude < 2⁵¹ to the nearest integer (ties to
+/// even) and leaves that integer in the low bits of the sum, without a float-to-int
+/// conversion (which would not vectorise).
+const ROUND_SHIFTER: f64 = 6_755_399_441_055_744.0;
+/// 2|x| is capped here: e^50 − 1 ≈ 5·10²¹ is so large that e/(e + 2) rounds to exactly 1, and
+/// 2^k stays far from overflow.
+const TANH_TWO_X_CAP: f64 = 50.0;
+/// 1/n! for n = 2..=13: expm1(r) = r + r²·Σ_n r^(n−2)/n! on |r| ≤ ln2/2; the first omitted
+/// term r¹⁴/14! is below 1e-17 relative to expm1(r) there.
+const EXPM1_TAYLOR: [f64; 12] = [
+    1.0 / 2.0,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5_040.0,
+    1.0 / 40_320.0,
+    1.0 / 362_880.0,
+    1.0 / 3_628_800.0,
+    1.0 / 39_916_800.0,
+    1.0 / 479_001_600.0,
+    1.0 / 6_227_020_800.0,
+];
+
+/// tanh x for the hidden layers, in plain IEEE arithmetic (`+ − × ÷`, bit operations; no
+/// library call, no table, no fused multiply-add), so it gives the same bits on every CPU and
+/// vectorises inside the layer loop (every branch is a per-lane select).
+///
+/// tanh|x| = e / (e + 2) = 1 − 2/(e + 2) with e = expm1(2|x|) = 2^k·(expm1(r) + 1) − 1,
+/// 2|x| = k·ln 2 + r, |r| ≤ ln2/2, expm1(r) by its Taylor polynomial to r¹³. For small |x|
+/// (k = 0) e is expm1(r) itself, so there is no cancellation and the relative error stays a
+/// few ulp down to subnormals; for 2|x| ≥ 50 the result is exactly 1. The sign is copied back
+/// (tanh is odd, −0 stays −0); NaN gives NaN. Not correctly rounded (a few ulp, tested against
+/// `libm::tanh` below ~1e-15 relative); its own bits are what the results depend on.
+#[inline(always)]
+pub fn tanh(x: f64) -> f64 {
+    let two_x = 2.0 * x.abs();
+    // NaN also takes the cap here; it is restored at the end.
+    let y = if two_x < TANH_TWO_X_CAP {
+        two_x
+    } else {
+        TANH_TWO_X_CAP
+    };
+    let shifted = y * INV_LN2 + ROUND_SHIFTER;
+    let k = shifted - ROUND_SHIFTER; // round(y / ln 2), 0 ≤ k ≤ 73
+    let r = (y - k * LN2_HI) - k * LN2_LO;
+    let mut q = EXPM1_TAYLOR[11];
+    for &c in EXPM1_TAYLOR[..11].iter().rev() {
+        q = c + r * q;
+    }
+    let expm1_r = r + (r * r) * q;
+    // 2^k from the integer in the low bits of `shifted`: exponent field k + 1023.
+    let two_k = f64::from_bits(shifted.to_bits().wrapping_add(1023) << 52);
+    let e = two_k * expm1_r + (two_k - 1.0);
+    // tanh = e/(e + 2) = 1 − 2/(e + 2). The first is free of cancellation for small |x|; the
+    // second is monotone where tanh rounds towards 1 (there e/(e + 2) wobbles by an ulp as
+    // e + 2 rounds up or down), and loses nothing for 2|x| ≥ 1 (tanh ≥ 0.46).
+    let inv = 1.0 / (e + 2.0);
+    let t = if y < 1.0 { e * inv } else { 1.0 - 2.0 * inv };
+    let t = t.copysign(x);
+    if x.is_nan() {
+        x
+    } else {
+        t
+    }
+}
+
 /// log N(a; μ, diag(exp(log_std))²) = Σ_j −½ z_j² − log σ_j − ½ ln 2π, z_j = (a_j − μ_j)·e^{−log σ_j}.
 pub fn diag_gaussian_log_prob(action: &[f64], mean: &[f64], log_std: &[f64]) -> f64 {
     let mut lp = 0.0;
@@ -701,6 +778,61 @@ mod tests {
             hidden: hidden.to_vec(),
             activation,
         }
+    }
+
+    /// Relative error of our tanh against `libm::tanh` (absolute below 1e-300).
+    fn tanh_rel_err(x: f64) -> f64 {
+        let (ours, reference) = (tanh(x), libm::tanh(x));
+        (ours - reference).abs() / reference.abs().max(1e-300)
+    }
+
+    #[test]
+    fn tanh_matches_libm_to_1e_15_on_a_dense_grid() {
+        let mut worst = (0.0, 0.0);
+        // Uniform grid over the whole non-saturated range, and a log grid towards 0.
+        let uniform = (-400_000..=400_000).map(|i| i as f64 * 5e-5);
+        let log = (0..6_000).map(|i| libm::pow(10.0, -300.0 + i as f64 * 0.05));
+        for x in uniform.chain(log.flat_map(|x| [x, -x])) {
+            let e = tanh_rel_err(x);
+            if e > worst.0 {
+                worst = (e, x);
+            }
+        }
+        assert!(
+            worst.0 < 1e-15,
+            "relative error {} at x = {}",
+            worst.0,
+            worst.1
+        );
+    }
+
+    #[test]
+    fn tanh_is_odd_and_monotone_and_saturates_exactly() {
+        let grid: Vec<f64> = (-300_000..=300_000).map(|i| i as f64 * 1e-4).collect();
+        for w in grid.windows(2) {
+            assert!(tanh(w[0]) <= tanh(w[1]), "not monotone at {}", w[0]);
+        }
+        for &x in &grid {
+            assert_eq!(tanh(-x).to_bits(), (-tanh(x)).to_bits(), "not odd at {x}");
+        }
+        for x in [25.0, 30.0, 1e3, 1e300, f64::MAX, f64::INFINITY] {
+            assert_eq!(tanh(x), 1.0, "{x}");
+            assert_eq!(tanh(-x), -1.0, "{x}");
+        }
+    }
+
+    #[test]
+    fn tanh_special_values() {
+        assert_eq!(tanh(0.0).to_bits(), 0.0f64.to_bits());
+        assert_eq!(tanh(-0.0).to_bits(), (-0.0f64).to_bits());
+        // tanh x = x to double precision for |x| < 1e-9 (the next term is x³/3), subnormals
+        // included.
+        for x in [5e-324, 1e-310, 1e-200, 1e-20, 1e-10] {
+            assert_eq!(tanh(x), x, "{x}");
+            assert_eq!(tanh(-x), -x, "{x}");
+        }
+        assert!(tanh(f64::NAN).is_nan());
+        assert!(tanh(-f64::NAN).is_nan());
     }
 
     #[test]
