@@ -5,6 +5,7 @@
 //! (`rng`, `batch`, `env`, `policy`, `rollout`, `trpo`, `metafeatures`, `fqi`) know nothing of
 //! specs, stages or files.
 
+pub mod app;
 pub mod batch;
 pub mod engine;
 pub mod env;

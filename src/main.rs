@@ -1,14 +1,18 @@
 //! The `trmeta` command line: a thin shell over the library.
 //!
 //! `main` parses arguments, calls one library function per subcommand, and maps errors to
-//! exit codes in one place ([`fail`]): 2 for a bad spec or usage, 1 for a run whose results
-//! fail a required claim or a golden check, 3 for a subcommand not yet wired.
+//! exit codes in one place ([`fail`]): 2 for a bad spec or usage, 1 for a failed run (engine,
+//! store, report, budget), a required claim that fails, or a golden mismatch. The flows live
+//! in [`trmeta::app`].
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
+use trmeta::app::{self, AppError};
+use trmeta::engine::{self, Options};
+use trmeta::plan::Stage;
 use trmeta::spec::{self, Spec, SpecError};
 
 /// Declarative experiment specs for Trust Region Meta Learning (FQI-chosen TRPO trust
@@ -82,9 +86,18 @@ struct RunArgs {
     /// No progress bars.
     #[arg(long)]
     quiet: bool,
-    /// Run even when the plan exceeds the sane budget.
+    /// Run even when the plan exceeds the budget (2e9 estimated environment steps).
     #[arg(long)]
     yes: bool,
+    /// Stop after this stage (`collect`, `train`, `validate`, `test`); used by `trmeta slurm`.
+    #[arg(long, value_name = "STAGE", value_parser = app::parse_stage)]
+    stage: Option<Stage>,
+    /// The artifact store.
+    #[arg(long, value_name = "DIR", default_value = STORE_DIR)]
+    store: PathBuf,
+    /// The results directory (default: results/<spec name>/<profile or default>/).
+    #[arg(long, value_name = "DIR")]
+    results: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -115,6 +128,9 @@ struct CheckArgs {
     /// No progress bars.
     #[arg(long)]
     quiet: bool,
+    /// The golden root; files are compared with <DIR>/<spec name>/<profile or default>/.
+    #[arg(long, value_name = "DIR", default_value = GOLDEN_DIR)]
+    golden: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -127,6 +143,9 @@ struct BlessArgs {
     /// No progress bars.
     #[arg(long)]
     quiet: bool,
+    /// The golden root; files go to <DIR>/<spec name>/<profile or default>/.
+    #[arg(long, value_name = "DIR", default_value = GOLDEN_DIR)]
+    golden: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -151,6 +170,15 @@ struct RolloutArgs {
 struct ReportArgs {
     #[command(flatten)]
     spec: SpecArgs,
+    /// The artifact store.
+    #[arg(long, value_name = "DIR", default_value = STORE_DIR)]
+    store: PathBuf,
+    /// The results directory (default: results/<spec name>/<profile or default>/).
+    #[arg(long, value_name = "DIR")]
+    results: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 #[derive(Args, Debug)]
@@ -160,10 +188,19 @@ struct SlurmArgs {
     /// Array tasks per stage.
     #[arg(long, default_value_t = 16)]
     shards: usize,
+    /// CPUs per array task (`--cpus-per-task`, also the tasks' `--threads`).
+    #[arg(long, default_value_t = 4)]
+    cpus: usize,
+    /// Write the script here instead of stdout.
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
 }
 
 /// The artifact store, relative to the working directory.
 const STORE_DIR: &str = "runs";
+
+/// The golden root, relative to the working directory.
+const GOLDEN_DIR: &str = "golden";
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     let (i, n) = s
@@ -189,10 +226,22 @@ enum Failure {
     Spec(SpecError),
     /// Several bad specs, already printed (exit 2).
     SpecsReported,
-    /// A subcommand not wired yet (exit 3).
-    NotImplemented(&'static str),
+    /// Bad arguments other than the spec (exit 2).
+    Usage(String),
     /// Anything else (store, engine): exit 1.
     Other(String),
+    /// Already reported (a failed claim, a golden mismatch): exit 1.
+    Reported,
+}
+
+impl From<AppError> for Failure {
+    fn from(e: AppError) -> Self {
+        match e {
+            AppError::Spec(e) => Failure::Spec(e),
+            AppError::Usage(m) => Failure::Usage(m),
+            AppError::Other(m) => Failure::Other(m),
+        }
+    }
 }
 
 fn fail(f: Failure) -> ExitCode {
@@ -206,10 +255,11 @@ fn fail(f: Failure) -> ExitCode {
             eprintln!("error: {m}");
             ExitCode::from(1)
         }
-        Failure::NotImplemented(what) => {
-            eprintln!("error: `trmeta {what}` is not yet implemented");
-            ExitCode::from(3)
+        Failure::Usage(m) => {
+            eprintln!("error: {m}");
+            ExitCode::from(2)
         }
+        Failure::Reported => ExitCode::from(1),
     }
 }
 
@@ -241,36 +291,173 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             }
             Ok(())
         }
-        Command::Run(a) => {
-            a.spec.load()?;
-            let _ = (a.threads, a.shard, a.fresh, a.quiet, a.yes);
-            Err(Failure::NotImplemented("run"))
-        }
-        Command::Check(a) => {
-            a.spec.load()?;
-            let _ = (a.tolerance, a.threads, a.quiet);
-            Err(Failure::NotImplemented("check"))
-        }
-        Command::Bless(a) => {
-            a.spec.load()?;
-            let _ = (a.threads, a.quiet);
-            Err(Failure::NotImplemented("bless"))
-        }
+        Command::Run(a) => run(a),
+        Command::Check(a) => check(a),
+        Command::Bless(a) => bless(a),
         Command::Rollout(a) => {
-            a.spec.load()?;
-            let _ = (a.task, a.architecture, a.episodes, a.seed);
-            Err(Failure::NotImplemented("rollout"))
+            let spec = a.spec.load()?;
+            let csv = app::rollout_csv(
+                &spec,
+                a.task.as_deref(),
+                a.architecture.as_deref(),
+                a.episodes,
+                a.seed,
+            )?;
+            print!("{csv}");
+            Ok(())
         }
-        Command::Report(a) => {
-            a.spec.load()?;
-            Err(Failure::NotImplemented("report"))
+        Command::Report(a) => report(a),
+        Command::Slurm(a) => slurm(a),
+    }
+}
+
+fn print_stats(run: &engine::Run, quiet: bool) {
+    for c in &run.corruptions {
+        eprintln!("warning: corrupt artifact recomputed: {c}");
+    }
+    if !quiet {
+        eprint!("{}", engine::render_stats(&run.stats));
+    }
+}
+
+/// `trmeta run`.
+fn run(a: RunArgs) -> Result<(), Failure> {
+    let spec = a.spec.load()?;
+    let plan = trmeta::plan::build(&spec);
+    app::check_budget(&plan, a.yes)?;
+    let profile = a.spec.profile.as_deref();
+    let results = a
+        .results
+        .clone()
+        .unwrap_or_else(|| app::default_results_dir(&spec, profile));
+    let mut opts = Options::new(&a.store);
+    opts.threads = a.threads;
+    opts.fresh = a.fresh;
+    opts.shard = a.shard;
+    opts.quiet = a.quiet;
+    opts.last_stage = a.stage;
+    let facts = app::gather_facts(profile, a.threads);
+    let r = app::run_and_write(&spec, &opts, &results, &facts)?;
+    print_stats(&r.run, a.quiet);
+    let Some(w) = r.written else {
+        let computed: usize = r.run.stats.iter().map(|s| s.computed).sum();
+        let left: usize = r.run.stats.iter().map(|s| s.left).sum();
+        let what = match a.shard {
+            Some((i, n)) => format!("shard {i}/{n}"),
+            None => "partial run".to_string(),
+        };
+        println!(
+            "{what}: computed {computed} jobs, {left} left to other shards; run `trmeta run` \
+             without --shard/--stage to write the tables"
+        );
+        return Ok(());
+    };
+    match std::fs::read_to_string(w.dir.join("summary.md")) {
+        Ok(summary) => print!("{summary}"),
+        Err(e) => return Err(Failure::Other(format!("cannot read back summary.md: {e}"))),
+    }
+    println!();
+    for c in &w.claims {
+        println!("{}", c.line());
+    }
+    eprintln!("results written to {}", w.dir.display());
+    if w.required_failed {
+        eprintln!("error: a required claim fails (see claims.md)");
+        return Err(Failure::Reported);
+    }
+    Ok(())
+}
+
+/// `trmeta check`.
+fn check(a: CheckArgs) -> Result<(), Failure> {
+    let spec = a.spec.load()?;
+    let profile = a.spec.profile.as_deref();
+    let facts = app::gather_facts(profile, a.threads);
+    let golden = app::golden_dir(&a.golden, &spec, profile);
+    let run = app::golden_run(&spec, a.threads, a.quiet, &facts)?;
+    print_stats(&run.run, a.quiet);
+    match app::check(&golden, &run, a.tolerance)? {
+        app::CheckResult::NoGolden(dir) => {
+            eprintln!(
+                "error: no golden files in {}; run `trmeta bless {}{}` first",
+                dir.display(),
+                a.spec.spec.display(),
+                profile.map(|p| format!(" --profile {p}")).unwrap_or_default()
+            );
+            Err(Failure::Reported)
         }
-        Command::Slurm(a) => {
-            a.spec.load()?;
-            let _ = a.shards;
-            Err(Failure::NotImplemented("slurm"))
+        app::CheckResult::Compared(cmp) if cmp.is_match() => {
+            println!("ok: {} files match {}", cmp.files.len(), golden.display());
+            Ok(())
+        }
+        app::CheckResult::Compared(cmp) => {
+            print!("{}", cmp.render());
+            Err(Failure::Reported)
         }
     }
+}
+
+/// `trmeta bless`.
+fn bless(a: BlessArgs) -> Result<(), Failure> {
+    let spec = a.spec.load()?;
+    let profile = a.spec.profile.as_deref();
+    let facts = app::gather_facts(profile, a.threads);
+    let golden = app::golden_dir(&a.golden, &spec, profile);
+    let run = app::golden_run(&spec, a.threads, a.quiet, &facts)?;
+    print_stats(&run.run, a.quiet);
+    let diff = app::bless(&golden, &run)?;
+    print!("{diff}");
+    if !diff.ends_with('\n') {
+        println!();
+    }
+    println!("blessed {} files into {}", run.names.len(), golden.display());
+    Ok(())
+}
+
+/// `trmeta report`.
+fn report(a: ReportArgs) -> Result<(), Failure> {
+    let spec = a.spec.load()?;
+    let profile = a.spec.profile.as_deref();
+    let results = a
+        .results
+        .clone()
+        .unwrap_or_else(|| app::default_results_dir(&spec, profile));
+    let facts = app::gather_facts(profile, a.threads);
+    let w = app::report(&spec, &a.store, &results, a.threads, &facts)?;
+    for c in &w.claims {
+        println!("{}", c.line());
+    }
+    println!("wrote {} files to {}", w.files.len(), w.dir.display());
+    Ok(())
+}
+
+/// `trmeta slurm`.
+fn slurm(a: SlurmArgs) -> Result<(), Failure> {
+    let spec = a.spec.load()?;
+    if a.shards == 0 || a.cpus == 0 {
+        return Err(Failure::Usage("--shards and --cpus must be at least 1".into()));
+    }
+    let plan = trmeta::plan::build(&spec);
+    let script = trmeta::plan::render_slurm(
+        &plan,
+        &trmeta::plan::SlurmOptions {
+            binary: "trmeta".to_string(),
+            spec_path: a.spec.spec.display().to_string(),
+            profile: a.spec.profile.clone(),
+            sets: a.spec.sets.clone(),
+            tasks: a.shards,
+            cpus: a.cpus,
+        },
+    );
+    match &a.out {
+        Some(path) => {
+            trmeta::store::write_atomic(path, script.as_bytes())
+                .map_err(|e| Failure::Other(format!("cannot write {}: {e}", path.display())))?;
+            eprintln!("wrote {}", path.display());
+        }
+        None => print!("{script}"),
+    }
+    Ok(())
 }
 
 /// `trmeta validate`: every spec without a profile and under each of its profiles.
