@@ -3,8 +3,12 @@
 //! Target (issue 3): ≤ 450 ms, the numpy + OpenBLAS time of the same update.
 //!
 //! `cargo bench --bench trpo`
+//!
+//! Wall-clock medians are inflated on a shared, oversubscribed machine, so before criterion
+//! runs the bench also prints the process CPU time per update (from /proc/self/stat, Linux;
+//! with `RAYON_NUM_THREADS=1` it is the single-thread time).
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use trmeta::batch::Batch;
 use trmeta::policy::{Activation, Architecture, Policy};
 use trmeta::rng::Rng;
@@ -43,6 +47,17 @@ fn synthetic_batch(policy: &Policy, trajectories: usize, horizon: usize) -> Batc
     }
 }
 
+/// Process CPU time (user + system) in seconds, from /proc/self/stat; `None` off Linux.
+/// Assumes the usual 100 clock ticks per second (`getconf CLK_TCK`).
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn trpo_update(c: &mut Criterion) {
     let arch = Architecture {
         hidden: vec![64, 64, 64],
@@ -62,6 +77,19 @@ fn trpo_update(c: &mut Criterion) {
     };
     let (_, report) = step(&policy, &batch, 0.01, &cfg);
     assert!(report.accepted, "{report:?}");
+    let reps = 5;
+    if let Some(start) = cpu_seconds() {
+        for _ in 0..reps {
+            black_box(step(&policy, &batch, 0.01, &cfg));
+        }
+        if let Some(end) = cpu_seconds() {
+            eprintln!(
+                "CPU ms per update (all threads): {:.0} (halvings {})",
+                (end - start) * 1e3 / reps as f64,
+                report.halvings
+            );
+        }
+    }
     let mut group = c.benchmark_group("trpo");
     group.sample_size(10);
     group.bench_function("update_mlp3x64_10k_samples_10cg", |b| {

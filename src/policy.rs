@@ -16,7 +16,24 @@
 //!
 //! **Determinism.** Every sum over inputs runs in index order, every sum over samples runs
 //! over fixed chunks of [`CHUNK`] samples whose partial sums are added in chunk order: the
-//! result does not depend on the number of threads. Transcendentals come from `libm`.
+//! result does not depend on the number of threads. Transcendentals come from `libm`, except
+//! the hidden layers' tanh, which is this module's own [`tanh`] in plain IEEE arithmetic.
+//!
+//! **Wider vectors, same bits.** The matrix products and elementwise kernels are each written
+//! once as an `#[inline(always)]` generic body and compiled twice: for the baseline target
+//! (x86-64: SSE2) and inside `#[target_feature(enable = "avx2")]`, the latter chosen at run
+//! time when the CPU has AVX2 (`simd_kernel!`). This runtime dispatch cannot change a bit:
+//! 1. the bodies only use `+ − × ÷`, comparisons, selects and bit operations, each exactly
+//!    rounded IEEE-754 in every vector width (SSE2 and AVX2 round the same way per lane, with
+//!    the same default rounding mode and no flush-to-zero);
+//! 2. no fused multiply-add: only "avx2" is enabled, not "fma", and Rust never contracts
+//!    `a * b + c` into one on its own;
+//! 3. vectors only run across independent outputs: every sum keeps its written order
+//!    (LLVM does not reassociate floating-point adds without fast-math, which Rust never
+//!    enables), so the register tile shape, which differs per copy, changes no value.
+//!
+//! Tests run both copies on the same inputs (kernels on awkward sizes, and a whole policy's
+//! means, gradients and Fisher-vector products) and compare the bits.
 //!
 //! Architecture Invariant: this room knows nothing of specs, environments or TRPO; it takes
 //! plain slices.
@@ -348,14 +365,14 @@ impl Policy {
         for _ in 0..m {
             y.extend_from_slice(b);
         }
-        matmul_acc(x, w, &mut y, m, fan_in, fan_out);
+        matmul_acc(Simd::current(), x, w, &mut y, m, fan_in, fan_out);
         y
     }
 
     /// Applies the hidden nonlinearity in place.
     fn activate(&self, z: &mut [f64]) {
         match self.activation {
-            Activation::Tanh => z.iter_mut().for_each(|v| *v = tanh(*v)),
+            Activation::Tanh => tanh_in_place(Simd::current(), z),
             Activation::Relu => z.iter_mut().for_each(|v| *v = v.max(0.0)),
         }
     }
@@ -364,11 +381,7 @@ impl Policy {
     /// (tanh' = 1 − h², relu' = [h > 0]).
     fn times_activation_derivative(&self, g: &mut [f64], h: &[f64]) {
         match self.activation {
-            Activation::Tanh => {
-                for (g_k, &h_k) in g.iter_mut().zip(h) {
-                    *g_k *= 1.0 - h_k * h_k;
-                }
-            }
+            Activation::Tanh => times_tanh_derivative(Simd::current(), g, h),
             Activation::Relu => {
                 for (g_k, &h_k) in g.iter_mut().zip(h) {
                     if h_k <= 0.0 {
@@ -387,7 +400,7 @@ impl Policy {
             let (w_off, b_off) = self.layer_offsets(l);
             let (grad_w, grad_rest) = grad[w_off..].split_at_mut(b_off - w_off);
             // ∂/∂W_ij = Σ_s x_si g_sj and ∂/∂b_j = Σ_s g_sj, samples in order.
-            matmul_t_acc(&acts[l], &g, grad_w, m, fan_in, fan_out);
+            matmul_t_acc(Simd::current(), &acts[l], &g, grad_w, m, fan_in, fan_out);
             for g_row in g.chunks_exact(fan_out) {
                 for (b_j, &g_j) in grad_rest[..fan_out].iter_mut().zip(g_row) {
                     *b_j += g_j;
@@ -405,7 +418,7 @@ impl Policy {
                 }
             }
             let mut g_prev = vec![0.0; m * fan_in];
-            matmul_acc(&g, &w_t, &mut g_prev, m, fan_out, fan_in);
+            matmul_acc(Simd::current(), &g, &w_t, &mut g_prev, m, fan_out, fan_in);
             self.times_activation_derivative(&mut g_prev, &acts[l]);
             g = g_prev;
         }
@@ -425,9 +438,9 @@ impl Policy {
             for _ in 0..m {
                 y.extend_from_slice(db);
             }
-            matmul_acc(&acts[l], dw, &mut y, m, fan_in, fan_out);
+            matmul_acc(Simd::current(), &acts[l], dw, &mut y, m, fan_in, fan_out);
             if l > 0 {
-                matmul_acc(&t, w, &mut y, m, fan_in, fan_out);
+                matmul_acc(Simd::current(), &t, w, &mut y, m, fan_in, fan_out);
             }
             if l + 1 < self.layers() {
                 self.times_activation_derivative(&mut y, &acts[l + 1]);
@@ -448,102 +461,281 @@ fn map_chunks<T: Send>(chunks: usize, f: impl Fn(usize) -> T + Sync + Send) -> V
     }
 }
 
-/// Rows per register tile of the matrix products.
-const TILE_ROWS: usize = 2;
-/// Columns per register tile (independent outputs: the vectorised direction).
-const TILE_COLS: usize = 8;
+// ---------------------------------------------------------------------------------------
+// Kernels: one generic body each, compiled for baseline x86-64 and again for AVX2
+// ---------------------------------------------------------------------------------------
 
-/// y += x·w for x (m × k), w (k × n), y (m × n), all row-major. Every y_sj adds its k terms
-/// x_si·w_ij in i order onto its old value, whatever the tiling: only independent outputs
-/// share a vector register, so the bits do not depend on the CPU. Tiles of 2 × 8 outputs are
-/// kept in registers across the k loop (plain loops; LLVM vectorises across the columns).
-fn matmul_acc(x: &[f64], w: &[f64], y: &mut [f64], m: usize, k: usize, n: usize) {
-    let mut s0 = 0;
-    while s0 < m {
-        let rows = TILE_ROWS.min(m - s0);
-        let mut j0 = 0;
-        while j0 < n {
-            let cols = TILE_COLS.min(n - j0);
-            if rows == TILE_ROWS && cols == TILE_COLS {
-                let mut acc = [[0.0; TILE_COLS]; TILE_ROWS];
-                for (r, acc_r) in acc.iter_mut().enumerate() {
-                    acc_r.copy_from_slice(&y[(s0 + r) * n + j0..(s0 + r) * n + j0 + TILE_COLS]);
-                }
-                for i in 0..k {
-                    let w_i: &[f64; TILE_COLS] = w[i * n + j0..i * n + j0 + TILE_COLS]
-                        .try_into()
-                        .unwrap_or(&[0.0; TILE_COLS]);
-                    for (r, acc_r) in acc.iter_mut().enumerate() {
-                        let x_ri = x[(s0 + r) * k + i];
-                        for c in 0..TILE_COLS {
-                            acc_r[c] += x_ri * w_i[c];
-                        }
-                    }
-                }
-                for (r, acc_r) in acc.iter().enumerate() {
-                    y[(s0 + r) * n + j0..(s0 + r) * n + j0 + TILE_COLS].copy_from_slice(acc_r);
-                }
-            } else {
-                for r in 0..rows {
-                    for c in 0..cols {
-                        let (s, j) = (s0 + r, j0 + c);
-                        let mut acc = y[s * n + j];
-                        for i in 0..k {
-                            acc += x[s * k + i] * w[i * n + j];
-                        }
-                        y[s * n + j] = acc;
-                    }
-                }
-            }
-            j0 += cols;
+/// Which compiled copy of the kernels runs (the module docs, "Wider vectors", say why both
+/// give the same bits).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Simd {
+    /// The crate's target (x86-64: SSE2, 2 doubles per vector).
+    Baseline,
+    /// The same bodies compiled with AVX2 enabled (4 doubles per vector), never FMA.
+    Avx2,
+}
+
+impl Simd {
+    /// The widest copy this CPU runs (tests can pin the baseline on their own thread).
+    fn current() -> Simd {
+        #[cfg(test)]
+        if tests::BASELINE_ONLY.with(|b| b.get()) {
+            return Simd::Baseline;
         }
-        s0 += rows;
+        if avx2_detected() {
+            Simd::Avx2
+        } else {
+            Simd::Baseline
+        }
     }
 }
 
-/// c += aᵀ·b for a (m × k), b (m × n), c (k × n): every c_ij adds a_si·b_sj in sample order s.
-/// Tiled like [`matmul_acc`].
-fn matmul_t_acc(a: &[f64], b: &[f64], c: &mut [f64], m: usize, k: usize, n: usize) {
-    let mut i0 = 0;
-    while i0 < k {
-        let rows = TILE_ROWS.min(k - i0);
-        let mut j0 = 0;
-        while j0 < n {
-            let cols = TILE_COLS.min(n - j0);
-            if rows == TILE_ROWS && cols == TILE_COLS {
-                let mut acc = [[0.0; TILE_COLS]; TILE_ROWS];
-                for (r, acc_r) in acc.iter_mut().enumerate() {
-                    acc_r.copy_from_slice(&c[(i0 + r) * n + j0..(i0 + r) * n + j0 + TILE_COLS]);
+/// Whether the CPU has AVX2 (cached by std after the first query).
+fn avx2_detected() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// `fn $name(simd: Simd, args…)` running `$body` (an `#[inline(always)]` generic kernel) with
+/// the baseline tile shape, or inside `#[target_feature(enable = "avx2")]` with the AVX2 tile
+/// shape when `simd` is `Avx2` and the CPU has AVX2. The body is written once; only the
+/// instruction set it is compiled for (and its register tiling) differ.
+macro_rules! simd_kernel {
+    (
+        $(#[$doc:meta])*
+        fn $name:ident($($arg:ident: $ty:ty),* $(,)?) = $body:ident
+            { baseline: [$($base:tt)*], avx2: [$($wide:tt)*] }
+    ) => {
+        $(#[$doc])*
+        #[allow(clippy::too_many_arguments)]
+        fn $name(simd: Simd, $($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            if simd == Simd::Avx2 && avx2_detected() {
+                #[target_feature(enable = "avx2")]
+                #[allow(clippy::too_many_arguments)]
+                unsafe fn wide($($arg: $ty),*) {
+                    $body::<$($wide)*>($($arg),*)
                 }
-                for s in 0..m {
-                    let b_s: &[f64; TILE_COLS] = b[s * n + j0..s * n + j0 + TILE_COLS]
-                        .try_into()
-                        .unwrap_or(&[0.0; TILE_COLS]);
-                    for (r, acc_r) in acc.iter_mut().enumerate() {
-                        let a_sr = a[s * k + i0 + r];
-                        for col in 0..TILE_COLS {
-                            acc_r[col] += a_sr * b_s[col];
-                        }
-                    }
-                }
-                for (r, acc_r) in acc.iter().enumerate() {
-                    c[(i0 + r) * n + j0..(i0 + r) * n + j0 + TILE_COLS].copy_from_slice(acc_r);
-                }
-            } else {
+                // SAFETY: the CPU supports AVX2 (checked just above), the one requirement of
+                // calling a `#[target_feature(enable = "avx2")]` function.
+                unsafe { wide($($arg),*) };
+                return;
+            }
+            let _ = simd;
+            $body::<$($base)*>($($arg),*)
+        }
+    };
+}
+
+simd_kernel! {
+    /// y += x·w for x (m × k), w (k × n), y (m × n), all row-major. Every y_sj adds its k
+    /// terms x_si·w_ij in i order onto its old value, whatever the tiling and the vector
+    /// width: only independent outputs share a vector register.
+    fn matmul_acc(x: &[f64], w: &[f64], y: &mut [f64], m: usize, k: usize, n: usize)
+        = matmul_acc_body { baseline: [2, 8], avx2: [4, 8] }
+}
+
+simd_kernel! {
+    /// c += aᵀ·b for a (m × k), b (m × n), c (k × n): every c_ij adds a_si·b_sj in sample
+    /// order s onto its old value, whatever the tiling and the vector width.
+    fn matmul_t_acc(a: &[f64], b: &[f64], c: &mut [f64], m: usize, k: usize, n: usize)
+        = matmul_t_acc_body { baseline: [2, 8], avx2: [4, 8] }
+}
+
+simd_kernel! {
+    /// z ← tanh z elementwise ([`tanh`]).
+    fn tanh_in_place(z: &mut [f64]) = tanh_in_place_body { baseline: [], avx2: [] }
+}
+
+simd_kernel! {
+    /// g ← g ⊙ (1 − h²), tanh' read off its output h.
+    fn times_tanh_derivative(g: &mut [f64], h: &[f64])
+        = times_tanh_derivative_body { baseline: [], avx2: [] }
+}
+
+#[inline(always)]
+fn tanh_in_place_body(z: &mut [f64]) {
+    for v in z.iter_mut() {
+        *v = tanh(*v);
+    }
+}
+
+#[inline(always)]
+fn times_tanh_derivative_body(g: &mut [f64], h: &[f64]) {
+    for (g_k, &h_k) in g.iter_mut().zip(h) {
+        *g_k *= 1.0 - h_k * h_k;
+    }
+}
+
+/// Rows of one output block in the kernels' remainder columns (vectorised across rows).
+const REMAINDER_ROWS: usize = 8;
+
+/// [`matmul_acc`] with R × C register tiles: column panels of C outputs, R rows at a time
+/// (then single rows), each tile kept in registers across the whole k loop; the last n mod C
+/// columns in blocks of [`REMAINDER_ROWS`] rows, one column at a time.
+#[inline(always)]
+fn matmul_acc_body<const R: usize, const C: usize>(
+    x: &[f64],
+    w: &[f64],
+    y: &mut [f64],
+    m: usize,
+    k: usize,
+    n: usize,
+) {
+    let mut j0 = 0;
+    while j0 + C <= n {
+        let mut s0 = 0;
+        while s0 + R <= m {
+            matmul_acc_tile::<R, C>(x, w, y, s0, j0, k, n);
+            s0 += R;
+        }
+        while s0 < m {
+            matmul_acc_tile::<1, C>(x, w, y, s0, j0, k, n);
+            s0 += 1;
+        }
+        j0 += C;
+    }
+    for j in j0..n {
+        let mut s0 = 0;
+        while s0 < m {
+            let rows = REMAINDER_ROWS.min(m - s0);
+            let mut acc = [0.0; REMAINDER_ROWS];
+            for r in 0..rows {
+                acc[r] = y[(s0 + r) * n + j];
+            }
+            for i in 0..k {
+                let w_ij = w[i * n + j];
                 for r in 0..rows {
-                    for col in 0..cols {
-                        let (i, j) = (i0 + r, j0 + col);
-                        let mut acc = c[i * n + j];
-                        for s in 0..m {
-                            acc += a[s * k + i] * b[s * n + j];
-                        }
-                        c[i * n + j] = acc;
-                    }
+                    acc[r] += x[(s0 + r) * k + i] * w_ij;
                 }
             }
-            j0 += cols;
+            for r in 0..rows {
+                y[(s0 + r) * n + j] = acc[r];
+            }
+            s0 += rows;
         }
-        i0 += rows;
+    }
+}
+
+/// One R × C tile of [`matmul_acc_body`]: rows s0.., columns j0...
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn matmul_acc_tile<const R: usize, const C: usize>(
+    x: &[f64],
+    w: &[f64],
+    y: &mut [f64],
+    s0: usize,
+    j0: usize,
+    k: usize,
+    n: usize,
+) {
+    let mut acc = [[0.0; C]; R];
+    for (r, acc_r) in acc.iter_mut().enumerate() {
+        acc_r.copy_from_slice(&y[(s0 + r) * n + j0..(s0 + r) * n + j0 + C]);
+    }
+    let x_tile = &x[s0 * k..(s0 + R) * k];
+    for i in 0..k {
+        let w_i: &[f64; C] = w[i * n + j0..i * n + j0 + C]
+            .try_into()
+            .unwrap_or(&[0.0; C]);
+        for (r, acc_r) in acc.iter_mut().enumerate() {
+            let x_ri = x_tile[r * k + i];
+            for c in 0..C {
+                acc_r[c] += x_ri * w_i[c];
+            }
+        }
+    }
+    for (r, acc_r) in acc.iter().enumerate() {
+        y[(s0 + r) * n + j0..(s0 + r) * n + j0 + C].copy_from_slice(acc_r);
+    }
+}
+
+/// [`matmul_t_acc`] with R × C register tiles over (i, j), each kept in registers across the
+/// whole sample loop; the last n mod C columns in blocks of [`REMAINDER_ROWS`] values of i
+/// (contiguous in a's rows), one column at a time.
+#[inline(always)]
+fn matmul_t_acc_body<const R: usize, const C: usize>(
+    a: &[f64],
+    b: &[f64],
+    c: &mut [f64],
+    m: usize,
+    k: usize,
+    n: usize,
+) {
+    let mut j0 = 0;
+    while j0 + C <= n {
+        let mut i0 = 0;
+        while i0 + R <= k {
+            matmul_t_acc_tile::<R, C>(a, b, c, i0, j0, m, k, n);
+            i0 += R;
+        }
+        while i0 < k {
+            matmul_t_acc_tile::<1, C>(a, b, c, i0, j0, m, k, n);
+            i0 += 1;
+        }
+        j0 += C;
+    }
+    for j in j0..n {
+        let mut i0 = 0;
+        while i0 < k {
+            let rows = REMAINDER_ROWS.min(k - i0);
+            let mut acc = [0.0; REMAINDER_ROWS];
+            for r in 0..rows {
+                acc[r] = c[(i0 + r) * n + j];
+            }
+            for s in 0..m {
+                let b_sj = b[s * n + j];
+                for r in 0..rows {
+                    acc[r] += a[s * k + i0 + r] * b_sj;
+                }
+            }
+            for r in 0..rows {
+                c[(i0 + r) * n + j] = acc[r];
+            }
+            i0 += rows;
+        }
+    }
+}
+
+/// One R × C tile of [`matmul_t_acc_body`]: rows i0.. of c, columns j0...
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn matmul_t_acc_tile<const R: usize, const C: usize>(
+    a: &[f64],
+    b: &[f64],
+    c: &mut [f64],
+    i0: usize,
+    j0: usize,
+    m: usize,
+    k: usize,
+    n: usize,
+) {
+    let mut acc = [[0.0; C]; R];
+    for (r, acc_r) in acc.iter_mut().enumerate() {
+        acc_r.copy_from_slice(&c[(i0 + r) * n + j0..(i0 + r) * n + j0 + C]);
+    }
+    for s in 0..m {
+        let b_s: &[f64; C] = b[s * n + j0..s * n + j0 + C]
+            .try_into()
+            .unwrap_or(&[0.0; C]);
+        let a_s: &[f64; R] = a[s * k + i0..s * k + i0 + R]
+            .try_into()
+            .unwrap_or(&[0.0; R]);
+        for (r, acc_r) in acc.iter_mut().enumerate() {
+            let a_sr = a_s[r];
+            for col in 0..C {
+                acc_r[col] += a_sr * b_s[col];
+            }
+        }
+    }
+    for (r, acc_r) in acc.iter().enumerate() {
+        c[(i0 + r) * n + j0..(i0 + r) * n + j0 + C].copy_from_slice(acc_r);
     }
 }
 
@@ -671,8 +863,8 @@ impl ForwardCache<'_> {
 
 /// ln 2 in two parts for the Cody–Waite reduction (fdlibm's `ln2_hi`, `ln2_lo`): `ln2_hi` has
 /// 21 trailing zero bits, so k·LN2_HI is exact for every k this function forms (k ≤ 73).
-const LN2_HI: f64 = 6.931_471_803_691_238_164_9e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 /// 1 / ln 2.
 const INV_LN2: f64 = std::f64::consts::LOG2_E;
 /// 1.5·2⁵²: adding it rounds a float of magnitude < 2⁵¹ to the nearest integer (ties to
@@ -1112,36 +1304,121 @@ mod tests {
         }
     }
 
+    /// Both compiled copies of the kernels this CPU can run: the baseline, and AVX2 when the
+    /// CPU has it (on a CPU without AVX2 the comparisons below are baseline against itself).
+    fn simd_copies() -> Vec<Simd> {
+        let mut copies = vec![Simd::Baseline];
+        if avx2_detected() {
+            copies.push(Simd::Avx2);
+        }
+        copies
+    }
+
     #[test]
-    fn tiled_products_equal_naive_loops_bit_for_bit() {
-        // Odd sizes exercise the remainder tiles; the order of every sum is the naive one.
-        let (m, k, n) = (7, 5, 11);
-        let x = random_rows(m, k, 110);
-        let w = random_rows(k, n, 111);
-        let y0 = random_rows(m, n, 112);
-        let mut y = y0.clone();
-        matmul_acc(&x, &w, &mut y, m, k, n);
-        let b = random_rows(m, n, 113);
-        let mut c = w.iter().map(|v| 0.5 * v).collect::<Vec<_>>();
-        let c0 = c.clone();
-        matmul_t_acc(&x, &b, &mut c, m, k, n);
-        for s in 0..m {
-            for j in 0..n {
-                let mut acc = y0[s * n + j];
-                for i in 0..k {
-                    acc += x[s * k + i] * w[i * n + j];
-                }
-                assert_eq!(acc.to_bits(), y[s * n + j].to_bits());
-            }
-        }
-        for i in 0..k {
-            for j in 0..n {
-                let mut acc = c0[i * n + j];
+    fn tiled_products_equal_naive_loops_bit_for_bit_on_every_instruction_set() {
+        // Sizes around the tiles (2 × 8 baseline, 4 × 8 AVX2) exercise every remainder path;
+        // the order of every sum must be the naive one.
+        for simd in simd_copies() {
+            for (c, &(m, k, n)) in [(7, 5, 11), (64, 64, 64), (13, 9, 1), (5, 3, 17), (1, 64, 8)]
+                .iter()
+                .enumerate()
+            {
+                let seed = 110 + 10 * c as u64;
+                let x = random_rows(m, k, seed);
+                let w = random_rows(k, n, seed + 1);
+                let y0 = random_rows(m, n, seed + 2);
+                let mut y = y0.clone();
+                matmul_acc(simd, &x, &w, &mut y, m, k, n);
+                let b = random_rows(m, n, seed + 3);
+                let mut c = w.iter().map(|v| 0.5 * v).collect::<Vec<_>>();
+                let c0 = c.clone();
+                matmul_t_acc(simd, &x, &b, &mut c, m, k, n);
                 for s in 0..m {
-                    acc += x[s * k + i] * b[s * n + j];
+                    for j in 0..n {
+                        let mut acc = y0[s * n + j];
+                        for i in 0..k {
+                            acc += x[s * k + i] * w[i * n + j];
+                        }
+                        assert_eq!(
+                            acc.to_bits(),
+                            y[s * n + j].to_bits(),
+                            "{simd:?} {m}x{k}x{n}"
+                        );
+                    }
                 }
-                assert_eq!(acc.to_bits(), c[i * n + j].to_bits());
+                for i in 0..k {
+                    for j in 0..n {
+                        let mut acc = c0[i * n + j];
+                        for s in 0..m {
+                            acc += x[s * k + i] * b[s * n + j];
+                        }
+                        assert_eq!(
+                            acc.to_bits(),
+                            c[i * n + j].to_bits(),
+                            "{simd:?} {m}x{k}x{n}"
+                        );
+                    }
+                }
             }
         }
+    }
+
+    #[test]
+    fn elementwise_kernels_equal_scalar_code_bit_for_bit_on_every_instruction_set() {
+        let mut z = random_rows(1003, 1, 120);
+        z.iter_mut()
+            .enumerate()
+            .for_each(|(i, v)| *v *= 1.0 + (i % 40) as f64);
+        z.extend([0.0, -0.0, 5e-324, f64::NAN, f64::INFINITY, -30.0, 0.5, -0.5]);
+        let h = random_rows(z.len(), 1, 121);
+        for simd in simd_copies() {
+            let mut t = z.clone();
+            tanh_in_place(simd, &mut t);
+            let mut g = z.clone();
+            times_tanh_derivative(simd, &mut g, &h);
+            for i in 0..z.len() {
+                assert_eq!(
+                    t[i].to_bits(),
+                    tanh(z[i]).to_bits(),
+                    "{simd:?} tanh({})",
+                    z[i]
+                );
+                let expected = z[i] * (1.0 - h[i] * h[i]);
+                assert_eq!(g[i].to_bits(), expected.to_bits(), "{simd:?}");
+            }
+        }
+    }
+
+    thread_local! {
+        /// Pins [`Simd::current`] to the baseline kernels on this test thread.
+        pub(super) static BASELINE_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    }
+
+    #[test]
+    fn baseline_and_avx2_policies_give_identical_bits() {
+        // One chunk (≤ CHUNK samples) runs on this thread, so the pin applies to every kernel.
+        for activation in [Activation::Tanh, Activation::Relu] {
+            let p = random_policy(&[64, 64, 13], activation, 4, 2, 130);
+            let n = 203;
+            let obs = random_rows(n, 4, 131);
+            let act = random_rows(n, 2, 132);
+            let w = random_rows(n, 1, 133);
+            let v = random_rows(p.num_params(), 1, 134);
+            let run = |baseline_only: bool| {
+                BASELINE_ONLY.with(|b| b.set(baseline_only));
+                let out = (
+                    bits(&p.means(&obs)),
+                    bits(&p.grad_log_prob(&obs, &act, &w)),
+                    bits(&p.fisher_vector_product(&obs, &v)),
+                );
+                BASELINE_ONLY.with(|b| b.set(false));
+                out
+            };
+            assert_eq!(run(true), run(false), "{activation:?}");
+        }
+    }
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
     }
 }
