@@ -138,8 +138,7 @@ pub fn gather_facts(profile: Option<&str>, threads: Option<usize>) -> RunFacts {
     facts.git_commit = command_line_output("git", &["rev-parse", "HEAD"]);
     facts.rustc = command_line_output("rustc", &["--version"]);
     facts.cpu_features = cpu_features();
-    facts.threads =
-        threads.or_else(|| std::thread::available_parallelism().ok().map(|n| n.get()));
+    facts.threads = threads.or_else(|| std::thread::available_parallelism().ok().map(|n| n.get()));
     facts
 }
 
@@ -271,8 +270,8 @@ pub fn check(
     run: &GoldenRun,
     tolerance: Option<f64>,
 ) -> Result<CheckResult, AppError> {
-    let existing = golden::list_files(golden)
-        .map_err(|e| AppError::Other(format!("golden files: {e}")))?;
+    let existing =
+        golden::list_files(golden).map_err(|e| AppError::Other(format!("golden files: {e}")))?;
     if existing.is_empty() {
         return Ok(CheckResult::NoGolden(golden.to_path_buf()));
     }
@@ -401,9 +400,10 @@ pub fn rollout_csv(
     let arch = match architecture {
         Some(a) => parse_architecture(a)?,
         None => {
-            let first = spec.policy.train.first().ok_or_else(|| {
-                AppError::Usage("the spec has no training architecture".into())
-            })?;
+            let first =
+                spec.policy.train.first().ok_or_else(|| {
+                    AppError::Usage("the spec has no training architecture".into())
+                })?;
             ArchitectureSpec {
                 hidden: first.hidden.clone(),
                 activation: first.activation.clone(),
@@ -445,7 +445,10 @@ mod tests {
         let v = parse_task("friction=0.1, putter_length=0.8", &known).expect("parses");
         assert_eq!(
             v,
-            vec![("friction".to_string(), 0.1), ("putter_length".to_string(), 0.8)]
+            vec![
+                ("friction".to_string(), 0.1),
+                ("putter_length".to_string(), 0.8)
+            ]
         );
         let Err(AppError::Usage(m)) = parse_task("fricton=0.1", &known) else {
             panic!("expected a usage error");

@@ -382,7 +382,9 @@ fn check(a: CheckArgs) -> Result<(), Failure> {
                 "error: no golden files in {}; run `trmeta bless {}{}` first",
                 dir.display(),
                 a.spec.spec.display(),
-                profile.map(|p| format!(" --profile {p}")).unwrap_or_default()
+                profile
+                    .map(|p| format!(" --profile {p}"))
+                    .unwrap_or_default()
             );
             Err(Failure::Reported)
         }
@@ -410,7 +412,11 @@ fn bless(a: BlessArgs) -> Result<(), Failure> {
     if !diff.ends_with('\n') {
         println!();
     }
-    println!("blessed {} files into {}", run.names.len(), golden.display());
+    println!(
+        "blessed {} files into {}",
+        run.names.len(),
+        golden.display()
+    );
     Ok(())
 }
 
@@ -435,7 +441,9 @@ fn report(a: ReportArgs) -> Result<(), Failure> {
 fn slurm(a: SlurmArgs) -> Result<(), Failure> {
     let spec = a.spec.load()?;
     if a.shards == 0 || a.cpus == 0 {
-        return Err(Failure::Usage("--shards and --cpus must be at least 1".into()));
+        return Err(Failure::Usage(
+            "--shards and --cpus must be at least 1".into(),
+        ));
     }
     let plan = trmeta::plan::build(&spec);
     let script = trmeta::plan::render_slurm(
