@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# Reproducible-builds style determinism checks (issue 6): run one spec's `ci` profile under
+# conditions that must not matter and compare the result tables byte for byte:
+#   - thread count (1 vs 2);
+#   - CPU: the same binary under `qemu-x86_64 -cpu Nehalem` (no AVX, AVX2 or AVX-512),
+#     qemu-user installed from Debian when missing;
+#   - working directory and absolute path of the spec, TZ, LANG/LC_ALL.
+# manifest.json is excluded: it is the one file that records machine facts (threads, CPU
+# features); every other file must be identical.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root="$(pwd)"
+
+bin="$(realpath "${TRMETA_BIN:-target/release/trmeta}")"
+spec="$(realpath "${DETERMINISM_SPEC:-specs/minigolf.toml}")"
+profile="${DETERMINISM_PROFILE:-ci}"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+
+# run DIR SPEC THREADS [PREFIX...]: one full run into DIR/{store,results}.
+run() {
+  local dir="$1" spec_path="$2" threads="$3"
+  shift 3
+  mkdir -p "$dir"
+  local rc=0
+  "$@" "$bin" run "$spec_path" --profile "$profile" --threads "$threads" --quiet \
+    --store "$dir/store" --results "$dir/results" >"$dir/stdout" 2>"$dir/stderr" || rc=$?
+  # Exit 1 with results written means a required claim failed: a result, not an error.
+  if [ "$rc" -ne 0 ] && { [ "$rc" -ne 1 ] || [ ! -f "$dir/results/curves.csv" ]; }; then
+    cat "$dir/stderr" >&2
+    echo "determinism: run in $dir failed with exit code $rc" >&2
+    exit 1
+  fi
+}
+
+# same WHAT DIR_A DIR_B: the results of two runs are byte-identical.
+same() {
+  if diff -r -q --exclude=manifest.json "$2/results" "$3/results" >/dev/null; then
+    echo "determinism ok: $1 ($(find "$2/results" -type f ! -name manifest.json | wc -l) files identical)"
+  else
+    echo "determinism FAILED: $1" >&2
+    diff -r --exclude=manifest.json "$2/results" "$3/results" | head -40 >&2
+    exit 1
+  fi
+}
+
+run "$work/threads1" "$spec" 1
+run "$work/threads2" "$spec" 2
+same "--threads 1 vs --threads 2" "$work/threads1" "$work/threads2"
+
+# Another working directory, another absolute path to (a copy of) the spec, another time
+# zone and locale.
+elsewhere="$work/some where/else"
+mkdir -p "$elsewhere"
+cp "$spec" "$elsewhere/"
+(cd "$elsewhere" && run "$work/environment" "$(basename "$spec")" 2 \
+  env TZ=Asia/Kathmandu LANG=de_DE.UTF-8 LC_ALL=de_DE.UTF-8)
+same "working directory, spec path, TZ, LANG/LC_ALL" "$work/threads2" "$work/environment"
+
+if ! command -v qemu-x86_64 >/dev/null 2>&1; then
+  echo "determinism: installing qemu-user (for qemu-x86_64 -cpu Nehalem)"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq >/dev/null
+  apt-get install -y -qq qemu-user >/dev/null
+fi
+run "$work/nehalem" "$spec" 2 qemu-x86_64 -cpu Nehalem
+same "native CPU vs qemu-x86_64 -cpu Nehalem" "$work/threads2" "$work/nehalem"
+grep -o '"cpu_features":[^]]*]' "$work/threads2/results/manifest.json" | head -c 300 || true
+echo
+cd "$root"
