@@ -3,7 +3,9 @@
 //! - the full 20-feature vector of a Cartpole-shaped pair of batches, 12 800 samples each
 //!   (obs 4, act 1): ≤ 150 ms.
 //!
-//! Each runs on rayon's global pool and on a one-thread pool.
+//! Each runs on rayon's global pool and on a one-thread pool. On a shared machine wall time
+//! overstates the work, so the one-thread cases also print their CPU time per call, read from
+//! the pool thread's `/proc/thread-self/schedstat` (Linux; skipped elsewhere).
 //! `cargo bench --bench metafeatures`
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -77,6 +79,35 @@ fn cartpole_batch(rng: &mut Rng, n: usize, gain: [f64; 4], sigma: f64) -> Batch 
     b
 }
 
+/// Nanoseconds the calling thread has run on a CPU (first field of its schedstat).
+fn thread_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// Median over 5 rounds of the CPU time per call of `f` on the one-thread pool.
+fn print_cpu_ms<R>(name: &str, pool: &rayon::ThreadPool, calls: usize, f: impl Fn() -> R + Sync) {
+    let mut rounds: Vec<f64> = Vec::new();
+    for _ in 0..5 {
+        let spent = pool.install(|| {
+            let t0 = thread_cpu_ns()?;
+            for _ in 0..calls {
+                black_box(f());
+            }
+            Some(thread_cpu_ns()? - t0)
+        });
+        match spent {
+            Some(ns) => rounds.push(ns as f64 / calls as f64 / 1e6),
+            None => return,
+        }
+    }
+    rounds.sort_by(f64::total_cmp);
+    println!(
+        "{name}: CPU time {:.1} ms per call (median of 5 rounds)",
+        rounds[2]
+    );
+}
+
 fn benches(c: &mut Criterion) {
     let one_thread = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
@@ -91,6 +122,12 @@ fn benches(c: &mut Criterion) {
     c.bench_function("knn_entropy_n5000_d8_k4_1thread", |b| {
         b.iter(|| one_thread.install(knn_entropy))
     });
+    print_cpu_ms(
+        "knn_entropy_n5000_d8_k4_1thread",
+        &one_thread,
+        10,
+        knn_entropy,
+    );
 
     let b_prev = cartpole_batch(&mut rng, 12_800, [0.5, 1.0, 10.0, 2.0], 0.6);
     let b_t = cartpole_batch(&mut rng, 12_800, [0.6, 1.1, 11.0, 2.2], 0.5);
@@ -100,6 +137,12 @@ fn benches(c: &mut Criterion) {
     c.bench_function("metafeatures_cartpole_12800x2_1thread", |b| {
         b.iter(|| one_thread.install(full))
     });
+    print_cpu_ms(
+        "metafeatures_cartpole_12800x2_1thread",
+        &one_thread,
+        3,
+        full,
+    );
 }
 
 criterion_group! {
