@@ -3,42 +3,44 @@
 //! Layout: flat arrays only. The points are copied once into *tree order* (row-major, so a
 //! leaf's points are contiguous in memory) next to their original indices; the nodes live in
 //! one `Vec` in pre-order, so a node's left child is the next node and only the right child's
-//! position is stored. Built by median split on the widest dimension of each node's points.
+//! position is stored, and each node's *tight* bounding box (the min and max of its points
+//! per coordinate) lives in a parallel flat array. Built by median split on the widest
+//! dimension of each node's points (ties by original index, so the shape is deterministic).
 //!
-//! Queries are exact and deterministic: neighbours are ranked by (squared Euclidean
-//! distance, original index), so ties between equal distances always resolve to the smaller
-//! index, and the result equals a brute-force scan bit for bit (each distance is the same
-//! left-to-right sum of squared coordinate differences in both). Pruning is conservative
-//! (a node is skipped only when its lower bound exceeds the current k-th distance by more
-//! than rounding can explain), so it never changes a result, only the time.
+//! Search: depth first, nearer child first, a subtree pruned when the squared distance from
+//! the query to its bounding box cannot beat the current k-th distance. The box distance is
+//! an *exact* lower bound in floating point, with no slack: it sums, in the same coordinate
+//! order as a point distance, terms gap_j² with gap_j = fl(lo_j − q_j) or fl(q_j − hi_j) ≤
+//! |fl(q_j − p_j)| for every point p of the box (rounding is monotone), and rounded
+//! addition is monotone too. Tight boxes prune far better than split planes alone in the
+//! d = 4…9 of the metafeatures. The dimension is a compile-time constant for d ≤ 12 (the
+//! loops unroll; the arithmetic is the same).
+//!
+//! Results are exact and equal a brute-force scan bit for bit: every distance is the same
+//! left-to-right sum of squared coordinate differences, then compared. [`KdTree::knn`] ranks
+//! by (squared distance, original index), so ties resolve to the smaller index. The batch
+//! queries ([`KdTree::map_kth_self`], [`KdTree::map_kth_cross`]) only need the k-th
+//! *distance*, which is unique whatever the tie-breaking, so they prune and reject on ties
+//! too (a candidate at exactly the current k-th distance cannot change it).
 
 use rayon::prelude::*;
 
 /// Leaves hold at most this many points (unless they are all identical). Tuned on the
-/// d = 4…9 shapes of the benches: smaller leaves prune better, larger ones recurse less.
-const LEAF_SIZE: usize = 8;
+/// d = 4…9 shapes of the benches.
+const LEAF_SIZE: usize = 16;
 
-/// Marks a leaf in `Node::dim`.
-const LEAF: u32 = u32::MAX;
-
-/// Relative slack on the pruning bound: the incrementally updated box distance may round a
-/// few ulps above a point's directly summed distance, so a subtree is skipped only when its
-/// bound is clearly above the k-th distance.
-const PRUNE_SLACK: f64 = 1.0 - 1e-10;
+/// Queries handed to one rayon task at a time (fewer, larger tasks; no effect on results).
+const QUERY_CHUNK: usize = 64;
 
 #[derive(Clone, Copy, Debug)]
 struct Node {
-    /// Split coordinate value: points of the left child are ≤ it, of the right child ≥ it.
-    split: f64,
     /// Tree-order point range of this node.
     start: u32,
     end: u32,
-    /// Position of the right child in `nodes` (the left child is the next node).
+    /// Position of the right child in `nodes` (the left child is the next node); 0 marks a
+    /// leaf (the root, at 0, is nobody's child).
     right: u32,
-    /// Split dimension, or [`LEAF`].
-    dim: u32,
-    /// A leaf whose points are all identical, sorted by original index: a scan over it may
-    /// stop at the first point that fails to enter the neighbour list.
+    /// A leaf whose points are all identical, sorted by original index.
     duplicates: bool,
 }
 
@@ -51,58 +53,112 @@ pub struct KdTree {
     /// Original index of each tree-order point.
     index: Vec<u32>,
     nodes: Vec<Node>,
+    /// Per node, the lower corner then the upper corner of its points' bounding box
+    /// (2 · dim values per node, in node order).
+    bounds: Vec<f64>,
 }
 
-/// The k best (distance², index) pairs seen so far, ascending: a bounded priority list (for
-/// the small k of the estimators an insertion into a sorted array beats a binary heap).
-struct Neighbours {
+/// The k best (distance², index) pairs seen so far, ascending, in fixed arrays (for the small
+/// k of the estimators an insertion into a sorted array beats a binary heap). With `TIES`
+/// candidates are ranked by (distance², index); without, by distance² alone, and a candidate
+/// equal to the current k-th distance is rejected (it cannot change that distance).
+struct Neighbours<const TIES: bool> {
     k: usize,
-    best: Vec<(f64, u32)>,
+    len: usize,
+    d2: Vec<f64>,
+    idx: Vec<u32>,
+    /// The k-th distance² held, ∞ until k are held.
+    worst: f64,
 }
 
-impl Neighbours {
+impl<const TIES: bool> Neighbours<TIES> {
     fn new(k: usize) -> Self {
         Neighbours {
             k,
-            best: Vec::with_capacity(k + 1),
+            len: 0,
+            d2: vec![f64::INFINITY; k],
+            idx: vec![u32::MAX; k],
+            worst: f64::INFINITY,
         }
     }
 
     fn clear(&mut self) {
-        self.best.clear();
+        self.len = 0;
+        self.worst = f64::INFINITY;
     }
 
-    /// The distance² a candidate must not exceed to be considered (∞ until k are held).
-    #[inline]
-    fn worst(&self) -> f64 {
-        if self.best.len() < self.k {
-            f64::INFINITY
+    /// Whether a candidate (a point, or a box's lower bound) at squared distance `d2` may
+    /// still enter the list.
+    #[inline(always)]
+    fn admits(&self, d2: f64) -> bool {
+        if TIES {
+            d2 <= self.worst
         } else {
-            self.best[self.k - 1].0
+            d2 < self.worst
         }
     }
 
     /// Offers a candidate; returns whether it entered the list.
-    #[inline]
+    #[inline(always)]
     fn offer(&mut self, d2: f64, i: u32) -> bool {
-        if self.best.len() == self.k {
-            let (wd, wi) = self.best[self.k - 1];
-            if d2 > wd || (d2 == wd && i > wi) {
+        let k = self.k;
+        if self.len == k {
+            let w = self.d2[k - 1];
+            let out = if TIES {
+                d2 > w || (d2 == w && i > self.idx[k - 1])
+            } else {
+                d2 >= w
+            };
+            if out {
                 return false;
             }
-            self.best.pop();
+        } else {
+            self.len += 1;
         }
-        let mut pos = self.best.len();
+        let mut pos = self.len - 1;
         while pos > 0 {
-            let (pd, pi) = self.best[pos - 1];
-            if pd < d2 || (pd == d2 && pi < i) {
+            let pd = self.d2[pos - 1];
+            let before = if TIES {
+                pd < d2 || (pd == d2 && self.idx[pos - 1] < i)
+            } else {
+                pd <= d2
+            };
+            if before {
                 break;
             }
+            self.d2[pos] = pd;
+            self.idx[pos] = self.idx[pos - 1];
             pos -= 1;
         }
-        self.best.insert(pos, (d2, i));
+        self.d2[pos] = d2;
+        self.idx[pos] = i;
+        if self.len == k {
+            self.worst = self.d2[k - 1];
+        }
         true
     }
+}
+
+/// Calls `$f::<D>` with the dimension `$dim` as a compile-time constant where it is small,
+/// `D = 0` ("read it at run time") otherwise.
+macro_rules! with_dim {
+    ($dim:expr, $f:ident, $($arg:expr),*) => {
+        match $dim {
+            1 => $f::<1>($($arg),*),
+            2 => $f::<2>($($arg),*),
+            3 => $f::<3>($($arg),*),
+            4 => $f::<4>($($arg),*),
+            5 => $f::<5>($($arg),*),
+            6 => $f::<6>($($arg),*),
+            7 => $f::<7>($($arg),*),
+            8 => $f::<8>($($arg),*),
+            9 => $f::<9>($($arg),*),
+            10 => $f::<10>($($arg),*),
+            11 => $f::<11>($($arg),*),
+            12 => $f::<12>($($arg),*),
+            _ => $f::<0>($($arg),*),
+        }
+    };
 }
 
 impl KdTree {
@@ -114,9 +170,14 @@ impl KdTree {
         let n = points.len() / dim;
         assert!(n < u32::MAX as usize, "KdTree::build: too many points");
         let mut perm: Vec<u32> = (0..n as u32).collect();
-        let mut nodes = Vec::with_capacity(2 * n / LEAF_SIZE + 1);
+        let mut builder = Builder {
+            points,
+            dim,
+            nodes: Vec::with_capacity(4 * n / LEAF_SIZE + 1),
+            bounds: Vec::with_capacity((4 * n / LEAF_SIZE + 1) * 2 * dim),
+        };
         if n > 0 {
-            build_node(points, dim, &mut perm, 0, &mut nodes);
+            builder.node(&mut perm, 0);
         }
         let mut data = Vec::with_capacity(points.len());
         for &i in &perm {
@@ -127,7 +188,8 @@ impl KdTree {
             dim,
             data,
             index: perm,
-            nodes,
+            nodes: builder.nodes,
+            bounds: builder.bounds,
         }
     }
 
@@ -154,11 +216,15 @@ impl KdTree {
         if k == 0 || self.is_empty() {
             return Vec::new();
         }
-        let mut nb = Neighbours::new(k);
-        let mut off = vec![0.0; self.dim];
+        let mut nb = Neighbours::<true>::new(k);
         let ex = exclude.map_or(u32::MAX, |e| e.min(u32::MAX as usize - 1) as u32);
-        self.search(0, query, 0.0, &mut off, &mut nb, ex);
-        nb.best.iter().map(|&(d2, i)| (d2, i as usize)).collect()
+        fn go<const D: usize>(t: &KdTree, q: &[f64], nb: &mut Neighbours<true>, ex: u32) {
+            t.search::<D, true>(0, q, nb, ex)
+        }
+        with_dim!(self.dim, go, self, query, &mut nb, ex);
+        (0..nb.len)
+            .map(|t| (nb.d2[t], nb.idx[t] as usize))
+            .collect()
     }
 
     /// For every point of this tree, `f` of the squared distance to its k-th nearest *other*
@@ -193,27 +259,36 @@ impl KdTree {
     }
 
     /// Queries run in the query tree's order (spatially coherent, so cache friendly), each
-    /// independently; rayon's indexed collect keeps that order for any thread count, and the
-    /// results are then scattered to original index order.
+    /// independently, in fixed chunks; rayon's indexed collect keeps that order for any
+    /// thread count, and the results are then scattered to original index order.
     fn map_kth_queries<F>(&self, queries: &KdTree, k: usize, own: bool, f: F) -> Vec<f64>
     where
         F: Fn(f64) -> f64 + Sync,
     {
-        let dim = self.dim;
-        let in_tree_order: Vec<f64> = (0..queries.len())
-            .into_par_iter()
-            .map_init(
-                || (Neighbours::new(k), vec![0.0; dim]),
-                |(nb, off), t| {
-                    nb.clear();
-                    off.iter_mut().for_each(|o| *o = 0.0);
-                    let q = &queries.data[t * dim..(t + 1) * dim];
-                    let ex = if own { queries.index[t] } else { u32::MAX };
-                    self.search(0, q, 0.0, off, nb, ex);
-                    f(nb.worst())
-                },
-            )
-            .collect();
+        fn go<const D: usize>(
+            t: &KdTree,
+            queries: &KdTree,
+            k: usize,
+            own: bool,
+            f: &(impl Fn(f64) -> f64 + Sync),
+        ) -> Vec<f64> {
+            let dim = t.dim;
+            (0..queries.len())
+                .into_par_iter()
+                .with_min_len(QUERY_CHUNK)
+                .map_init(
+                    || Neighbours::<false>::new(k),
+                    |nb, s| {
+                        nb.clear();
+                        let q = &queries.data[s * dim..(s + 1) * dim];
+                        let ex = if own { queries.index[s] } else { u32::MAX };
+                        t.search::<D, false>(0, q, nb, ex);
+                        f(nb.worst)
+                    },
+                )
+                .collect()
+        }
+        let in_tree_order = with_dim!(self.dim, go, self, queries, k, own, &f);
         let mut out = vec![0.0; queries.len()];
         for (t, v) in in_tree_order.into_iter().enumerate() {
             out[queries.index[t] as usize] = v;
@@ -221,159 +296,158 @@ impl KdTree {
         out
     }
 
-    /// Depth-first search, nearer child first, with the Arya–Mount incremental box distance
-    /// `rd` = Σ_j off_j² (off_j: the query's offset from the node's cell along j).
-    fn search(
+    /// Squared distance from `q` to the bounding box of `node`: a lower bound, exact in
+    /// floating point, of every point distance in it (see the module doc).
+    #[inline(always)]
+    fn box_dist2<const D: usize>(&self, node: usize, q: &[f64]) -> f64 {
+        let dim = if D == 0 { self.dim } else { D };
+        let b = &self.bounds[2 * dim * node..2 * dim * (node + 1)];
+        let (lo, hi) = b.split_at(dim);
+        let mut s = 0.0;
+        for j in 0..dim {
+            let gap = (lo[j] - q[j]).max(q[j] - hi[j]).max(0.0);
+            s += gap * gap;
+        }
+        s
+    }
+
+    /// Depth-first search, nearer child first, pruning boxes that cannot beat the k-th
+    /// distance. `D` = the dimension, or 0 for "read it from `self.dim`".
+    fn search<const D: usize, const TIES: bool>(
         &self,
         node: usize,
         q: &[f64],
-        rd: f64,
-        off: &mut [f64],
-        nb: &mut Neighbours,
+        nb: &mut Neighbours<TIES>,
         ex: u32,
     ) {
         let nd = self.nodes[node];
-        if nd.dim == LEAF {
-            self.scan_leaf(&nd, q, nb, ex);
+        if nd.right == 0 {
+            self.scan_leaf::<D, TIES>(&nd, q, nb, ex);
             return;
         }
-        let j = nd.dim as usize;
-        let diff = q[j] - nd.split;
-        let (near, far) = if diff <= 0.0 {
-            (node + 1, nd.right as usize)
+        let (left, right) = (node + 1, nd.right as usize);
+        let (bl, br) = (self.box_dist2::<D>(left, q), self.box_dist2::<D>(right, q));
+        let (near, b_near, far, b_far) = if bl <= br {
+            (left, bl, right, br)
         } else {
-            (nd.right as usize, node + 1)
+            (right, br, left, bl)
         };
-        self.search(near, q, rd, off, nb, ex);
-        let old = off[j];
-        let far_rd = rd - old * old + diff * diff;
-        if far_rd * PRUNE_SLACK <= nb.worst() {
-            off[j] = diff;
-            self.search(far, q, far_rd, off, nb, ex);
-            off[j] = old;
+        if nb.admits(b_near) {
+            self.search::<D, TIES>(near, q, nb, ex);
+        }
+        if nb.admits(b_far) {
+            self.search::<D, TIES>(far, q, nb, ex);
         }
     }
 
-    /// Scans a leaf with the dimension as a compile-time constant where it is small (the
-    /// distance loop unrolls; the arithmetic, and so every result, is the same).
-    #[inline]
-    fn scan_leaf(&self, nd: &Node, q: &[f64], nb: &mut Neighbours, ex: u32) {
-        match self.dim {
-            1 => self.scan_leaf_dim::<1>(nd, q, nb, ex),
-            2 => self.scan_leaf_dim::<2>(nd, q, nb, ex),
-            3 => self.scan_leaf_dim::<3>(nd, q, nb, ex),
-            4 => self.scan_leaf_dim::<4>(nd, q, nb, ex),
-            5 => self.scan_leaf_dim::<5>(nd, q, nb, ex),
-            6 => self.scan_leaf_dim::<6>(nd, q, nb, ex),
-            7 => self.scan_leaf_dim::<7>(nd, q, nb, ex),
-            8 => self.scan_leaf_dim::<8>(nd, q, nb, ex),
-            9 => self.scan_leaf_dim::<9>(nd, q, nb, ex),
-            10 => self.scan_leaf_dim::<10>(nd, q, nb, ex),
-            11 => self.scan_leaf_dim::<11>(nd, q, nb, ex),
-            12 => self.scan_leaf_dim::<12>(nd, q, nb, ex),
-            _ => self.scan_leaf_dim::<0>(nd, q, nb, ex),
-        }
-    }
-
-    /// `D` = the dimension, or 0 for "read it from `self.dim`".
     #[inline(always)]
-    fn scan_leaf_dim<const D: usize>(&self, nd: &Node, q: &[f64], nb: &mut Neighbours, ex: u32) {
+    fn dist2<const D: usize>(&self, t: usize, q: &[f64]) -> f64 {
         let dim = if D == 0 { self.dim } else { D };
-        let q = &q[..dim];
-        for t in nd.start as usize..nd.end as usize {
-            let i = self.index[t];
-            if i == ex {
-                continue;
-            }
-            let p = &self.data[t * dim..t * dim + dim];
-            let worst = nb.worst();
-            // Partial sums of non-negative terms only grow, so stopping early when one exceeds
-            // `worst` rejects exactly the points the full sum would reject.
-            let mut d2 = 0.0;
-            let mut rejected = false;
-            for j in 0..dim {
-                let u = q[j] - p[j];
-                d2 += u * u;
-                if d2 > worst {
-                    rejected = true;
+        let p = &self.data[t * dim..t * dim + dim];
+        let mut d2 = 0.0;
+        for j in 0..dim {
+            let u = q[j] - p[j];
+            d2 += u * u;
+        }
+        d2
+    }
+
+    #[inline(always)]
+    fn scan_leaf<const D: usize, const TIES: bool>(
+        &self,
+        nd: &Node,
+        q: &[f64],
+        nb: &mut Neighbours<TIES>,
+        ex: u32,
+    ) {
+        let (start, end) = (nd.start as usize, nd.end as usize);
+        if nd.duplicates {
+            // Identical coordinates, so one distance for all; ascending indices, so once one
+            // point fails to enter no later one can.
+            let d2 = self.dist2::<D>(start, q);
+            for t in start..end {
+                let i = self.index[t];
+                if i != ex && !nb.offer(d2, i) {
                     break;
                 }
             }
-            let entered = !rejected && nb.offer(d2, i);
-            if !entered && nd.duplicates {
-                // Same distance for all, ascending indices: no later point can enter.
-                break;
+            return;
+        }
+        for t in start..end {
+            let d2 = self.dist2::<D>(t, q);
+            if nb.admits(d2) {
+                let i = self.index[t];
+                if i != ex {
+                    nb.offer(d2, i);
+                }
             }
         }
     }
 }
 
-/// Builds the subtree over `perm[..]` (which starts at tree-order position `base`),
-/// appending its nodes in pre-order; returns the subtree root's position.
-fn build_node(
-    points: &[f64],
+/// Recursive construction state.
+struct Builder<'a> {
+    points: &'a [f64],
     dim: usize,
-    perm: &mut [u32],
-    base: usize,
-    nodes: &mut Vec<Node>,
-) -> usize {
-    let me = nodes.len();
-    let n = perm.len();
-    let mut leaf = Node {
-        split: 0.0,
-        start: base as u32,
-        end: (base + n) as u32,
-        right: 0,
-        dim: LEAF,
-        duplicates: false,
-    };
-    // Widest dimension of the node's points (ties to the smaller dimension).
-    let mut best_dim = 0;
-    let mut best_spread = -1.0;
-    for j in 0..dim {
-        let mut lo = f64::INFINITY;
-        let mut hi = f64::NEG_INFINITY;
-        for &i in perm.iter() {
-            let x = points[i as usize * dim + j];
-            lo = lo.min(x);
-            hi = hi.max(x);
-        }
-        if hi - lo > best_spread {
-            best_spread = hi - lo;
-            best_dim = j;
-        }
-    }
-    if best_spread <= 0.0 {
-        // All points identical: one leaf, in index order so scans can stop early.
-        perm.sort_unstable();
-        leaf.duplicates = n > 1;
-        nodes.push(leaf);
-        return me;
-    }
-    if n <= LEAF_SIZE {
-        nodes.push(leaf);
-        return me;
-    }
-    let j = best_dim;
-    let mid = n / 2;
-    let key = |i: &u32| points[*i as usize * dim + j];
-    perm.select_nth_unstable_by(mid, |a, b| key(a).total_cmp(&key(b)).then(a.cmp(b)));
-    let split = key(&perm[mid]);
-    nodes.push(Node {
-        split,
-        start: base as u32,
-        end: (base + n) as u32,
-        right: 0,
-        dim: j as u32,
-        duplicates: false,
-    });
-    let (left, right) = perm.split_at_mut(mid);
-    build_node(points, dim, left, base, nodes);
-    let r = build_node(points, dim, right, base + mid, nodes);
-    nodes[me].right = r as u32;
-    me
+    nodes: Vec<Node>,
+    bounds: Vec<f64>,
 }
 
+impl Builder<'_> {
+    /// Builds the subtree over `perm[..]` (which starts at tree-order position `base`),
+    /// appending its nodes in pre-order; returns the subtree root's position.
+    fn node(&mut self, perm: &mut [u32], base: usize) -> usize {
+        let (points, dim) = (self.points, self.dim);
+        let me = self.nodes.len();
+        let n = perm.len();
+        let at = self.bounds.len();
+        self.bounds.resize(at + 2 * dim, 0.0);
+        // Bounding box, and the widest dimension (ties to the smaller dimension).
+        let mut best_dim = 0;
+        let mut best_spread = -1.0;
+        for j in 0..dim {
+            let mut lo = f64::INFINITY;
+            let mut hi = f64::NEG_INFINITY;
+            for &i in perm.iter() {
+                let x = points[i as usize * dim + j];
+                lo = lo.min(x);
+                hi = hi.max(x);
+            }
+            self.bounds[at + j] = lo;
+            self.bounds[at + dim + j] = hi;
+            if hi - lo > best_spread {
+                best_spread = hi - lo;
+                best_dim = j;
+            }
+        }
+        let mut nd = Node {
+            start: base as u32,
+            end: (base + n) as u32,
+            right: 0,
+            duplicates: false,
+        };
+        if best_spread <= 0.0 {
+            // All points identical: one leaf, in index order so scans can stop early.
+            perm.sort_unstable();
+            nd.duplicates = n > 1;
+            self.nodes.push(nd);
+            return me;
+        }
+        self.nodes.push(nd);
+        if n <= LEAF_SIZE {
+            return me;
+        }
+        let j = best_dim;
+        let mid = n / 2;
+        let key = |i: &u32| points[*i as usize * dim + j];
+        perm.select_nth_unstable_by(mid, |a, b| key(a).total_cmp(&key(b)).then(a.cmp(b)));
+        let (left, right) = perm.split_at_mut(mid);
+        self.node(left, base);
+        let r = self.node(right, base + mid);
+        self.nodes[me].right = r as u32;
+        me
+    }
+}
 #[cfg(test)]
 mod tests {
     use super::*;
