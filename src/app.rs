@@ -256,6 +256,13 @@ pub fn golden_run(
     })
 }
 
+/// Whether `golden` holds any file (`check` says so before spending a run on it).
+pub fn has_golden(golden: &Path) -> Result<bool, AppError> {
+    golden::list_files(golden)
+        .map(|f| !f.is_empty())
+        .map_err(|e| AppError::Other(format!("golden files: {e}")))
+}
+
 /// What `trmeta check` found.
 pub enum CheckResult {
     /// No golden directory (or no file in it) for this spec and profile.
@@ -406,7 +413,7 @@ pub fn rollout_csv(
                 })?;
             ArchitectureSpec {
                 hidden: first.hidden.clone(),
-                activation: first.activation.clone(),
+                activation: first.activation,
             }
         }
     };

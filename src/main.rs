@@ -373,21 +373,30 @@ fn check(a: CheckArgs) -> Result<(), Failure> {
     let spec = a.spec.load()?;
     let profile = a.spec.profile.as_deref();
     let facts = app::gather_facts(profile, a.threads);
+    if let Some(t) = a.tolerance.filter(|t| !(t.is_finite() && *t >= 0.0)) {
+        return Err(Failure::Usage(format!(
+            "--tolerance must be a finite number ≥ 0, found {t}"
+        )));
+    }
     let golden = app::golden_dir(&a.golden, &spec, profile);
+    let no_golden = |dir: &Path| {
+        eprintln!(
+            "error: no golden files in {}; run `trmeta bless {}{}` first",
+            dir.display(),
+            a.spec.spec.display(),
+            profile
+                .map(|p| format!(" --profile {p}"))
+                .unwrap_or_default()
+        );
+        Err(Failure::Reported)
+    };
+    if !app::has_golden(&golden)? {
+        return no_golden(&golden);
+    }
     let run = app::golden_run(&spec, a.threads, a.quiet, &facts)?;
     print_stats(&run.run, a.quiet);
     match app::check(&golden, &run, a.tolerance)? {
-        app::CheckResult::NoGolden(dir) => {
-            eprintln!(
-                "error: no golden files in {}; run `trmeta bless {}{}` first",
-                dir.display(),
-                a.spec.spec.display(),
-                profile
-                    .map(|p| format!(" --profile {p}"))
-                    .unwrap_or_default()
-            );
-            Err(Failure::Reported)
-        }
+        app::CheckResult::NoGolden(dir) => no_golden(&dir),
         app::CheckResult::Compared(cmp) if cmp.is_match() => {
             println!("ok: {} files match {}", cmp.files.len(), golden.display());
             Ok(())
