@@ -576,9 +576,10 @@ fn times_tanh_derivative_body(g: &mut [f64], h: &[f64]) {
 /// Rows of one output block in the kernels' remainder columns (vectorised across rows).
 const REMAINDER_ROWS: usize = 8;
 
-/// [`matmul_acc`] with R × C register tiles: column panels of C outputs, R rows at a time
-/// (then single rows), each tile kept in registers across the whole k loop; the last n mod C
-/// columns in blocks of [`REMAINDER_ROWS`] rows, one column at a time.
+/// [`matmul_acc`] with R × C register tiles: R rows at a time (then single rows), their x
+/// values packed input-major so the tile's inner loop reads R consecutive values per input;
+/// for each, column panels of C outputs kept in registers across the whole k loop; the last
+/// n mod C columns in blocks of [`REMAINDER_ROWS`] rows, one column at a time.
 #[inline(always)]
 fn matmul_acc_body<const R: usize, const C: usize>(
     x: &[f64],
@@ -588,20 +589,31 @@ fn matmul_acc_body<const R: usize, const C: usize>(
     k: usize,
     n: usize,
 ) {
-    let mut j0 = 0;
-    while j0 + C <= n {
-        let mut s0 = 0;
-        while s0 + R <= m {
-            matmul_acc_tile::<R, C>(x, w, y, s0, j0, k, n);
-            s0 += R;
-        }
-        while s0 < m {
-            matmul_acc_tile::<1, C>(x, w, y, s0, j0, k, n);
-            s0 += 1;
-        }
-        j0 += C;
+    if k == 0 || n == 0 {
+        return;
     }
-    for j in j0..n {
+    let full_cols = n - n % C;
+    if full_cols > 0 {
+        let mut x_packed = vec![[0.0; R]; k];
+        let mut x_single = vec![[0.0; 1]; k];
+        let mut s0 = 0;
+        while s0 < m {
+            if s0 + R <= m {
+                pack_rows(x, s0, k, &mut x_packed);
+                for j0 in (0..full_cols).step_by(C) {
+                    matmul_acc_tile::<R, C>(&x_packed, w, y, s0, j0, n);
+                }
+                s0 += R;
+            } else {
+                pack_rows(x, s0, k, &mut x_single);
+                for j0 in (0..full_cols).step_by(C) {
+                    matmul_acc_tile::<1, C>(&x_single, w, y, s0, j0, n);
+                }
+                s0 += 1;
+            }
+        }
+    }
+    for j in full_cols..n {
         let mut s0 = 0;
         while s0 < m {
             let rows = REMAINDER_ROWS.min(m - s0);
@@ -623,29 +635,33 @@ fn matmul_acc_body<const R: usize, const C: usize>(
     }
 }
 
-/// One R × C tile of [`matmul_acc_body`]: rows s0.., columns j0...
+/// `packed[i][r] = x[(s0 + r)·k + i]`: rows s0..s0 + R of x, input-major.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
+fn pack_rows<const R: usize>(x: &[f64], s0: usize, k: usize, packed: &mut [[f64; R]]) {
+    for (r, row) in x[s0 * k..(s0 + R) * k].chunks_exact(k).enumerate() {
+        for (p_i, &x_i) in packed.iter_mut().zip(row) {
+            p_i[r] = x_i;
+        }
+    }
+}
+
+/// One R × C tile of [`matmul_acc_body`]: rows s0.. (packed), columns j0...
+#[inline(always)]
 fn matmul_acc_tile<const R: usize, const C: usize>(
-    x: &[f64],
+    x_packed: &[[f64; R]],
     w: &[f64],
     y: &mut [f64],
     s0: usize,
     j0: usize,
-    k: usize,
     n: usize,
 ) {
     let mut acc = [[0.0; C]; R];
     for (r, acc_r) in acc.iter_mut().enumerate() {
         acc_r.copy_from_slice(&y[(s0 + r) * n + j0..(s0 + r) * n + j0 + C]);
     }
-    let x_tile = &x[s0 * k..(s0 + R) * k];
-    for i in 0..k {
-        let w_i: &[f64; C] = w[i * n + j0..i * n + j0 + C]
-            .try_into()
-            .unwrap_or(&[0.0; C]);
-        for (r, acc_r) in acc.iter_mut().enumerate() {
-            let x_ri = x_tile[r * k + i];
+    for (x_i, w_row) in x_packed.iter().zip(w.chunks_exact(n)) {
+        let w_i: &[f64; C] = w_row[j0..j0 + C].try_into().unwrap_or(&[0.0; C]);
+        for (acc_r, &x_ri) in acc.iter_mut().zip(x_i) {
             for c in 0..C {
                 acc_r[c] += x_ri * w_i[c];
             }
@@ -668,6 +684,9 @@ fn matmul_t_acc_body<const R: usize, const C: usize>(
     k: usize,
     n: usize,
 ) {
+    if k == 0 || n == 0 {
+        return;
+    }
     let mut j0 = 0;
     while j0 + C <= n {
         let mut i0 = 0;
@@ -720,13 +739,9 @@ fn matmul_t_acc_tile<const R: usize, const C: usize>(
     for (r, acc_r) in acc.iter_mut().enumerate() {
         acc_r.copy_from_slice(&c[(i0 + r) * n + j0..(i0 + r) * n + j0 + C]);
     }
-    for s in 0..m {
-        let b_s: &[f64; C] = b[s * n + j0..s * n + j0 + C]
-            .try_into()
-            .unwrap_or(&[0.0; C]);
-        let a_s: &[f64; R] = a[s * k + i0..s * k + i0 + R]
-            .try_into()
-            .unwrap_or(&[0.0; R]);
+    for (a_row, b_row) in a.chunks_exact(k).zip(b.chunks_exact(n)).take(m) {
+        let b_s: &[f64; C] = b_row[j0..j0 + C].try_into().unwrap_or(&[0.0; C]);
+        let a_s: &[f64; R] = a_row[i0..i0 + R].try_into().unwrap_or(&[0.0; R]);
         for (r, acc_r) in acc.iter_mut().enumerate() {
             let a_sr = a_s[r];
             for col in 0..C {
