@@ -342,9 +342,10 @@ fn run(a: RunArgs) -> Result<(), Failure> {
     let Some(w) = r.written else {
         let computed: usize = r.run.stats.iter().map(|s| s.computed).sum();
         let left: usize = r.run.stats.iter().map(|s| s.left).sum();
-        let what = match a.shard {
-            Some((i, n)) => format!("shard {i}/{n}"),
-            None => "partial run".to_string(),
+        let what = match (a.shard, a.stage) {
+            (Some((i, n)), _) => format!("shard {i}/{n}"),
+            (None, Some(st)) => format!("stopped after stage {}", st.name()),
+            (None, None) => "partial run".to_string(),
         };
         println!(
             "{what}: computed {computed} jobs, {left} left to other shards; run `trmeta run` \
