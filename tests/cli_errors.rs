@@ -129,5 +129,9 @@ fn slurm_writes_one_chained_array_per_stage() {
     for stage in ["collect", "train", "validate", "test"] {
         assert!(script.contains(&format!("--stage {stage}")), "{script}");
     }
-    assert_eq!(script.matches("--dependency=afterok").count(), 4, "{script}");
+    assert_eq!(
+        script.matches("--dependency=afterok").count(),
+        4,
+        "{script}"
+    );
 }
