@@ -27,7 +27,7 @@ use rayon::prelude::*;
 
 /// Leaves hold at most this many points (unless they are all identical). Tuned on the
 /// d = 4…9 shapes of the benches.
-const LEAF_SIZE: usize = 16;
+const LEAF_SIZE: usize = 32;
 
 /// Queries handed to one rayon task at a time (fewer, larger tasks; no effect on results).
 const QUERY_CHUNK: usize = 64;
@@ -48,8 +48,13 @@ struct Node {
 #[derive(Clone, Debug)]
 pub struct KdTree {
     dim: usize,
-    /// The points in tree order, row-major (n × dim).
+    /// The points in tree order, row-major (n × dim): the query coordinates.
     data: Vec<f64>,
+    /// The points in tree order again, each leaf's block column-major (a leaf of `len`
+    /// points at `start` holds coordinate j of its p-th point at `start·dim + j·len + p`),
+    /// so a leaf scan runs over points in the inner loop: independent sums that pipeline and
+    /// vectorise, each still the same left-to-right sum over coordinates.
+    leaf_cols: Vec<f64>,
     /// Original index of each tree-order point.
     index: Vec<u32>,
     nodes: Vec<Node>,
@@ -184,9 +189,19 @@ impl KdTree {
             let i = i as usize;
             data.extend_from_slice(&points[i * dim..(i + 1) * dim]);
         }
+        let mut leaf_cols = vec![0.0; data.len()];
+        for nd in builder.nodes.iter().filter(|nd| nd.right == 0) {
+            let (start, len) = (nd.start as usize, (nd.end - nd.start) as usize);
+            for p in 0..len {
+                for j in 0..dim {
+                    leaf_cols[start * dim + j * len + p] = data[(start + p) * dim + j];
+                }
+            }
+        }
         KdTree {
             dim,
             data,
+            leaf_cols,
             index: perm,
             nodes: builder.nodes,
             bounds: builder.bounds,
@@ -341,18 +356,6 @@ impl KdTree {
     }
 
     #[inline(always)]
-    fn dist2<const D: usize>(&self, t: usize, q: &[f64]) -> f64 {
-        let dim = if D == 0 { self.dim } else { D };
-        let p = &self.data[t * dim..t * dim + dim];
-        let mut d2 = 0.0;
-        for j in 0..dim {
-            let u = q[j] - p[j];
-            d2 += u * u;
-        }
-        d2
-    }
-
-    #[inline(always)]
     fn scan_leaf<const D: usize, const TIES: bool>(
         &self,
         nd: &Node,
@@ -361,10 +364,16 @@ impl KdTree {
         ex: u32,
     ) {
         let (start, end) = (nd.start as usize, nd.end as usize);
+        let dim = if D == 0 { self.dim } else { D };
         if nd.duplicates {
             // Identical coordinates, so one distance for all; ascending indices, so once one
             // point fails to enter no later one can.
-            let d2 = self.dist2::<D>(start, q);
+            let p = &self.data[start * dim..(start + 1) * dim];
+            let mut d2 = 0.0;
+            for j in 0..dim {
+                let u = q[j] - p[j];
+                d2 += u * u;
+            }
             for t in start..end {
                 let i = self.index[t];
                 if i != ex && !nb.offer(d2, i) {
@@ -373,10 +382,22 @@ impl KdTree {
             }
             return;
         }
-        for t in start..end {
-            let d2 = self.dist2::<D>(t, q);
+        // Not all identical, so at most LEAF_SIZE points.
+        let len = end - start;
+        let block = &self.leaf_cols[start * dim..end * dim];
+        let mut d2 = [0.0; LEAF_SIZE];
+        let d2 = &mut d2[..len];
+        for j in 0..dim {
+            let col = &block[j * len..(j + 1) * len];
+            let qj = q[j];
+            for (s, x) in d2.iter_mut().zip(col) {
+                let u = qj - x;
+                *s += u * u;
+            }
+        }
+        for (p, &d2) in d2.iter().enumerate() {
             if nb.admits(d2) {
-                let i = self.index[t];
+                let i = self.index[start + p];
                 if i != ex {
                     nb.offer(d2, i);
                 }
