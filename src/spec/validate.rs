@@ -49,6 +49,12 @@ impl Checker {
     fn positive_size(&mut self, path: &[&str], v: usize) {
         if v == 0 {
             self.err(p(path), "must be at least 1, found 0", "a positive integer");
+        } else if v > MAX_SIZE {
+            self.err(
+                p(path),
+                format!("must be at most {MAX_SIZE}, found {v}"),
+                "a size a plan can hold",
+            );
         }
     }
 
@@ -634,5 +640,66 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
         }
     }
 
+    job_count_fits(spec, &mut c);
     c.problems
+}
+
+/// The largest size any one count of a spec may have.
+const MAX_SIZE: usize = 1_000_000;
+
+/// The most jobs a plan may hold: building a plan materialises every job (key, seed,
+/// coordinates), so an absurd spec must be refused here, before `trmeta run` could ask for
+/// `--yes` on its work estimate.
+const MAX_JOBS: u128 = 10_000_000;
+
+/// Refuses specs whose plan would have more than [`MAX_JOBS`] jobs, pointing at the count
+/// that contributes most.
+fn job_count_fits(spec: &Spec, c: &mut Checker) {
+    let n = |v: usize| v as u128;
+    let models = n(spec.fqi.horizon.len()) * n(spec.fqi.min_split.len());
+    let collect = n(spec.dataset.sessions);
+    let validate = (models + n(spec.test.fixed.len()))
+        * n(spec.validation.tasks)
+        * n(spec.policy.validation_architectures().len())
+        * n(spec.validation.runs);
+    let methods = 1 + n(spec.test.fixed.len()) + n(spec.test.schedule.len()) + 1;
+    let test = n(spec.policy.test.len()) * n(spec.test.runs) * methods;
+    let total = collect + models + validate + test;
+    if total > MAX_JOBS {
+        let at = if validate >= collect.max(test) {
+            p(&["validation", "tasks"])
+        } else if test >= collect {
+            p(&["test", "runs"])
+        } else {
+            p(&["dataset", "sessions"])
+        };
+        c.err(
+            at,
+            format!("the plan would hold {total} jobs, more than {MAX_JOBS}"),
+            "fewer sessions, validation tasks × runs, or test runs",
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    fn error_of(sets: &[&str]) -> String {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/minigolf.toml");
+        match crate::spec::load(&path, None, &sets) {
+            Ok(_) => panic!("{sets:?} was accepted"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn absurd_sizes_are_refused_before_a_plan_is_built() {
+        let e = error_of(&["dataset.sessions=100000000"]);
+        assert!(e.contains("must be at most 1000000"), "{e}");
+        let e = error_of(&["validation.tasks=100000", "validation.runs=1000"]);
+        assert!(e.contains("the plan would hold 11400001469 jobs"), "{e}");
+        assert!(e.contains("`validation.tasks`"), "{e}");
+    }
 }
