@@ -36,6 +36,17 @@ fn cpu_ms_per_call(reps: usize, mut f: impl FnMut() -> usize) -> Option<f64> {
     Some((cpu_seconds()? - start) * 1e3 / reps as f64)
 }
 
+/// FNV-1a over the bits of `values`: a short fingerprint of a result.
+fn digest(values: &[f64]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for v in values {
+        for byte in v.to_bits().to_le_bytes() {
+            h = (h ^ byte as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h
+}
+
 /// A linear balancing controller (no network): a = x + 2ẋ + 20θ + 4θ̇.
 fn balance(o: &[f64]) -> f64 {
     o[0] + 2.0 * o[1] + 20.0 * o[2] + 4.0 * o[3]
@@ -77,6 +88,12 @@ fn bench_rollout(c: &mut Criterion) {
     )
     .len();
     eprintln!("samples per rollout: initial policy {initial}, full episodes {full}");
+    // The same on every CPU (compare a native run with one under `qemu-x86_64 -cpu Nehalem`).
+    let batch = rollout(&env, &policy, 64, 200, 0.99, &mut Rng::new(7));
+    eprintln!(
+        "result digest (initial policy): {:016x}",
+        digest(&[&batch.obs[..], &batch.actions, &batch.rewards].concat())
+    );
     let linear_mean = |obs: &[f64], out: &mut [f64]| {
         for (j, a) in out.iter_mut().enumerate() {
             *a = balance(&obs[j * 4..(j + 1) * 4]);

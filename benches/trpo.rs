@@ -58,6 +58,17 @@ fn cpu_seconds() -> Option<f64> {
     Some(ticks / 100.0)
 }
 
+/// FNV-1a over the bits of `values`: a short fingerprint of a result.
+fn digest(values: &[f64]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for v in values {
+        for byte in v.to_bits().to_le_bytes() {
+            h = (h ^ byte as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h
+}
+
 fn trpo_update(c: &mut Criterion) {
     let arch = Architecture {
         hidden: vec![64, 64, 64],
@@ -75,8 +86,15 @@ fn trpo_update(c: &mut Criterion) {
         gae_lambda: 0.97,
         baseline: Baseline::Linear,
     };
-    let (_, report) = step(&policy, &batch, 0.01, &cfg);
+    let (updated, report) = step(&policy, &batch, 0.01, &cfg);
     assert!(report.accepted, "{report:?}");
+    // The same on every CPU and thread count (compare a native run with one under
+    // `qemu-x86_64 -cpu Nehalem`).
+    eprintln!(
+        "result digest: {:016x} (kl {:e})",
+        digest(updated.params()),
+        report.kl
+    );
     let reps = 5;
     if let Some(start) = cpu_seconds() {
         for _ in 0..reps {
