@@ -65,6 +65,9 @@ if ! command -v qemu-x86_64 >/dev/null 2>&1; then
 fi
 run "$work/nehalem" "$spec" 2 qemu-x86_64 -cpu Nehalem
 same "native CPU vs qemu-x86_64 -cpu Nehalem" "$work/threads2" "$work/nehalem"
-grep -o '"cpu_features":[^]]*]' "$work/threads2/results/manifest.json" | head -c 300 || true
-echo
+# Show that the two runs really saw different CPUs (the manifest records detected features).
+for d in threads2 nehalem; do
+  printf 'cpu features seen by the %s run: %s\n' "$d" \
+    "$(tr -d '\n ' <"$work/$d/results/manifest.json" | grep -o '"cpu_features":\[[^]]*\]' || echo '?')"
+done
 cd "$root"
