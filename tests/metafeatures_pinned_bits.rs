@@ -439,7 +439,7 @@ fn walk_batch(rng: &mut Rng, n: usize, gain: f64) -> Batch {
         b.terminal.push(false);
         t += 1;
         s = next;
-        if t == 1 + rng.below(40) as usize || b.rewards.len() == n {
+        if t == 1 + rng.below(40) || b.rewards.len() == n {
             b.traj_starts.push(b.rewards.len());
             b.returns.push(t as f64);
             t = 0;
