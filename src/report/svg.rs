@@ -13,10 +13,10 @@ const PALETTE: [&str; 8] = [
     "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442", "#000000",
 ];
 
-const WIDTH: f64 = 720.0;
+const WIDTH: f64 = 820.0;
 const HEIGHT: f64 = 420.0;
 const LEFT: f64 = 72.0;
-const RIGHT: f64 = 190.0; // room for the legend
+const RIGHT: f64 = 270.0; // room for the legend ("fixed:0.01 (best on validation)")
 const TOP: f64 = 40.0;
 const BOTTOM: f64 = 52.0;
 
