@@ -10,9 +10,8 @@ fn every_specs_smoke_profile_runs_end_to_end() {
     run_profile("smoke");
 }
 
-/// The golden `ci` profiles (slower: `cargo test --test pipeline_smoke -- --ignored`).
+/// The golden `ci` profiles (about 20 s in release; the suite runs in release).
 #[test]
-#[ignore]
 fn every_specs_ci_profile_runs_end_to_end() {
     run_profile("ci");
 }
