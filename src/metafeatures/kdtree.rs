@@ -26,7 +26,9 @@
 use rayon::prelude::*;
 
 /// Leaves hold at most this many points (unless they are all identical). Tuned on the
-/// d = 4…9 shapes of the benches.
+/// d = 4…9 shapes of the benches (one-thread CPU, 5000 × 8 entropy / Cartpole vector, before
+/// the column-major leaves: 8 → 54/264 ms, 16 → 45/258, 32 → 40/235, 64 → 38/245, 96 →
+/// 46/262): a leaf scan is cheap next to a node visit, so leaves are larger than classic.
 const LEAF_SIZE: usize = 32;
 
 /// Queries handed to one rayon task at a time (fewer, larger tasks; no effect on results).
