@@ -27,6 +27,7 @@ fn plot() -> LinePlot {
                 band: None,
             },
         ],
+        log_y: false,
     }
 }
 
@@ -102,4 +103,25 @@ fn band_of_the_wrong_length_is_an_error() {
     p.series[0].band.as_mut().unwrap().pop();
     let err = p.to_svg().unwrap_err();
     assert!(err.to_string().contains("meta"), "{err}");
+}
+
+#[test]
+fn log_axis_has_decade_ticks_and_survives_non_positive_values() {
+    let plot = LinePlot {
+        series: vec![Series {
+            name: "lambda".into(),
+            points: vec![(0.0, 0.002), (1.0, 0.3), (2.0, 0.0), (3.0, 7.0)],
+            band: Some(vec![(-1.0, 0.004), (0.1, 0.5), (0.0, 0.0), (5.0, 9.0)]),
+        }],
+        log_y: true,
+        ..Default::default()
+    };
+    let svg = plot.to_svg().unwrap();
+    assert_balanced(&svg);
+    // Decades from 10^-3 to 10^1, labelled as plain numbers.
+    for label in [">0.001<", ">0.01<", ">0.1<", ">1<", ">10<"] {
+        assert!(svg.contains(label), "missing tick {label}");
+    }
+    assert!(!svg.contains("NaN"));
+    assert_eq!(svg, plot.to_svg().unwrap());
 }

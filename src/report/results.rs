@@ -1069,6 +1069,7 @@ pub fn figures(spec: &Spec, outcome: &Outcome) -> Result<Vec<(String, String)>, 
                 fmt_sig(outcome.ci_level * 100.0, DIGITS)
             ),
             series: Vec::new(),
+            log_y: false,
         };
         let mut lam = LinePlot {
             title: format!(
@@ -1076,8 +1077,9 @@ pub fn figures(spec: &Spec, outcome: &Outcome) -> Result<Vec<(String, String)>, 
                 outcome.env, arch.architecture
             ),
             x_label: "step".into(),
-            y_label: "λ (mean over runs)".into(),
+            y_label: "λ (mean over runs, log scale)".into(),
             series: Vec::new(),
+            log_y: true,
         };
         for (m, legend) in figure_methods(spec, outcome, arch) {
             let stats = curve_stats(m, spec.test.steps, outcome.ci_level)?;

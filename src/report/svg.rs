@@ -36,6 +36,9 @@ pub struct LinePlot {
     pub x_label: String,
     pub y_label: String,
     pub series: Vec<Series>,
+    /// A logarithmic y axis with decade ticks (for λ, which spans decades). Non-positive
+    /// points are gaps; non-positive band edges are drawn at the smallest positive value.
+    pub log_y: bool,
 }
 
 /// A plot that cannot be drawn.
@@ -109,6 +112,23 @@ fn axis(mut lo: f64, mut hi: f64) -> Axis {
     }
 }
 
+/// A log10 axis: integer ticks (decades) covering [lo, hi], at least one decade wide.
+fn decade_axis(lo: f64, hi: f64) -> Axis {
+    let (lo, hi) = if lo.is_finite() && hi.is_finite() {
+        (libm::floor(lo), libm::ceil(hi))
+    } else {
+        (0.0, 1.0)
+    };
+    let hi = if hi > lo { hi } else { lo + 1.0 };
+    let n = libm::round(hi - lo) as usize;
+    Axis {
+        lo,
+        hi,
+        ticks: (0..=n).map(|i| lo + i as f64).collect(),
+        decimals: 0,
+    }
+}
+
 fn tick_label(v: f64, decimals: usize) -> String {
     let s = format!("{v:.decimals$}");
     // No "-0" or "-0.0" labels from a tick that is zero up to rounding.
@@ -144,6 +164,47 @@ impl LinePlot {
     ///
     /// Errors when a series' band does not have one `(lo, hi)` per point.
     pub fn to_svg(&self) -> Result<String, PlotError> {
+        if self.log_y {
+            self.log10_copy().render(true)
+        } else {
+            self.render(false)
+        }
+    }
+
+    /// The plot with every y value replaced by its log10 (see [`LinePlot::log_y`]).
+    fn log10_copy(&self) -> LinePlot {
+        let floor = self
+            .series
+            .iter()
+            .flat_map(|s| {
+                let band = s.band.iter().flatten().flat_map(|&(lo, hi)| [lo, hi]);
+                s.points.iter().map(|p| p.1).chain(band)
+            })
+            .filter(|y| y.is_finite() && *y > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        let log = |y: f64| if y > 0.0 { libm::log10(y) } else { f64::NAN };
+        let edge = |y: f64| if y > 0.0 { libm::log10(y) } else { log(floor) };
+        LinePlot {
+            series: self
+                .series
+                .iter()
+                .map(|s| Series {
+                    name: s.name.clone(),
+                    points: s.points.iter().map(|&(x, y)| (x, log(y))).collect(),
+                    band: s
+                        .band
+                        .as_ref()
+                        .map(|b| b.iter().map(|&(lo, hi)| (edge(lo), edge(hi))).collect()),
+                })
+                .collect(),
+            log_y: false,
+            ..self.clone()
+        }
+    }
+
+    /// Draws the plot; with `log_y` its y values are already log10 and the axis gets decade
+    /// ticks labelled 10^k.
+    fn render(&self, log_y: bool) -> Result<String, PlotError> {
         for s in &self.series {
             if let Some(band) = &s.band {
                 if band.len() != s.points.len() {
@@ -182,7 +243,18 @@ impl LinePlot {
             }
         }
         let xa = axis(x_lo, x_hi);
-        let ya = axis(y_lo, y_hi);
+        let ya = if log_y {
+            decade_axis(y_lo, y_hi)
+        } else {
+            axis(y_lo, y_hi)
+        };
+        let y_tick_label = |t: f64| {
+            if log_y {
+                tick_label(libm::pow(10.0, t), (-t).max(0.0) as usize)
+            } else {
+                tick_label(t, ya.decimals)
+            }
+        };
         let pw = WIDTH - LEFT - RIGHT;
         let ph = HEIGHT - TOP - BOTTOM;
         let sx = |x: f64| LEFT + (x - xa.lo) / (xa.hi - xa.lo) * pw;
@@ -247,7 +319,7 @@ impl LinePlot {
                 r#"<text x="{x:.2}" y="{y:.2}">{label}</text>"#,
                 x = LEFT - 6.0,
                 y = sy(t) + 4.0,
-                label = tick_label(t, ya.decimals)
+                label = y_tick_label(t)
             );
         }
         let _ = writeln!(o, "</g>");
