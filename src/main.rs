@@ -41,7 +41,7 @@ enum Command {
     /// Run in a fresh store and compare every table with golden/<spec>/<profile>/.
     Check(CheckArgs),
     /// Write the golden tables of a spec and print what changed.
-    Bless(BlessArgs),
+    Bless(GoldenArgs),
     /// Roll out one policy on one task and print the returns.
     Rollout(RolloutArgs),
     /// Rewrite the result tables and figures from the cached artifacts.
@@ -115,37 +115,46 @@ struct PlanArgs {
     explain: bool,
 }
 
+/// What `check` and `bless` share: the spec, how to run it, and where its golden files live.
 #[derive(Args, Debug)]
-struct CheckArgs {
+struct GoldenArgs {
     #[command(flatten)]
     spec: SpecArgs,
-    /// Accept numeric cells within this relative change (default: exact bytes).
-    #[arg(long, value_name = "REL")]
-    tolerance: Option<f64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
     /// No progress bars.
     #[arg(long)]
     quiet: bool,
-    /// The golden root; files are compared with <DIR>/<spec name>/<profile or default>/.
+    /// The golden root; the spec's files are <DIR>/<spec name>/<profile or default>/.
     #[arg(long, value_name = "DIR", default_value = GOLDEN_DIR)]
     golden: PathBuf,
 }
 
+impl GoldenArgs {
+    /// The resolved spec and its golden directory.
+    fn resolve(&self) -> Result<(Spec, PathBuf), Failure> {
+        let spec = self.spec.load()?;
+        let golden = app::golden_dir(&self.golden, &spec, self.spec.profile.as_deref());
+        Ok((spec, golden))
+    }
+
+    /// Runs the spec in a fresh temporary store, printing the stage stats.
+    fn run(&self, spec: &Spec) -> Result<app::GoldenRun, Failure> {
+        let facts = app::gather_facts(self.spec.profile.as_deref(), self.threads);
+        let run = app::golden_run(spec, self.threads, self.quiet, &facts)?;
+        print_stats(&run.run, self.quiet);
+        Ok(run)
+    }
+}
+
 #[derive(Args, Debug)]
-struct BlessArgs {
+struct CheckArgs {
     #[command(flatten)]
-    spec: SpecArgs,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    threads: Option<usize>,
-    /// No progress bars.
-    #[arg(long)]
-    quiet: bool,
-    /// The golden root; files go to <DIR>/<spec name>/<profile or default>/.
-    #[arg(long, value_name = "DIR", default_value = GOLDEN_DIR)]
-    golden: PathBuf,
+    golden: GoldenArgs,
+    /// Accept numeric cells within this relative change (default: exact bytes).
+    #[arg(long, value_name = "REL")]
+    tolerance: Option<f64>,
 }
 
 #[derive(Args, Debug)]
@@ -371,20 +380,18 @@ fn run(a: RunArgs) -> Result<(), Failure> {
 
 /// `trmeta check`.
 fn check(a: CheckArgs) -> Result<(), Failure> {
-    let spec = a.spec.load()?;
-    let profile = a.spec.profile.as_deref();
-    let facts = app::gather_facts(profile, a.threads);
+    let (spec, golden) = a.golden.resolve()?;
+    let profile = a.golden.spec.profile.as_deref();
     if let Some(t) = a.tolerance.filter(|t| !(t.is_finite() && *t >= 0.0)) {
         return Err(Failure::Usage(format!(
             "--tolerance must be a finite number ≥ 0, found {t}"
         )));
     }
-    let golden = app::golden_dir(&a.golden, &spec, profile);
     let no_golden = |dir: &Path| {
         eprintln!(
             "error: no golden files in {}; run `trmeta bless {}{}` first",
             dir.display(),
-            a.spec.spec.display(),
+            a.golden.spec.spec.display(),
             profile
                 .map(|p| format!(" --profile {p}"))
                 .unwrap_or_default()
@@ -394,8 +401,7 @@ fn check(a: CheckArgs) -> Result<(), Failure> {
     if !app::has_golden(&golden)? {
         return no_golden(&golden);
     }
-    let run = app::golden_run(&spec, a.threads, a.quiet, &facts)?;
-    print_stats(&run.run, a.quiet);
+    let run = a.golden.run(&spec)?;
     match app::check(&golden, &run, a.tolerance)? {
         app::CheckResult::NoGolden(dir) => no_golden(&dir),
         app::CheckResult::Compared(cmp) if cmp.is_match() => {
@@ -410,13 +416,9 @@ fn check(a: CheckArgs) -> Result<(), Failure> {
 }
 
 /// `trmeta bless`.
-fn bless(a: BlessArgs) -> Result<(), Failure> {
-    let spec = a.spec.load()?;
-    let profile = a.spec.profile.as_deref();
-    let facts = app::gather_facts(profile, a.threads);
-    let golden = app::golden_dir(&a.golden, &spec, profile);
-    let run = app::golden_run(&spec, a.threads, a.quiet, &facts)?;
-    print_stats(&run.run, a.quiet);
+fn bless(a: GoldenArgs) -> Result<(), Failure> {
+    let (spec, golden) = a.resolve()?;
+    let run = a.run(&spec)?;
     let diff = app::bless(&golden, &run)?;
     print!("{diff}");
     if !diff.ends_with('\n') {

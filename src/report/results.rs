@@ -642,13 +642,10 @@ pub fn runs_table(outcome: &Outcome) -> Result<Table, ReportError> {
             .flat_map(|m| m.runs.iter())
             .map(|r| r.task.as_slice()),
     );
-    let mut columns: Vec<String> = ["architecture", "seen_in_training", "method", "run"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    columns.extend(STEP_COLUMNS.iter().map(|s| s.to_string()));
-    columns.extend(names.iter().map(|n| format!("task_{n}")));
-    let mut t = Table::new(&columns);
+    let mut t = Table::new(&session_columns(
+        ["architecture", "seen_in_training", "method", "run"],
+        &names,
+    ));
     for arch in &outcome.test {
         for m in &arch.methods {
             for r in &m.runs {
@@ -667,6 +664,17 @@ pub fn runs_table(outcome: &Outcome) -> Result<Table, ReportError> {
     Ok(t)
 }
 
+/// The header of a per-session table (`runs.csv`, `validation_runs.csv`): the session's
+/// coordinates, the per-step columns, then one `task_<name>` column per task parameter.
+fn session_columns(coords: [&str; 4], task_names: &[String]) -> Vec<String> {
+    coords
+        .iter()
+        .chain(STEP_COLUMNS.iter())
+        .map(|s| s.to_string())
+        .chain(task_names.iter().map(|n| format!("task_{n}")))
+        .collect()
+}
+
 /// `validation_runs.csv`: every validation session, one row per (candidate, task,
 /// architecture, run, step).
 pub fn validation_runs_table(outcome: &Outcome) -> Result<Table, ReportError> {
@@ -676,13 +684,10 @@ pub fn validation_runs_table(outcome: &Outcome) -> Result<Table, ReportError> {
             .iter()
             .map(|r| r.task_values.as_slice()),
     );
-    let mut columns: Vec<String> = ["candidate", "task", "architecture", "run"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    columns.extend(STEP_COLUMNS.iter().map(|s| s.to_string()));
-    columns.extend(names.iter().map(|n| format!("task_{n}")));
-    let mut t = Table::new(&columns);
+    let mut t = Table::new(&session_columns(
+        ["candidate", "task", "architecture", "run"],
+        &names,
+    ));
     for r in &outcome.validation_runs {
         let prefix = [
             Cell::from(r.candidate.as_str()),
