@@ -13,7 +13,8 @@ use clap::{Args, Parser, Subcommand};
 use trmeta::app::{self, AppError};
 use trmeta::engine::{self, Options};
 use trmeta::plan::Stage;
-use trmeta::spec::{self, Spec, SpecError};
+use trmeta::experiment::{self, Experiment};
+use trmeta::spec::{self, SpecError};
 
 /// Declarative experiment specs for Trust Region Meta Learning (FQI-chosen TRPO trust
 /// regions): validate, plan, run, and check results against golden tables.
@@ -65,8 +66,12 @@ struct SpecArgs {
 }
 
 impl SpecArgs {
-    fn load(&self) -> Result<Spec, Failure> {
-        spec::load(&self.spec, self.profile.as_deref(), &self.sets).map_err(Failure::Spec)
+    /// Loads, resolves and validates the spec, then lowers it: the only place the CLI sees a
+    /// spec.
+    fn load(&self) -> Result<Experiment, Failure> {
+        let spec =
+            spec::load(&self.spec, self.profile.as_deref(), &self.sets).map_err(Failure::Spec)?;
+        Ok(experiment::lower(&spec))
     }
 }
 
@@ -133,16 +138,16 @@ struct GoldenArgs {
 
 impl GoldenArgs {
     /// The resolved spec and its golden directory.
-    fn resolve(&self) -> Result<(Spec, PathBuf), Failure> {
-        let spec = self.spec.load()?;
-        let golden = app::golden_dir(&self.golden, &spec, self.spec.profile.as_deref());
-        Ok((spec, golden))
+    fn resolve(&self) -> Result<(Experiment, PathBuf), Failure> {
+        let x = self.spec.load()?;
+        let golden = app::golden_dir(&self.golden, &x.name, self.spec.profile.as_deref());
+        Ok((x, golden))
     }
 
     /// Runs the spec in a fresh temporary store, printing the stage stats.
-    fn run(&self, spec: &Spec) -> Result<app::GoldenRun, Failure> {
+    fn run(&self, x: &Experiment) -> Result<app::GoldenRun, Failure> {
         let facts = app::gather_facts(self.spec.profile.as_deref(), self.threads);
-        let run = app::golden_run(spec, self.threads, self.quiet, &facts)?;
+        let run = app::golden_run(x, self.threads, self.quiet, &facts)?;
         print_stats(&run.run, self.quiet);
         Ok(run)
     }
@@ -288,8 +293,8 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             Ok(())
         }
         Command::Plan(a) => {
-            let spec = a.spec.load()?;
-            let plan = trmeta::plan::build(&spec);
+            let x = a.spec.load()?;
+            let plan = trmeta::plan::build(&x);
             print!("{}", trmeta::plan::render(&plan, a.jobs, a.json));
             if a.explain {
                 let store = trmeta::store::Store::open(Path::new(STORE_DIR))
@@ -304,9 +309,9 @@ fn dispatch(command: Command) -> Result<(), Failure> {
         Command::Check(a) => check(a),
         Command::Bless(a) => bless(a),
         Command::Rollout(a) => {
-            let spec = a.spec.load()?;
+            let x = a.spec.load()?;
             let csv = app::rollout_csv(
-                &spec,
+                &x,
                 a.task.as_deref(),
                 a.architecture.as_deref(),
                 a.episodes,
@@ -331,14 +336,14 @@ fn print_stats(run: &engine::Run, quiet: bool) {
 
 /// `trmeta run`.
 fn run(a: RunArgs) -> Result<(), Failure> {
-    let spec = a.spec.load()?;
-    let plan = trmeta::plan::build(&spec);
+    let x = a.spec.load()?;
+    let plan = trmeta::plan::build(&x);
     app::check_budget(&plan, a.yes)?;
     let profile = a.spec.profile.as_deref();
     let results = a
         .results
         .clone()
-        .unwrap_or_else(|| app::default_results_dir(&spec, profile));
+        .unwrap_or_else(|| app::default_results_dir(&x.name, profile));
     let mut opts = Options::new(&a.store);
     opts.threads = a.threads;
     opts.fresh = a.fresh;
@@ -346,7 +351,7 @@ fn run(a: RunArgs) -> Result<(), Failure> {
     opts.quiet = a.quiet;
     opts.last_stage = a.stage;
     let facts = app::gather_facts(profile, a.threads);
-    let r = app::run_and_write(&spec, &opts, &results, &facts)?;
+    let r = app::run_and_write(&x, &opts, &results, &facts)?;
     print_stats(&r.run, a.quiet);
     let Some(w) = r.written else {
         let computed: usize = r.run.stats.iter().map(|s| s.computed).sum();
@@ -380,7 +385,7 @@ fn run(a: RunArgs) -> Result<(), Failure> {
 
 /// `trmeta check`.
 fn check(a: CheckArgs) -> Result<(), Failure> {
-    let (spec, golden) = a.golden.resolve()?;
+    let (x, golden) = a.golden.resolve()?;
     let profile = a.golden.spec.profile.as_deref();
     if let Some(t) = a.tolerance.filter(|t| !(t.is_finite() && *t >= 0.0)) {
         return Err(Failure::Usage(format!(
@@ -401,7 +406,7 @@ fn check(a: CheckArgs) -> Result<(), Failure> {
     if !app::has_golden(&golden)? {
         return no_golden(&golden);
     }
-    let run = a.golden.run(&spec)?;
+    let run = a.golden.run(&x)?;
     match app::check(&golden, &run, a.tolerance)? {
         app::CheckResult::NoGolden(dir) => no_golden(&dir),
         app::CheckResult::Compared(cmp) if cmp.is_match() => {
@@ -417,8 +422,8 @@ fn check(a: CheckArgs) -> Result<(), Failure> {
 
 /// `trmeta bless`.
 fn bless(a: GoldenArgs) -> Result<(), Failure> {
-    let (spec, golden) = a.resolve()?;
-    let run = a.run(&spec)?;
+    let (x, golden) = a.resolve()?;
+    let run = a.run(&x)?;
     let diff = app::bless(&golden, &run)?;
     print!("{diff}");
     if !diff.ends_with('\n') {
@@ -434,14 +439,14 @@ fn bless(a: GoldenArgs) -> Result<(), Failure> {
 
 /// `trmeta report`.
 fn report(a: ReportArgs) -> Result<(), Failure> {
-    let spec = a.spec.load()?;
+    let x = a.spec.load()?;
     let profile = a.spec.profile.as_deref();
     let results = a
         .results
         .clone()
-        .unwrap_or_else(|| app::default_results_dir(&spec, profile));
+        .unwrap_or_else(|| app::default_results_dir(&x.name, profile));
     let facts = app::gather_facts(profile, a.threads);
-    let w = app::report(&spec, &a.store, &results, a.threads, &facts)?;
+    let w = app::report(&x, &a.store, &results, a.threads, &facts)?;
     for c in &w.claims {
         println!("{}", c.line());
     }
@@ -451,16 +456,16 @@ fn report(a: ReportArgs) -> Result<(), Failure> {
 
 /// `trmeta slurm`.
 fn slurm(a: SlurmArgs) -> Result<(), Failure> {
-    let spec = a.spec.load()?;
+    let x = a.spec.load()?;
     if a.shards == 0 || a.cpus == 0 {
         return Err(Failure::Usage(
             "--shards and --cpus must be at least 1".into(),
         ));
     }
-    let plan = trmeta::plan::build(&spec);
-    let script = trmeta::plan::render_slurm(
+    let plan = trmeta::plan::build(&x);
+    let script = app::render_slurm(
         &plan,
-        &trmeta::plan::SlurmOptions {
+        &app::SlurmOptions {
             binary: "trmeta".to_string(),
             spec_path: a.spec.spec.display().to_string(),
             profile: a.spec.profile.clone(),

@@ -86,6 +86,12 @@ pub fn derive(master: u64, coords: &[(&str, Coord<'_>)]) -> u64 {
     u64::from_le_bytes(first)
 }
 
+/// The sub-stream `name` of a job or run seed: `derive(base, [("stream", name)])` (a
+/// session's task, architecture, policy, rollout or λ stream).
+pub fn stream(base: u64, name: &str) -> u64 {
+    derive(base, &[("stream", Coord::Text(name))])
+}
+
 /// Shorthand for building coordinate lists: `coords![("stage", "test"), ("run", 3usize)]`.
 #[macro_export]
 macro_rules! coords {

@@ -3,6 +3,7 @@
 
 #![allow(dead_code)]
 
+use trmeta::experiment::{self, Experiment};
 use trmeta::spec::{parse_str, Spec};
 
 /// A tiny Minigolf experiment: every stage, every method kind, an unseen test architecture.
@@ -63,4 +64,14 @@ pub fn tiny(sets: &[&str]) -> Spec {
         Ok(s) => s,
         Err(e) => panic!("tiny spec does not load: {}", e.message()),
     }
+}
+
+/// [`tiny`] lowered.
+pub fn tiny_experiment(sets: &[&str]) -> Experiment {
+    experiment::lower(&tiny(sets))
+}
+
+/// The plan of [`tiny`].
+pub fn tiny_plan(sets: &[&str]) -> trmeta::plan::Plan {
+    trmeta::plan::build(&tiny_experiment(sets))
 }

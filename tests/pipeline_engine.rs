@@ -6,9 +6,10 @@ mod common;
 
 use std::path::Path;
 
-use trmeta::engine::{self, Options, Outcome, Run};
+use trmeta::engine::{self, Options, Run};
+use trmeta::experiment::Experiment;
+use trmeta::outcome::Outcome;
 use trmeta::plan::{self, Stage};
-use trmeta::spec::Spec;
 use trmeta::store::Store;
 
 fn options(dir: &Path, threads: usize) -> Options {
@@ -19,7 +20,7 @@ fn options(dir: &Path, threads: usize) -> Options {
     }
 }
 
-fn run(spec: &Spec, opts: &Options) -> Run {
+fn run(spec: &Experiment, opts: &Options) -> Run {
     match engine::run_experiment(spec, opts) {
         Ok(r) => r,
         Err(e) => panic!("run failed: {e}"),
@@ -37,7 +38,7 @@ fn computed(r: &Run) -> usize {
 #[test]
 fn a_rerun_is_all_cached_and_gives_the_same_bytes() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let spec = common::tiny(&[]);
+    let spec = common::tiny_experiment(&[]);
     let first = run(&spec, &options(dir.path(), 2));
     let p = plan::build(&spec);
     assert_eq!(computed(&first), p.job_count());
@@ -59,7 +60,7 @@ fn a_rerun_is_all_cached_and_gives_the_same_bytes() {
 
 #[test]
 fn one_and_two_threads_give_the_same_bytes() {
-    let spec = common::tiny(&[]);
+    let spec = common::tiny_experiment(&[]);
     let d1 = tempfile::tempdir().expect("tempdir");
     let d2 = tempfile::tempdir().expect("tempdir");
     let a = outcome(run(&spec, &options(d1.path(), 1))).to_json();
@@ -70,7 +71,7 @@ fn one_and_two_threads_give_the_same_bytes() {
 #[test]
 fn outcome_is_complete_and_methods_share_their_runs_random_numbers() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let spec = common::tiny(&[]);
+    let spec = common::tiny_experiment(&[]);
     let o = outcome(run(&spec, &options(dir.path(), 2)));
     assert_eq!(o.dataset.len(), 4);
     assert_eq!(o.dataset_rows().len(), 4 * 3);
@@ -82,10 +83,10 @@ fn outcome_is_complete_and_methods_share_their_runs_random_numbers() {
     assert!(o.validation.candidates[o.chosen_model.index].chosen);
     assert_eq!(o.test.len(), 2);
     assert!(o.test[0].seen_in_training && !o.test[1].seen_in_training);
-    let labels: Vec<&str> = o.test[0]
+    let labels: Vec<String> = o.test[0]
         .methods
         .iter()
-        .map(|m| m.method.as_str())
+        .map(|m| m.method.label())
         .collect();
     assert_eq!(
         labels,
@@ -97,7 +98,7 @@ fn outcome_is_complete_and_methods_share_their_runs_random_numbers() {
             assert_eq!(m.runs.len(), 2);
             for (r, rec) in m.runs.iter().enumerate() {
                 assert_eq!(rec.run, r);
-                assert_eq!(rec.log.steps.len(), 3, "{} {}", arch.architecture, m.method);
+                assert_eq!(rec.log.steps.len(), 3, "{} {:?}", arch.architecture, m.method);
                 let base = &first.runs[r];
                 // Same task, same initial policy, same rollout noise: the same B_0, bit for bit.
                 assert_eq!(rec.task, base.task);
@@ -140,12 +141,12 @@ fn artifact_files(dir: &Path) -> Vec<std::path::PathBuf> {
 #[test]
 fn a_corrupt_artifact_is_detected_and_recomputed() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let spec = common::tiny(&[]);
+    let spec = common::tiny_experiment(&[]);
     let clean = outcome(run(&spec, &options(dir.path(), 2))).to_json();
     // Flip one payload byte of the first collect artifact.
     let p = plan::build(&spec);
     let store = Store::open(dir.path()).expect("store");
-    let key = &p.stage(Stage::Collect).jobs[0].key;
+    let key = &p.collect.jobs[0].id.key;
     let path = store.path_of(key);
     let mut bytes = std::fs::read(&path).expect("artifact exists");
     let last = bytes.len() - 2;
@@ -173,7 +174,7 @@ fn a_corrupt_artifact_is_detected_and_recomputed() {
 
 #[test]
 fn two_shards_then_a_plain_run_give_the_unsharded_bytes() {
-    let spec = common::tiny(&[]);
+    let spec = common::tiny_experiment(&[]);
     let plain_dir = tempfile::tempdir().expect("tempdir");
     let plain = outcome(run(&spec, &options(plain_dir.path(), 2))).to_json();
     let dir = tempfile::tempdir().expect("tempdir");
@@ -206,14 +207,14 @@ fn two_shards_then_a_plain_run_give_the_unsharded_bytes() {
 #[test]
 fn explain_says_why_jobs_are_not_cached() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let spec = common::tiny(&[]);
+    let spec = common::tiny_experiment(&[]);
     let store = Store::open(dir.path()).expect("store");
     let p = plan::build(&spec);
     let ex = engine::explain(&p, &store).expect("explain");
     assert!(ex.iter().all(|s| s.cached == 0));
     assert_eq!(ex[3].reasons.get("never computed"), Some(&20));
     run(&spec, &options(dir.path(), 2));
-    let changed = common::tiny(&["test.steps=4"]);
+    let changed = common::tiny_experiment(&["test.steps=4"]);
     let p2 = plan::build(&changed);
     let ex = engine::explain(&p2, &store).expect("explain");
     assert_eq!(ex[0].cached, 4);
@@ -231,7 +232,7 @@ fn explain_says_why_jobs_are_not_cached() {
 #[test]
 fn bad_options_are_errors_not_panics() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let spec = common::tiny(&[]);
+    let spec = common::tiny_experiment(&[]);
     for opts in [
         Options {
             shard: Some((2, 2)),
@@ -253,7 +254,7 @@ fn bad_options_are_errors_not_panics() {
 #[test]
 fn last_stage_stops_after_that_stage() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let spec = common::tiny(&[]);
+    let spec = common::tiny_experiment(&[]);
     let r = run(
         &spec,
         &Options {
@@ -273,14 +274,14 @@ fn last_stage_stops_after_that_stage() {
 #[test]
 fn a_run_interrupted_mid_stage_resumes_to_the_same_bytes() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let spec = common::tiny(&[]);
+    let spec = common::tiny_experiment(&[]);
     let clean = outcome(run(&spec, &options(dir.path(), 2))).to_json();
     // A kill during the test stage leaves some of its artifacts unwritten.
     let p = plan::build(&spec);
     let store = Store::open(dir.path()).expect("store");
-    let test_jobs = &p.stage(Stage::Test).jobs;
+    let test_jobs = &p.test.jobs;
     for j in test_jobs.iter().skip(7) {
-        store.remove(&j.key).expect("remove");
+        store.remove(&j.id.key).expect("remove");
     }
     let resumed = run(&spec, &options(dir.path(), 1));
     assert_eq!(resumed.stats[3].cached, 7);

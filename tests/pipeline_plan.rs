@@ -5,46 +5,42 @@ mod common;
 
 use std::collections::BTreeSet;
 
-use trmeta::plan::{self, Job, Plan, Stage, Work};
+use trmeta::experiment::{Candidate, Method};
+use trmeta::plan::{self, Plan, Stage};
 
 fn keys(p: &Plan, s: Stage) -> Vec<String> {
-    p.stage(s).jobs.iter().map(|j| j.key.to_string()).collect()
+    p.stages()[s as usize]
+        .jobs
+        .iter()
+        .map(|j| j.key.to_string())
+        .collect()
 }
 
-fn is_meta_or_model(j: &Job) -> bool {
-    matches!(
-        &j.work,
-        Work::Test {
-            method: plan::Method::Meta,
-            ..
-        } | Work::Validate {
-            candidate: plan::Candidate::Model(_),
-            ..
-        }
-    )
+fn jobs(p: &Plan, s: Stage) -> usize {
+    p.stages()[s as usize].jobs.len()
 }
 
 #[test]
 fn job_counts_follow_the_spec() {
-    let p = plan::build(&common::tiny(&[]));
-    assert_eq!(p.stage(Stage::Collect).jobs.len(), 4);
-    assert_eq!(p.stage(Stage::Train).jobs.len(), 4);
+    let p = common::tiny_plan(&[]);
+    assert_eq!(jobs(&p, Stage::Collect), 4);
+    assert_eq!(jobs(&p, Stage::Train), 4);
     // (4 models + 2 fixed λ) × 1 task × 2 validation architectures × 1 run
-    assert_eq!(p.stage(Stage::Validate).jobs.len(), 12);
+    assert_eq!(jobs(&p, Stage::Validate), 12);
     // 2 architectures × 2 runs × (meta + 2 fixed + random + 1 schedule)
-    assert_eq!(p.stage(Stage::Test).jobs.len(), 20);
+    assert_eq!(jobs(&p, Stage::Test), 20);
     // Collect: 4 sessions × (3 + 1) batches × 6 trajectories × 6 steps.
-    assert_eq!(p.stage(Stage::Collect).env_steps, 4 * 4 * 6 * 6);
-    assert_eq!(p.stage(Stage::Collect).trpo_updates, 12);
-    assert_eq!(p.stage(Stage::Train).forests, 1 + 1 + 2 + 2);
+    assert_eq!(p.collect.estimate.env_steps, 4 * 4 * 6 * 6);
+    assert_eq!(p.collect.estimate.trpo_updates, 12);
+    assert_eq!(p.train.estimate.forests, 1 + 1 + 2 + 2);
     let all: BTreeSet<String> = Stage::ALL.iter().flat_map(|&s| keys(&p, s)).collect();
     assert_eq!(all.len(), p.job_count(), "keys are unique");
 }
 
 #[test]
 fn changing_test_runs_keeps_every_existing_key() {
-    let a = plan::build(&common::tiny(&[]));
-    let b = plan::build(&common::tiny(&["test.runs=3"]));
+    let a = common::tiny_plan(&[]);
+    let b = common::tiny_plan((&["test.runs=3"]));
     for s in [Stage::Collect, Stage::Train, Stage::Validate] {
         assert_eq!(keys(&a, s), keys(&b, s), "{s:?}");
     }
@@ -57,8 +53,8 @@ fn changing_test_runs_keeps_every_existing_key() {
 
 #[test]
 fn changing_fqi_trees_changes_only_what_reads_the_models() {
-    let a = plan::build(&common::tiny(&[]));
-    let b = plan::build(&common::tiny(&["fqi.trees=4"]));
+    let a = common::tiny_plan(&[]);
+    let b = common::tiny_plan((&["fqi.trees=4"]));
     assert_eq!(keys(&a, Stage::Collect), keys(&b, Stage::Collect));
     let ta = keys(&a, Stage::Train);
     let tb = keys(&b, Stage::Train);
@@ -66,22 +62,22 @@ fn changing_fqi_trees_changes_only_what_reads_the_models() {
         ta.iter().zip(&tb).all(|(x, y)| x != y),
         "every model changes"
     );
-    for s in [Stage::Validate, Stage::Test] {
-        for (ja, jb) in a.stage(s).jobs.iter().zip(&b.stage(s).jobs) {
-            assert_eq!(ja.work, jb.work);
-            if is_meta_or_model(ja) {
-                assert_ne!(ja.key, jb.key, "{}", ja.describe());
-            } else {
-                assert_eq!(ja.key, jb.key, "{}", ja.describe());
-            }
-        }
+    for (ja, jb) in a.validate.jobs.iter().zip(&b.validate.jobs) {
+        assert_eq!(ja.work, jb.work);
+        let model = matches!(ja.work.candidate, Candidate::Model { .. });
+        assert_eq!(ja.id.key != jb.id.key, model, "{}", ja.id.describe());
+    }
+    for (ja, jb) in a.test.jobs.iter().zip(&b.test.jobs) {
+        assert_eq!(ja.work, jb.work);
+        let meta = ja.work.method == Method::Meta;
+        assert_eq!(ja.id.key != jb.id.key, meta, "{}", ja.id.describe());
     }
 }
 
 #[test]
 fn changing_dataset_sessions_keeps_existing_sessions() {
-    let a = plan::build(&common::tiny(&[]));
-    let b = plan::build(&common::tiny(&["dataset.sessions=5"]));
+    let a = common::tiny_plan(&[]);
+    let b = common::tiny_plan((&["dataset.sessions=5"]));
     let ca = keys(&a, Stage::Collect);
     assert_eq!(ca[..], keys(&b, Stage::Collect)[..4]);
     assert_ne!(keys(&a, Stage::Train), keys(&b, Stage::Train));
@@ -89,8 +85,8 @@ fn changing_dataset_sessions_keeps_existing_sessions() {
 
 #[test]
 fn changing_an_inner_setting_changes_every_session_job() {
-    let a = plan::build(&common::tiny(&[]));
-    let b = plan::build(&common::tiny(&["inner.cg_iterations=5"]));
+    let a = common::tiny_plan(&[]);
+    let b = common::tiny_plan((&["inner.cg_iterations=5"]));
     for s in Stage::ALL {
         for (x, y) in keys(&a, s).iter().zip(keys(&b, s)) {
             assert_ne!(*x, y, "{s:?}");
@@ -100,47 +96,49 @@ fn changing_an_inner_setting_changes_every_session_job() {
 
 #[test]
 fn validation_criterion_reaches_only_the_meta_tests() {
-    let a = plan::build(&common::tiny(&[]));
-    let b = plan::build(&common::tiny(&["validation.criterion=\"final_return\""]));
+    let a = common::tiny_plan(&[]);
+    let b = common::tiny_plan((&["validation.criterion=\"final_return\""]));
     for s in [Stage::Collect, Stage::Train, Stage::Validate] {
         assert_eq!(keys(&a, s), keys(&b, s));
     }
-    for (ja, jb) in a
-        .stage(Stage::Test)
-        .jobs
-        .iter()
-        .zip(&b.stage(Stage::Test).jobs)
-    {
-        let meta = matches!(
-            &ja.work,
-            Work::Test {
-                method: plan::Method::Meta,
-                ..
-            }
-        );
-        assert_eq!(ja.key != jb.key, meta, "{}", ja.describe());
+    for (ja, jb) in a.test.jobs.iter().zip(&b.test.jobs) {
+        let meta = ja.work.method == Method::Meta;
+        assert_eq!(ja.id.key != jb.id.key, meta, "{}", ja.id.describe());
     }
 }
 
 #[test]
 fn seeds_are_derived_from_named_coordinates() {
-    let spec = common::tiny(&[]);
-    let p = plan::build(&spec);
-    let j = &p.stage(Stage::Collect).jobs[2];
+    let p = common::tiny_plan(&[]);
+    let j = &p.collect.jobs[2];
     assert_eq!(
-        j.seed,
+        j.id.seed,
         trmeta::seed::derive(
             7,
             &trmeta::coords![("stage", "collect"), ("session", 2usize)]
         )
     );
-    let t = &p.stage(Stage::Test).jobs[1];
     assert_eq!(
-        t.describe(),
+        j.work.task_seed,
+        trmeta::seed::stream(j.id.seed, "task"),
+        "a session's streams are named sub-streams of its job seed"
+    );
+    let t = &p.test.jobs[1];
+    assert_eq!(
+        t.id.describe(),
         "stage=test architecture=linear run=0 method=fixed:0.1"
     );
+    assert_eq!(t.work.method_seed, t.id.seed);
+    // The run's streams are common to every method of the run.
+    let meta = &p.test.jobs[0];
+    assert_eq!(meta.work.method, Method::Meta);
     assert_eq!(
-        t.seed,
+        (meta.work.task_seed, meta.work.policy_seed, meta.work.rollout_seed),
+        (t.work.task_seed, t.work.policy_seed, t.work.rollout_seed)
+    );
+    assert_ne!(meta.id.seed, t.id.seed);
+    assert_eq!(
+        t.id.seed,
         trmeta::seed::derive(
             7,
             &trmeta::coords![
@@ -155,7 +153,7 @@ fn seeds_are_derived_from_named_coordinates() {
 
 #[test]
 fn render_lists_stages_and_jobs_as_text_and_json() {
-    let p = plan::build(&common::tiny(&[]));
+    let p = common::tiny_plan(&[]);
     let text = plan::render(&p, false, false);
     assert!(text.contains("collect"), "{text}");
     assert!(
@@ -164,7 +162,7 @@ fn render_lists_stages_and_jobs_as_text_and_json() {
         "{text}"
     );
     let with_jobs = plan::render(&p, true, false);
-    let k = p.stage(Stage::Train).jobs[0].key.to_string();
+    let k = p.train.jobs[0].id.key.to_string();
     assert!(with_jobs.contains(&k));
     let json: serde_json::Value =
         serde_json::from_str(&plan::render(&p, true, true)).expect("valid JSON");
@@ -178,10 +176,10 @@ fn render_lists_stages_and_jobs_as_text_and_json() {
 
 #[test]
 fn slurm_script_chains_one_array_per_stage_with_afterok() {
-    let p = plan::build(&common::tiny(&[]));
-    let script = plan::render_slurm(
+    let p = common::tiny_plan(&[]);
+    let script = trmeta::app::render_slurm(
         &p,
-        &plan::SlurmOptions {
+        &trmeta::app::SlurmOptions {
             binary: "trmeta".into(),
             spec_path: "specs/it's tiny.toml".into(),
             profile: Some("smoke".into()),
@@ -244,23 +242,23 @@ fn every_spec_and_profile_plans_with_consistent_counts() {
         let all = trmeta::spec::load_all_profiles(&path).expect("readable");
         for (profile, spec) in all {
             let spec = spec.unwrap_or_else(|e| panic!("{}: {}", path.display(), e.message()));
-            let p = plan::build(&spec);
+            let p = plan::build(&trmeta::experiment::lower(&spec));
             let models = spec.fqi.horizon.len() * spec.fqi.min_split.len();
             let methods = 1
                 + spec.test.fixed.len()
                 + usize::from(spec.test.random)
                 + spec.test.schedule.len();
-            assert_eq!(p.stage(Stage::Collect).jobs.len(), spec.dataset.sessions);
-            assert_eq!(p.stage(Stage::Train).jobs.len(), models);
+            assert_eq!(jobs(&p, Stage::Collect), spec.dataset.sessions);
+            assert_eq!(jobs(&p, Stage::Train), models);
             assert_eq!(
-                p.stage(Stage::Validate).jobs.len(),
+                jobs(&p, Stage::Validate),
                 (models + spec.test.fixed.len())
                     * spec.validation.tasks
                     * spec.policy.validation_architectures().len()
                     * spec.validation.runs
             );
             assert_eq!(
-                p.stage(Stage::Test).jobs.len(),
+                jobs(&p, Stage::Test),
                 spec.policy.test.len() * spec.test.runs * methods
             );
             eprintln!(

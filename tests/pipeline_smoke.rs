@@ -35,7 +35,7 @@ fn run_profile(profile: &str) {
             ..Options::new(dir.path())
         };
         let started = std::time::Instant::now();
-        let run = match engine::run_experiment(&spec, &opts) {
+        let run = match engine::run_experiment(&trmeta::experiment::lower(&spec), &opts) {
             Ok(r) => r,
             Err(e) => panic!("{}: {e}", path.display()),
         };
@@ -53,7 +53,7 @@ fn run_profile(profile: &str) {
                 assert_eq!(
                     m.runs.len(),
                     spec.test.runs,
-                    "{} {}",
+                    "{} {:?}",
                     arch.architecture,
                     m.method
                 );

@@ -21,7 +21,7 @@ fn json_schema_snapshot() {
 
 #[test]
 fn plan_text_snapshot() {
-    let plan = trmeta::plan::build(&spec("minigolf", "smoke"));
+    let plan = trmeta::plan::build(&trmeta::experiment::lower(&spec("minigolf", "smoke")));
     insta::assert_snapshot!(
         "plan_minigolf_smoke",
         trmeta::plan::render(&plan, false, false)
@@ -31,7 +31,7 @@ fn plan_text_snapshot() {
 #[test]
 fn plan_jobs_snapshot() {
     // Every job's key and seed: a moved seed or key is a visible diff.
-    let plan = trmeta::plan::build(&spec("elikoeidis", "smoke"));
+    let plan = trmeta::plan::build(&trmeta::experiment::lower(&spec("elikoeidis", "smoke")));
     insta::assert_snapshot!(
         "plan_elikoeidis_smoke_jobs",
         trmeta::plan::render(&plan, true, false)

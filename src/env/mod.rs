@@ -1,9 +1,10 @@
 //! Inner tasks (paper §5): Elikoeidis, Minigolf and Cartpole.
 //!
-//! This room owns the dynamics of each environment and the validation of its flat scalar task
-//! parameters. It knows nothing of specs or task *distributions*: the caller draws a task (the
-//! spec does that) and builds an [`Env`] from named values, e.g.
-//! `Env::new(EnvKind::Cartpole, &[("pole_mass", 0.12)])`; unnamed parameters take defaults.
+//! This room owns the dynamics of each environment, the validation of its flat scalar task
+//! parameters, and task distributions ([`dist`]: constants or distributions per parameter,
+//! drawn in a fixed order). It knows nothing of specs. An [`Env`] is built from named values,
+//! e.g. `Env::new(EnvKind::Cartpole, &[("pole_mass", 0.12)])`; unnamed parameters take
+//! defaults.
 //!
 //! **Contract.** State = observation. Every env declares its observation size, the fixed
 //! observation scale the policy divides by ([`Env::obs_scale`]), its action bounds and the
@@ -16,10 +17,12 @@
 //! what the rollout stores in its batch, so the learner sees it and can report it.
 
 pub mod cartpole;
+pub mod dist;
 pub mod elikoeidis;
 pub mod minigolf;
 
 use crate::rng::Rng;
+pub use dist::{ParamDist, TaskDist, TaskValues};
 use cartpole::Cartpole;
 use elikoeidis::Elikoeidis;
 use minigolf::Minigolf;

@@ -3,79 +3,46 @@
 //! initial policy and rollout noise (common random numbers: those streams are derived from
 //! (architecture, run), never from the method), so that per-run differences are the methods'.
 
-use serde::{Deserialize, Serialize};
-
+use crate::experiment::{Experiment, Method};
 use crate::fqi::FqiModel;
-use crate::plan::{self, Method};
+use crate::outcome::TestRecord;
+use crate::plan::{Job, Test};
 use crate::rng::Rng;
-use crate::session::{self, Chooser, Fixed, Meta, Schedule, SessionLog, Uniform};
-use crate::spec::{SamplingName, Spec};
+use crate::session::{self, Chooser, Fixed, Meta, Schedule};
 
-use super::{draw_task, init_policy, session_config, stream, TaskValues};
+use super::init_policy;
 
-/// The artifact of one test job.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TestRecord {
-    /// Architecture label.
-    pub architecture: String,
-    /// Run index.
-    pub run: usize,
-    /// Method label (`meta`, `fixed:0.01`, `random`, `schedule:1x0.9`).
-    pub method: String,
-    /// The run's task.
-    pub task: TaskValues,
-    /// The session.
-    pub log: SessionLog,
-}
-
-/// Runs test method `method` on run `run` of test architecture number `architecture`.
-/// `model` (the chosen FQI model) is needed for [`Method::Meta`] only.
+/// Runs the test session of `job`. `model` (the chosen FQI model) is needed for
+/// [`Method::Meta`] only.
 pub fn session(
-    spec: &Spec,
-    architecture: usize,
-    run: usize,
-    method: &Method,
+    x: &Experiment,
+    job: &Job<Test>,
     model: Option<&FqiModel>,
 ) -> Result<TestRecord, String> {
-    let arch = spec
-        .policy
+    let w = &job.work;
+    let arch = x
+        .architectures
         .test
-        .get(architecture)
-        .ok_or_else(|| format!("no test architecture number {architecture}"))?;
-    let label = arch.label();
-    let run_seed = plan::test_run_seed(spec, &label, run);
-    let (env, task) = draw_task(spec, &spec.env.test_task(), stream(run_seed, "task"))?;
-    let policy = init_policy(spec, &env, arch, stream(run_seed, "policy"));
-    let method_seed = crate::seed::derive(
-        spec.seed,
-        &crate::coords![
-            ("stage", "test"),
-            ("architecture", label.as_str()),
-            ("run", run),
-            ("method", method.label().as_str())
-        ],
-    );
-    let mut meta_chooser;
+        .get(w.architecture)
+        .ok_or_else(|| format!("no test architecture number {}", w.architecture))?;
+    let arch = &arch.architecture;
+    let (env, task) = x.tasks.test.draw(&mut Rng::new(w.task_seed))?;
+    let policy = init_policy(&x.session, &env, arch, w.policy_seed);
+    let mut meta;
     let mut fixed;
     let mut random;
     let mut schedule;
-    let chooser: &mut dyn Chooser = match method {
+    let chooser: &mut dyn Chooser = match &w.method {
         Method::Meta => {
-            let m = model.ok_or("the meta method needs the chosen FQI model")?;
-            meta_chooser = Meta(m);
-            &mut meta_chooser
+            meta = Meta(model.ok_or("the meta method needs the chosen FQI model")?);
+            &mut meta
         }
         Method::Fixed(l) => {
             fixed = Fixed(*l);
             &mut fixed
         }
         Method::Random => {
-            random = Uniform {
-                min: spec.meta.lambda_min,
-                max: spec.meta.lambda_max,
-                log: spec.meta.sampling == SamplingName::LogUniform,
-                rng: Rng::new(method_seed),
-            };
+            random = x.lambda.chooser(w.method_seed);
             &mut random
         }
         Method::Schedule { lambda0, kappa } => {
@@ -86,12 +53,12 @@ pub fn session(
             &mut schedule
         }
     };
-    let cfg = session_config(spec, spec.test.steps, false);
-    let log = session::run(&env, policy, &cfg, chooser, stream(run_seed, "rollout"));
+    let cfg = x.session.config(x.test.steps, false);
+    let log = session::run(&env, policy, &cfg, chooser, w.rollout_seed);
     Ok(TestRecord {
-        architecture: label,
-        run,
-        method: method.label(),
+        architecture: arch.label(),
+        run: w.run,
+        method: w.method.clone(),
         task,
         log,
     })

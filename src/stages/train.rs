@@ -1,53 +1,26 @@
 //! Stage 2, train: one FQI model per (H, ψ) of the grid, on the whole meta-dataset (§4.2).
 
-use crate::coords;
-use crate::fqi::{ExtraTreesConfig, FqiConfig, FqiModel, Transition};
-use crate::seed;
-use crate::spec::Spec;
-
-use super::collect::CollectRecord;
+use crate::experiment::Experiment;
+use crate::fqi::{FqiModel, Transition};
+use crate::outcome::CollectRecord;
+use crate::plan::{Job, Train};
 
 /// The meta-dataset: every session's transitions, sessions in index order.
 pub fn dataset(records: &[CollectRecord]) -> Vec<Transition> {
     records.iter().flat_map(|r| r.transitions()).collect()
 }
 
-/// The FQI settings of model (H, ψ).
-pub fn fqi_config(spec: &Spec, horizon: usize, min_split: f64) -> FqiConfig {
-    FqiConfig {
-        horizon,
-        forest: ExtraTreesConfig {
-            trees: spec.fqi.trees,
-            min_split,
-            max_features: spec
-                .fqi
-                .max_features
-                .resolve(crate::metafeatures::COUNT + 1),
-        },
-        discount: spec.meta.discount,
-    }
-}
-
-/// Fits Q̂_H with min-split ψ on `data` over the spec's grid Λ.
-pub fn fit(
-    spec: &Spec,
-    data: &[Transition],
-    horizon: usize,
-    min_split: f64,
-) -> Result<FqiModel, String> {
-    let seed = seed::derive(
-        spec.seed,
-        &coords![
-            ("stage", "train"),
-            ("horizon", horizon),
-            ("min_split", format!("{min_split}").as_str())
-        ],
-    );
-    fqi_config(spec, horizon, min_split)
-        .fit(data, &spec.meta.lambda_grid(), seed)
+/// Fits the model of `job` on `data` over the grid Λ, with the job's seed.
+pub fn fit(x: &Experiment, job: &Job<Train>, data: &[Transition]) -> Result<FqiModel, String> {
+    let c = &job.work.candidate;
+    x.fqi
+        .config(c)
+        .fit(data, &x.grid, job.id.seed)
         .map_err(|e| {
             format!(
-                "FQI model (H={horizon}, psi={min_split}) on {} tuples: {e}",
+                "FQI model (H={}, psi={}) on {} tuples: {e}",
+                c.horizon,
+                c.min_split,
                 data.len()
             )
         })

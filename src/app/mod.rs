@@ -1,6 +1,7 @@
 //! What the `trmeta` subcommands do beyond parsing arguments: where results and golden files
 //! live, the run budget, the machine facts of the manifest, and the `run`, `check`, `bless`,
-//! `report` and `rollout` flows built from the library's rooms. `src/main.rs` parses, calls
+//! `report`, `rollout` and `slurm` flows built from the library's rooms (on the lowered
+//! [`Experiment`]; only `src/main.rs` loads and lowers the spec). `src/main.rs` parses, calls
 //! one function here per subcommand, prints and maps [`AppError`] to exit codes.
 //!
 //! **Paths.** Results go to `results/<spec name>/<profile or "default">/`, golden files to
@@ -24,16 +25,21 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod slurm;
+
+pub use slurm::{render_slurm, SlurmOptions};
+
 use crate::coords;
 use crate::engine::{self, Options, Run};
 use crate::env::Env;
+use crate::experiment::Experiment;
 use crate::golden;
 use crate::plan::{self, Plan, Stage};
 use crate::report::{self, RunFacts, Written};
 use crate::rng::Rng;
 use crate::rollout;
 use crate::seed;
-use crate::spec::{self, ArchitectureSpec, Spec, SpecError};
+use crate::spec::{self, ArchitectureSpec, SpecError};
 use crate::stages;
 use crate::store::Store;
 
@@ -94,15 +100,15 @@ pub fn profile_dir_name(profile: Option<&str>) -> &str {
 }
 
 /// `results/<spec name>/<profile or default>/`.
-pub fn default_results_dir(spec: &Spec, profile: Option<&str>) -> PathBuf {
+pub fn default_results_dir(name: &str, profile: Option<&str>) -> PathBuf {
     Path::new("results")
-        .join(&spec.name)
+        .join(name)
         .join(profile_dir_name(profile))
 }
 
 /// `<root>/<spec name>/<profile or default>/`.
-pub fn golden_dir(root: &Path, spec: &Spec, profile: Option<&str>) -> PathBuf {
-    root.join(&spec.name).join(profile_dir_name(profile))
+pub fn golden_dir(root: &Path, name: &str, profile: Option<&str>) -> PathBuf {
+    root.join(name).join(profile_dir_name(profile))
 }
 
 /// A stage by name (`collect`, `train`, `validate`, `test`), for `run --stage`.
@@ -118,7 +124,7 @@ pub fn parse_stage(s: &str) -> Result<Stage, String> {
 
 /// Refuses a plan above [`BUDGET_ENV_STEPS`] unless `yes`.
 pub fn check_budget(plan: &Plan, yes: bool) -> Result<(), AppError> {
-    let steps = plan.env_steps();
+    let steps = plan.total().env_steps;
     if steps > BUDGET_ENV_STEPS && !yes {
         return Err(AppError::Other(format!(
             "the plan needs about {steps:.3e} environment steps ({} jobs), over the budget of \
@@ -183,15 +189,15 @@ pub struct RunResult {
 /// Runs the engine and, when the run produced its outcome (complete, unsharded), writes every
 /// result file into `results`.
 pub fn run_and_write(
-    spec: &Spec,
+    x: &Experiment,
     opts: &Options,
     results: &Path,
     facts: &RunFacts,
 ) -> Result<RunResult, AppError> {
-    let plan = plan::build(spec);
+    let plan = plan::build(x);
     let run = engine::run(&plan, opts)?;
     let written = match &run.outcome {
-        Some(outcome) => Some(report::write_results(spec, outcome, results, facts)?),
+        Some(outcome) => Some(report::write_results(outcome, results, facts)?),
         None if opts.shard.is_none() && opts.last_stage.is_none() => {
             return Err(AppError::Other(
                 "the run ended without an outcome (jobs left undone)".into(),
@@ -233,7 +239,7 @@ fn temp_dir(what: &str) -> Result<tempfile::TempDir, AppError> {
 
 /// Runs `spec` in a fresh temporary store and builds its golden view.
 pub fn golden_run(
-    spec: &Spec,
+    x: &Experiment,
     threads: Option<usize>,
     quiet: bool,
     facts: &RunFacts,
@@ -244,7 +250,7 @@ pub fn golden_run(
     let mut opts = Options::new(store.path());
     opts.threads = threads;
     opts.quiet = quiet;
-    let r = run_and_write(spec, &opts, results.path(), facts)?;
+    let r = run_and_write(x, &opts, results.path(), facts)?;
     let names = golden::golden_view(results.path(), view.path(), GOLDEN_COPY, GOLDEN_DIGEST)
         .map_err(|e| AppError::Other(format!("golden view: {e}")))?;
     Ok(GoldenRun {
@@ -297,13 +303,13 @@ pub fn bless(golden: &Path, run: &GoldenRun) -> Result<String, AppError> {
 /// `trmeta report`: refuses unless every job of the plan is cached in `store_dir`, then runs
 /// the engine (computing nothing) and rewrites the results.
 pub fn report(
-    spec: &Spec,
+    x: &Experiment,
     store_dir: &Path,
     results: &Path,
     threads: Option<usize>,
     facts: &RunFacts,
 ) -> Result<Written, AppError> {
-    let plan = plan::build(spec);
+    let plan = plan::build(x);
     let store = Store::open(store_dir)?;
     let ex = engine::explain(&plan, &store)?;
     let missing: usize = ex.iter().map(|s| s.jobs - s.cached).sum();
@@ -316,7 +322,7 @@ pub fn report(
     let mut opts = Options::new(store_dir);
     opts.threads = threads;
     opts.quiet = true;
-    let r = run_and_write(spec, &opts, results, facts)?;
+    let r = run_and_write(x, &opts, results, facts)?;
     r.written
         .ok_or_else(|| AppError::Other("the run produced no results".into()))
 }
@@ -390,7 +396,7 @@ pub fn parse_architecture(text: &str) -> Result<ArchitectureSpec, AppError> {
 /// `task` overrides, a fresh policy of `architecture` (default: the first training one),
 /// `episodes` trajectories; returns the inspection CSV.
 pub fn rollout_csv(
-    spec: &Spec,
+    x: &Experiment,
     task: Option<&str>,
     architecture: Option<&str>,
     episodes: usize,
@@ -399,29 +405,25 @@ pub fn rollout_csv(
     if episodes == 0 {
         return Err(AppError::Usage("--episodes must be at least 1".into()));
     }
-    let kind = spec.env.kind.to_env_kind();
+    let kind = x.env;
     let overrides = match task {
         Some(t) => parse_task(t, kind.param_names())?,
         None => Vec::new(),
     };
     let arch = match architecture {
-        Some(a) => parse_architecture(a)?,
-        None => {
-            let first =
-                spec.policy.train.first().ok_or_else(|| {
-                    AppError::Usage("the spec has no training architecture".into())
-                })?;
-            ArchitectureSpec {
-                hidden: first.hidden.clone(),
-                activation: first.activation,
-            }
-        }
+        Some(a) => parse_architecture(a)?.to_architecture(),
+        None => x
+            .architectures
+            .train
+            .first()
+            .map(|w| w.architecture.clone())
+            .ok_or_else(|| AppError::Usage("the spec has no training architecture".into()))?,
     };
-    let base = seed::derive(spec.seed, &coords![("command", "rollout"), ("seed", seed)]);
-    let mut values = spec::sample_task(
-        &spec.env.training_task(),
-        &mut Rng::new(stages::stream(base, "task")),
-    );
+    let base = seed::derive(x.seed, &coords![("command", "rollout"), ("seed", seed)]);
+    let mut values = x
+        .tasks
+        .train
+        .sample(&mut Rng::new(seed::stream(base, "task")));
     for (name, v) in overrides {
         match values.iter_mut().find(|(n, _)| *n == name) {
             Some(slot) => slot.1 = v,
@@ -430,14 +432,14 @@ pub fn rollout_csv(
     }
     let params: Vec<(&str, f64)> = values.iter().map(|(n, v)| (n.as_str(), *v)).collect();
     let env = Env::new(kind, &params).map_err(AppError::Usage)?;
-    let policy = stages::init_policy(spec, &env, &arch, stages::stream(base, "policy"));
+    let policy = stages::init_policy(&x.session, &env, &arch, seed::stream(base, "policy"));
     let batch = rollout::rollout(
         &env,
         &policy,
         episodes,
-        spec.env.horizon,
-        spec.env.gamma,
-        &mut Rng::new(stages::stream(base, "rollout")),
+        x.session.horizon,
+        x.session.gamma,
+        &mut Rng::new(seed::stream(base, "rollout")),
     );
     Ok(rollout::inspection_csv(&env, &batch))
 }

@@ -1,0 +1,321 @@
+//! The generic machinery every stage runs on: look each job up in the store (counting hits
+//! and corruptions), compute this process's share of the missing ones in parallel (storing
+//! each artifact as soon as it is computed, with its index entry), then pick up what other
+//! shards completed meanwhile. Results are always put back in job order.
+
+use std::io::IsTerminal;
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use crate::plan::{self, Job, JobId, Stage};
+use crate::store::{Key, Lookup, Store, StoreError};
+
+use super::{EngineError, Options, StageStats};
+
+/// The index entry written beside each artifact (see the engine's module doc).
+#[derive(Serialize, Deserialize)]
+pub(super) struct IndexEntry {
+    pub version: String,
+    pub key: String,
+    pub fragment: String,
+    pub inputs: String,
+}
+
+/// Where the index entry of `job` of experiment `name` lives.
+pub(super) fn index_key(name: &str, job: &JobId) -> Key {
+    let coords = serde_json::to_string(&job.coords).unwrap_or_default();
+    // Version-independent on purpose: explain can then say "trmeta version changed".
+    Key::of_version(
+        "-",
+        "job-index",
+        &[
+            name.as_bytes(),
+            job.stage.name().as_bytes(),
+            coords.as_bytes(),
+        ],
+    )
+}
+
+/// Per-job state after lookups.
+pub(super) enum Slot<A> {
+    Have(A),
+    Missing,
+}
+
+impl<A> Slot<A> {
+    pub fn is_missing(&self) -> bool {
+        matches!(self, Slot::Missing)
+    }
+}
+
+/// One run's engine: the store, the pool, the options and what happened so far.
+pub(super) struct Engine<'a> {
+    /// The experiment's name (index entries are keyed by it).
+    pub name: &'a str,
+    pub store: &'a Store,
+    pub pool: rayon::ThreadPool,
+    pub opts: &'a Options,
+    pub stats: Vec<StageStats>,
+    pub corruptions: Vec<String>,
+    clock: Option<(usize, std::time::Instant)>,
+}
+
+impl<'a> Engine<'a> {
+    pub fn new(name: &'a str, store: &'a Store, pool: rayon::ThreadPool, opts: &'a Options) -> Self {
+        Engine {
+            name,
+            store,
+            pool,
+            opts,
+            stats: Stage::ALL
+                .iter()
+                .map(|&s| StageStats {
+                    stage: Some(s),
+                    ..StageStats::default()
+                })
+                .collect(),
+            corruptions: Vec::new(),
+            clock: None,
+        }
+    }
+
+    /// Whether `job` is in this process's share.
+    pub fn mine(&self, job: &JobId) -> bool {
+        match self.opts.shard {
+            Some((i, n)) => job.index % n == i,
+            None => true,
+        }
+    }
+
+    fn progress(&self, stage: Stage, len: usize) -> ProgressBar {
+        if self.opts.quiet || len == 0 || !std::io::stderr().is_terminal() {
+            return ProgressBar::hidden();
+        }
+        let pb = ProgressBar::with_draw_target(Some(len as u64), ProgressDrawTarget::stderr());
+        if let Ok(style) = ProgressStyle::with_template(
+            "{prefix:>9} [{bar:40}] {pos}/{len} jobs, {elapsed} elapsed, eta {eta}",
+        ) {
+            pb.set_style(style.progress_chars("=> "));
+        }
+        pb.set_prefix(stage.name());
+        pb
+    }
+
+    /// Looks every job up with `fetch` (all `Missing` when `fresh`), counting hits and
+    /// corruptions.
+    pub fn lookup_with<A, W, F>(
+        &mut self,
+        stage: Stage,
+        jobs: &[Job<W>],
+        fetch: F,
+    ) -> Result<Vec<Slot<A>>, EngineError>
+    where
+        A: Send,
+        W: Sync,
+        F: Fn(&Store, &Key) -> Result<Lookup<A>, StoreError> + Sync,
+    {
+        if self.opts.fresh {
+            return Ok(jobs.iter().map(|_| Slot::Missing).collect());
+        }
+        let store = self.store;
+        let found: Vec<Result<Lookup<A>, StoreError>> = self
+            .pool
+            .install(|| jobs.par_iter().map(|j| fetch(store, &j.id.key)).collect());
+        let mut out = Vec::with_capacity(jobs.len());
+        let st = &mut self.stats[stage as usize];
+        for (job, r) in jobs.iter().zip(found) {
+            match r? {
+                Lookup::Hit(a) => {
+                    st.cached += 1;
+                    out.push(Slot::Have(a));
+                }
+                Lookup::Missing => out.push(Slot::Missing),
+                Lookup::Corrupt(c) => {
+                    st.corrupt += 1;
+                    self.corruptions.push(format!(
+                        "{} ({}): {}",
+                        stage.name(),
+                        job.id.describe(),
+                        c.reason
+                    ));
+                    out.push(Slot::Missing);
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// [`Engine::lookup_with`] decoding each artifact.
+    pub fn lookup<A, W>(&mut self, stage: Stage, jobs: &[Job<W>]) -> Result<Vec<Slot<A>>, EngineError>
+    where
+        A: DeserializeOwned + Send,
+        W: Sync,
+    {
+        self.lookup_with(stage, jobs, |store, key| store.lookup_json::<A>(key))
+    }
+
+    /// The jobs of this process's share whose slot is missing.
+    pub fn todo<A, W>(&self, jobs: &[Job<W>], slots: &[Slot<A>]) -> Vec<usize> {
+        (0..jobs.len())
+            .filter(|&i| slots[i].is_missing() && self.mine(&jobs[i].id))
+            .collect()
+    }
+
+    /// Computes the jobs `todo` in parallel, storing each artifact (and its index entry) as
+    /// soon as it is computed; results in `todo` order. An error is reported for the first
+    /// failing job in job order.
+    pub fn compute<A, W, F>(
+        &mut self,
+        stage: Stage,
+        jobs: &[Job<W>],
+        todo: &[usize],
+        f: F,
+    ) -> Result<Vec<(usize, A)>, EngineError>
+    where
+        A: Serialize + Send,
+        W: Sync,
+        F: Fn(&Job<W>) -> Result<A, String> + Sync,
+    {
+        let pb = self.progress(stage, todo.len());
+        let (name, store) = (self.name, self.store);
+        let results: Vec<Result<A, EngineError>> = self.pool.install(|| {
+            todo.par_iter()
+                .map(|&i| {
+                    let job = &jobs[i];
+                    let a = f(job).map_err(|message| EngineError::Job {
+                        stage,
+                        job: job.id.describe(),
+                        message,
+                    })?;
+                    store.put_json(&job.id.key, &a)?;
+                    let entry = IndexEntry {
+                        version: plan::VERSION.to_string(),
+                        key: job.id.key.as_str().to_string(),
+                        fragment: job.id.fragment.clone(),
+                        inputs: job.id.inputs.clone(),
+                    };
+                    store.put_json(&index_key(name, &job.id), &entry)?;
+                    pb.inc(1);
+                    Ok(a)
+                })
+                .collect()
+        });
+        pb.finish_and_clear();
+        let mut out = Vec::with_capacity(todo.len());
+        for (&i, r) in todo.iter().zip(results) {
+            out.push((i, r?));
+            self.stats[stage as usize].computed += 1;
+        }
+        Ok(out)
+    }
+
+    /// [`Engine::compute`] of this process's missing share, into the slots.
+    pub fn fill<A, W, F>(
+        &mut self,
+        stage: Stage,
+        jobs: &[Job<W>],
+        slots: &mut [Slot<A>],
+        f: F,
+    ) -> Result<(), EngineError>
+    where
+        A: Serialize + Send,
+        W: Sync,
+        F: Fn(&Job<W>) -> Result<A, String> + Sync,
+    {
+        let todo = self.todo(jobs, slots);
+        for (i, a) in self.compute(stage, jobs, &todo, f)? {
+            slots[i] = Slot::Have(a);
+        }
+        Ok(())
+    }
+
+    /// After computing: fills the slots other shards may have completed meanwhile (with
+    /// `fetch`), and says whether the stage is complete.
+    pub fn complete_with<A, W, F>(
+        &mut self,
+        stage: Stage,
+        jobs: &[Job<W>],
+        slots: &mut [Slot<A>],
+        fetch: F,
+    ) -> Result<bool, EngineError>
+    where
+        A: Send,
+        W: Sync,
+        F: Fn(&Store, &Key) -> Result<Option<A>, StoreError> + Sync,
+    {
+        let missing: Vec<usize> = (0..jobs.len()).filter(|&i| slots[i].is_missing()).collect();
+        if missing.is_empty() {
+            return Ok(true);
+        }
+        let store = self.store;
+        let found: Vec<Result<Option<A>, StoreError>> = self.pool.install(|| {
+            missing
+                .par_iter()
+                .map(|&i| fetch(store, &jobs[i].id.key))
+                .collect()
+        });
+        let mut left = 0;
+        for (&i, r) in missing.iter().zip(found) {
+            match r? {
+                Some(a) => slots[i] = Slot::Have(a),
+                None => left += 1,
+            }
+        }
+        self.stats[stage as usize].left = left;
+        Ok(left == 0)
+    }
+
+    /// Starts the clock of `stage` (stopping the previous one).
+    pub fn begin(&mut self, stage: Stage, jobs: usize) {
+        self.tick();
+        self.clock = Some((stage as usize, std::time::Instant::now()));
+        let st = &mut self.stats[stage as usize];
+        st.reached = true;
+        st.jobs = jobs;
+    }
+
+    /// Stops the clock of the running stage.
+    pub fn tick(&mut self) {
+        if let Some((i, t)) = self.clock.take() {
+            self.stats[i].seconds = t.elapsed().as_secs_f64();
+        }
+    }
+
+    /// Runs a stage whose artifacts are all kept in memory: lookup, compute, complete.
+    /// `None` when it is incomplete (jobs left to other shards).
+    pub fn stage<A, W, F>(
+        &mut self,
+        stage: Stage,
+        jobs: &[Job<W>],
+        f: F,
+    ) -> Result<Option<Vec<A>>, EngineError>
+    where
+        A: Serialize + DeserializeOwned + Send,
+        W: Sync,
+        F: Fn(&Job<W>) -> Result<A, String> + Sync,
+    {
+        self.begin(stage, jobs.len());
+        let mut slots = self.lookup::<A, W>(stage, jobs)?;
+        self.fill(stage, jobs, &mut slots, f)?;
+        if !self.complete_with(stage, jobs, &mut slots, |store, key| {
+            store.lookup_json::<A>(key).map(Lookup::hit)
+        })? {
+            return Ok(None);
+        }
+        Ok(Some(have_all(slots)))
+    }
+}
+
+/// The values of slots known to be complete.
+pub(super) fn have_all<A>(slots: Vec<Slot<A>>) -> Vec<A> {
+    slots
+        .into_iter()
+        .filter_map(|s| match s {
+            Slot::Have(a) => Some(a),
+            Slot::Missing => None,
+        })
+        .collect()
+}

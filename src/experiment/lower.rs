@@ -1,0 +1,161 @@
+//! Lowering: a validated [`Spec`] → an [`Experiment`]. The one place that reads the spec's
+//! types; infallible, because validation already refused everything that cannot run.
+
+use crate::env::{ParamDist, TaskDist};
+use crate::metafeatures::MetafeatureConfig;
+use crate::spec::{self, Spec};
+
+use super::*;
+
+/// Lowers a resolved, validated spec.
+pub fn lower(spec: &Spec) -> Experiment {
+    let kind = spec.env.kind.to_env_kind();
+    let dist = |flat: Vec<(String, spec::ParamDist)>| TaskDist {
+        kind,
+        params: flat
+            .into_iter()
+            .map(|(n, d)| (n, param_dist(&d)))
+            .collect(),
+    };
+    let mut methods = vec![Method::Meta];
+    methods.extend(spec.test.fixed.iter().map(|&l| Method::Fixed(l)));
+    if spec.test.random {
+        methods.push(Method::Random);
+    }
+    methods.extend(spec.test.schedule.iter().map(|s| Method::Schedule {
+        lambda0: s.lambda0,
+        kappa: s.kappa,
+    }));
+    Experiment {
+        name: spec.name.clone(),
+        seed: spec.seed,
+        spec_toml: spec.canonical_toml(),
+        env: kind,
+        tasks: Tasks {
+            train: dist(spec.env.training_task()),
+            validation: dist(spec.env.validation_task()),
+            test: dist(spec.env.test_task()),
+        },
+        session: SessionSettings {
+            trajectories: spec.inner.trajectories,
+            horizon: spec.env.horizon,
+            gamma: spec.env.gamma,
+            trpo: spec.inner.to_trpo_config(),
+            metafeatures: MetafeatureConfig {
+                k: spec.meta.knn_k,
+                sample_cap: spec.meta.sample_cap,
+                // Not a spec field: a numerical guard of the estimators (their default).
+                ..MetafeatureConfig::default()
+            },
+            init_mean: spec.policy.init_mean,
+            init_std: spec.policy.init_std,
+        },
+        architectures: Architectures {
+            train: spec
+                .policy
+                .train
+                .iter()
+                .map(|w| WeightedArchitecture {
+                    architecture: w.architecture().to_architecture(),
+                    weight: w.weight,
+                })
+                .collect(),
+            validation: spec
+                .policy
+                .validation_architectures()
+                .iter()
+                .map(|a| a.to_architecture())
+                .collect(),
+            test: spec
+                .policy
+                .test
+                .iter()
+                .map(|a| TestArchitecture {
+                    architecture: a.to_architecture(),
+                    seen_in_training: spec.policy.spec_seen_in_training(a),
+                })
+                .collect(),
+        },
+        lambda: LambdaRange {
+            min: spec.meta.lambda_min,
+            max: spec.meta.lambda_max,
+            log: spec.meta.sampling == spec::SamplingName::LogUniform,
+        },
+        grid: spec.meta.lambda_grid(),
+        dataset: DatasetSettings {
+            sessions: spec.dataset.sessions,
+            steps: spec.dataset.steps,
+        },
+        fqi: FqiSettings {
+            candidates: spec
+                .fqi
+                .grid()
+                .into_iter()
+                .map(|(horizon, min_split)| FqiCandidate { horizon, min_split })
+                .collect(),
+            trees: spec.fqi.trees,
+            max_features: spec
+                .fqi
+                .max_features
+                .resolve(crate::metafeatures::COUNT + 1),
+            discount: spec.meta.discount,
+        },
+        validation: ValidationSettings {
+            tasks: spec.validation.tasks,
+            runs: spec.validation.runs,
+            steps: spec.validation.steps,
+            criterion: criterion(spec.validation.criterion),
+        },
+        test: TestSettings {
+            runs: spec.test.runs,
+            steps: spec.test.steps,
+            fixed: spec.test.fixed.clone(),
+            methods,
+            ci_level: spec.test.ci_level,
+        },
+        claims: spec.claims.iter().map(claim).collect(),
+    }
+}
+
+fn param_dist(d: &spec::ParamDist) -> ParamDist {
+    match d {
+        spec::ParamDist::Const(v) => ParamDist::Const(*v),
+        spec::ParamDist::Uniform(a, b) => ParamDist::Uniform(*a, *b),
+        spec::ParamDist::LogUniform(a, b) => ParamDist::LogUniform(*a, *b),
+        spec::ParamDist::Choice(vs) => ParamDist::Choice(vs.clone()),
+    }
+}
+
+fn criterion(c: spec::CriterionName) -> Criterion {
+    match c {
+        spec::CriterionName::MeanReturn => Criterion::MeanReturn,
+        spec::CriterionName::FinalReturn => Criterion::FinalReturn,
+    }
+}
+
+fn claim(c: &spec::ClaimSpec) -> Claim {
+    Claim {
+        kind: match c.kind {
+            spec::ClaimKind::MetaGeBestFixed => ClaimKind::MetaGeBestFixed,
+            spec::ClaimKind::MetaGeRandom => ClaimKind::MetaGeRandom,
+            spec::ClaimKind::MetaBeatsBestFixed => ClaimKind::MetaBeatsBestFixed,
+        },
+        architectures: match &c.architectures {
+            spec::ArchitectureSelector::All => Selector::All,
+            spec::ArchitectureSelector::Seen => Selector::Seen,
+            spec::ArchitectureSelector::Unseen => Selector::Unseen,
+            spec::ArchitectureSelector::Labels(ls) => Selector::Labels(ls.clone()),
+        },
+        metric: criterion(c.metric),
+        margin: match c.margin {
+            spec::Margin::CiHalfWidth => Margin::CiHalfWidth,
+            spec::Margin::Absolute(x) => Margin::Absolute(x),
+        },
+        best_by: match c.best_by {
+            spec::BestBy::Validation => BestBy::Validation,
+            spec::BestBy::Test => BestBy::Test,
+        },
+        required: c.required,
+        note: c.note.clone(),
+    }
+}

@@ -1,0 +1,510 @@
+//! Experiment → plan: the stages, their typed jobs, each job's seeds and cache key, and an
+//! estimate of the work.
+//!
+//! **Jobs.** Every job is one learning session or one model fit:
+//!
+//! | stage      | one job per                                              | coordinates |
+//! | ---------- | -------------------------------------------------------- | ----------- |
+//! | `collect`  | meta-dataset session i                                   | `stage, session` |
+//! | `train`    | (H, ψ) of the FQI grid                                   | `stage, horizon, min_split` |
+//! | `validate` | (candidate, validation task, architecture, run); candidates are every FQI model and every fixed λ of the test's baselines (so the best fixed λ "on validation" is chosen like the model) | `stage, method, task, architecture, run` |
+//! | `test`     | (test architecture, run, method)                          | `stage, architecture, run, method` |
+//!
+//! One session per job keeps jobs small and evenly sized (good for `--shard` and resume) and
+//! lets a new method or a new run add jobs without touching the others.
+//!
+//! **Seeds.** A job's seed is `seed::derive(master, coordinates)`. Every stream a stage draws
+//! from is computed here and carried by the job's work ([`Collect`], [`Validate`], [`Test`]):
+//! stages never derive seeds. The streams that must be *common* to several jobs (the task,
+//! initial policy and rollout noise of a test run, shared by all its methods; a validation
+//! run's, shared by all its candidates) are derived from the coordinates without the method:
+//!
+//! | stream | seed |
+//! | ------ | ---- |
+//! | collect session i | job seed `derive(master, [stage=collect, session=i])`, then `[stream=task|architecture|policy|rollout|lambda]` |
+//! | train model (H, ψ) | job seed `derive(master, [stage=train, horizon=H, min_split=ψ])` |
+//! | validation task t | `derive(master, [stage=validate, task=t])` |
+//! | validation run (policy, rollout) | `derive(master, [stage=validate, task, architecture, run])`, then `[stream=policy|rollout]` |
+//! | test run (task, policy, rollout) | `derive(master, [stage=test, architecture, run])`, then `[stream=task|policy|rollout]` |
+//! | a test method's own draws (random λ) | job seed `derive(master, [stage=test, architecture, run, method])` |
+//!
+//! **Keys.** See [`keys`]: a key hashes the stage, the coordinates, exactly the fragment of the
+//! experiment the job reads, and the keys of its inputs.
+
+mod keys;
+mod render;
+
+use serde::Serialize;
+
+pub use render::render;
+
+use crate::experiment::{Candidate, Experiment, FqiCandidate, Method};
+use crate::seed::{self, stream, Coord};
+use crate::store::Key;
+
+/// trmeta's version: part of every cache key.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The four stages, in the order they run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    Collect,
+    Train,
+    Validate,
+    Test,
+}
+
+impl Stage {
+    /// All stages in order.
+    pub const ALL: [Stage; 4] = [Stage::Collect, Stage::Train, Stage::Validate, Stage::Test];
+
+    /// The stage's name (`"collect"`), also its seed coordinate.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Collect => "collect",
+            Stage::Train => "train",
+            Stage::Validate => "validate",
+            Stage::Test => "test",
+        }
+    }
+}
+
+/// An owned coordinate value.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[serde(untagged)]
+pub enum CoordValue {
+    Text(String),
+    Int(u64),
+}
+
+impl CoordValue {
+    fn as_coord(&self) -> Coord<'_> {
+        match self {
+            CoordValue::Text(s) => Coord::Text(s),
+            CoordValue::Int(v) => Coord::Int(*v),
+        }
+    }
+}
+
+/// Where a job sits and how it is cached, whatever it computes.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct JobId {
+    pub stage: Stage,
+    /// Position within its stage (results are collected in this order; `--shard i/n` takes
+    /// the jobs with `index % n == i`).
+    pub index: usize,
+    /// Named coordinates, the path of its seed.
+    pub coords: Vec<(String, CoordValue)>,
+    /// `seed::derive(master, coords)`.
+    pub seed: u64,
+    /// The artifact key.
+    #[serde(serialize_with = "key_as_str")]
+    pub key: Key,
+    /// Canonical JSON of the fragment of the experiment the job reads.
+    #[serde(skip)]
+    pub fragment: String,
+    /// SHA-256 hex of the keys of its inputs (empty when it has none).
+    #[serde(skip)]
+    pub inputs: String,
+}
+
+fn key_as_str<S: serde::Serializer>(k: &Key, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(k.as_str())
+}
+
+impl JobId {
+    /// `stage=collect session=3`: the coordinates for messages.
+    pub fn describe(&self) -> String {
+        self.coords
+            .iter()
+            .map(|(n, v)| match v {
+                CoordValue::Text(t) => format!("{n}={t}"),
+                CoordValue::Int(i) => format!("{n}={i}"),
+            })
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+}
+
+/// One job: its identity and what it computes.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Job<W> {
+    #[serde(flatten)]
+    pub id: JobId,
+    pub work: W,
+}
+
+/// A meta-dataset session and its streams.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Collect {
+    pub session: usize,
+    pub task_seed: u64,
+    pub architecture_seed: u64,
+    pub policy_seed: u64,
+    pub rollout_seed: u64,
+    pub lambda_seed: u64,
+}
+
+/// An FQI fit: model number `model` of the grid; its seed is the job's.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Train {
+    pub model: usize,
+    pub candidate: FqiCandidate,
+}
+
+/// A validation session; `architecture` indexes the validation architectures.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Validate {
+    pub candidate: Candidate,
+    pub task: usize,
+    pub architecture: usize,
+    pub run: usize,
+    /// The validation task (the same for every architecture and run).
+    pub task_seed: u64,
+    /// Initial policy and rollout noise, common to every candidate of the run.
+    pub policy_seed: u64,
+    pub rollout_seed: u64,
+}
+
+/// A test session; `architecture` indexes the test architectures.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Test {
+    pub architecture: usize,
+    pub run: usize,
+    pub method: Method,
+    /// Task, initial policy and rollout noise, common to every method of the run.
+    pub task_seed: u64,
+    pub policy_seed: u64,
+    pub rollout_seed: u64,
+    /// The method's own draws (random λ): the job's seed.
+    pub method_seed: u64,
+}
+
+/// Estimated work of one stage.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Estimate {
+    /// Upper bound on environment steps (every episode running to the horizon).
+    pub env_steps: u64,
+    /// (x)TRPO updates.
+    pub trpo_updates: u64,
+    /// Extra Trees forests grown (train only): Σ over models of H.
+    pub forests: u64,
+}
+
+/// One stage's jobs and estimated work.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StagePlan<W> {
+    pub jobs: Vec<Job<W>>,
+    pub estimate: Estimate,
+}
+
+/// Any stage, seen without its work: for rendering, sharding scripts and explanations.
+#[derive(Clone, Debug)]
+pub struct StageView<'a> {
+    pub stage: Stage,
+    pub jobs: Vec<&'a JobId>,
+    pub estimate: Estimate,
+}
+
+/// An experiment compiled into jobs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// The experiment the plan was built from.
+    pub experiment: Experiment,
+    pub collect: StagePlan<Collect>,
+    pub train: StagePlan<Train>,
+    pub validate: StagePlan<Validate>,
+    pub test: StagePlan<Test>,
+}
+
+impl Plan {
+    /// The four stages in order, without their work.
+    pub fn stages(&self) -> [StageView<'_>; 4] {
+        fn view<W>(stage: Stage, s: &StagePlan<W>) -> StageView<'_> {
+            StageView {
+                stage,
+                jobs: s.jobs.iter().map(|j| &j.id).collect(),
+                estimate: s.estimate,
+            }
+        }
+        [
+            view(Stage::Collect, &self.collect),
+            view(Stage::Train, &self.train),
+            view(Stage::Validate, &self.validate),
+            view(Stage::Test, &self.test),
+        ]
+    }
+
+    /// Total jobs.
+    pub fn job_count(&self) -> usize {
+        self.collect.jobs.len()
+            + self.train.jobs.len()
+            + self.validate.jobs.len()
+            + self.test.jobs.len()
+    }
+
+    /// The estimates of every stage added up.
+    pub fn total(&self) -> Estimate {
+        let mut t = Estimate::default();
+        for s in self.stages() {
+            t.env_steps += s.estimate.env_steps;
+            t.trpo_updates += s.estimate.trpo_updates;
+            t.forests += s.estimate.forests;
+        }
+        t
+    }
+}
+
+fn text(name: &str, v: impl Into<String>) -> (String, CoordValue) {
+    (name.to_string(), CoordValue::Text(v.into()))
+}
+
+fn int(name: &str, v: usize) -> (String, CoordValue) {
+    (name.to_string(), CoordValue::Int(v as u64))
+}
+
+/// `derive(master, coords)` for owned coordinates.
+fn derive(master: u64, coords: &[(String, CoordValue)]) -> u64 {
+    let borrowed: Vec<(&str, Coord<'_>)> = coords
+        .iter()
+        .map(|(n, v)| (n.as_str(), v.as_coord()))
+        .collect();
+    seed::derive(master, &borrowed)
+}
+
+fn job_id(
+    x: &Experiment,
+    stage: Stage,
+    index: usize,
+    coords: Vec<(String, CoordValue)>,
+    fragment: String,
+    inputs: String,
+) -> JobId {
+    let seed = derive(x.seed, &coords);
+    let key = keys::job_key(stage, &coords, &fragment, &inputs);
+    JobId {
+        stage,
+        index,
+        coords,
+        seed,
+        key,
+        fragment,
+        inputs,
+    }
+}
+
+/// Episode steps of one session, at most: (steps + 1) batches of N trajectories of T steps.
+fn session_estimate(x: &Experiment, jobs: usize, steps: usize) -> Estimate {
+    let per = (steps as u64 + 1) * x.session.trajectories as u64 * x.session.horizon as u64;
+    Estimate {
+        env_steps: jobs as u64 * per,
+        trpo_updates: jobs as u64 * steps as u64,
+        forests: 0,
+    }
+}
+
+/// Compiles an experiment into its plan.
+pub fn build(x: &Experiment) -> Plan {
+    // collect
+    let collect_fragment = keys::collect_fragment(x);
+    let collect_jobs: Vec<Job<Collect>> = (0..x.dataset.sessions)
+        .map(|i| {
+            let id = job_id(
+                x,
+                Stage::Collect,
+                i,
+                vec![text("stage", "collect"), int("session", i)],
+                collect_fragment.clone(),
+                String::new(),
+            );
+            let base = id.seed;
+            Job {
+                id,
+                work: Collect {
+                    session: i,
+                    task_seed: stream(base, "task"),
+                    architecture_seed: stream(base, "architecture"),
+                    policy_seed: stream(base, "policy"),
+                    rollout_seed: stream(base, "rollout"),
+                    lambda_seed: stream(base, "lambda"),
+                },
+            }
+        })
+        .collect();
+    let collect_digest = keys::digest(collect_jobs.iter().map(|j| &j.id.key));
+
+    // train
+    let train_jobs: Vec<Job<Train>> = x
+        .fqi
+        .candidates
+        .iter()
+        .enumerate()
+        .map(|(m, &c)| Job {
+            id: job_id(
+                x,
+                Stage::Train,
+                m,
+                vec![
+                    text("stage", "train"),
+                    int("horizon", c.horizon),
+                    text("min_split", format!("{}", c.min_split)),
+                ],
+                keys::train_fragment(x, &c),
+                collect_digest.clone(),
+            ),
+            work: Train {
+                model: m,
+                candidate: c,
+            },
+        })
+        .collect();
+
+    // validate: every model, then every fixed λ
+    let mut candidates: Vec<(Candidate, String)> = train_jobs
+        .iter()
+        .map(|j| {
+            (
+                Candidate::Model {
+                    index: j.work.model,
+                    fqi: j.work.candidate,
+                },
+                keys::digest([&j.id.key]),
+            )
+        })
+        .collect();
+    candidates.extend(x.test.fixed.iter().map(|&l| (Candidate::Fixed(l), String::new())));
+    let mut validate_jobs = Vec::new();
+    for (candidate, inputs) in &candidates {
+        for task in 0..x.validation.tasks {
+            let task_seed = seed::derive(
+                x.seed,
+                &crate::coords![("stage", "validate"), ("task", task)],
+            );
+            for (a, arch) in x.architectures.validation.iter().enumerate() {
+                let label = arch.label();
+                let fragment = keys::validate_fragment(x, arch);
+                for run in 0..x.validation.runs {
+                    let run_seed = seed::derive(
+                        x.seed,
+                        &crate::coords![
+                            ("stage", "validate"),
+                            ("task", task),
+                            ("architecture", label.as_str()),
+                            ("run", run)
+                        ],
+                    );
+                    let index = validate_jobs.len();
+                    validate_jobs.push(Job {
+                        id: job_id(
+                            x,
+                            Stage::Validate,
+                            index,
+                            vec![
+                                text("stage", "validate"),
+                                text("method", candidate.label()),
+                                int("task", task),
+                                text("architecture", label.clone()),
+                                int("run", run),
+                            ],
+                            fragment.clone(),
+                            inputs.clone(),
+                        ),
+                        work: Validate {
+                            candidate: *candidate,
+                            task,
+                            architecture: a,
+                            run,
+                            task_seed,
+                            policy_seed: stream(run_seed, "policy"),
+                            rollout_seed: stream(run_seed, "rollout"),
+                        },
+                    });
+                }
+            }
+        }
+    }
+    // The meta test jobs depend on every model and every model validation (the choice).
+    let choice_digest = keys::digest(
+        train_jobs.iter().map(|j| &j.id.key).chain(
+            validate_jobs
+                .iter()
+                .filter(|j| matches!(j.work.candidate, Candidate::Model { .. }))
+                .map(|j| &j.id.key),
+        ),
+    );
+
+    // test
+    let mut test_jobs = Vec::new();
+    for (a, arch) in x.architectures.test.iter().enumerate() {
+        let label = arch.architecture.label();
+        for run in 0..x.test.runs {
+            let run_seed = seed::derive(
+                x.seed,
+                &crate::coords![
+                    ("stage", "test"),
+                    ("architecture", label.as_str()),
+                    ("run", run)
+                ],
+            );
+            for method in &x.test.methods {
+                let inputs = if *method == Method::Meta {
+                    choice_digest.clone()
+                } else {
+                    String::new()
+                };
+                let index = test_jobs.len();
+                let id = job_id(
+                    x,
+                    Stage::Test,
+                    index,
+                    vec![
+                        text("stage", "test"),
+                        text("architecture", label.clone()),
+                        int("run", run),
+                        text("method", method.label()),
+                    ],
+                    keys::test_fragment(x, &arch.architecture, method),
+                    inputs,
+                );
+                let method_seed = id.seed;
+                test_jobs.push(Job {
+                    id,
+                    work: Test {
+                        architecture: a,
+                        run,
+                        method: method.clone(),
+                        task_seed: stream(run_seed, "task"),
+                        policy_seed: stream(run_seed, "policy"),
+                        rollout_seed: stream(run_seed, "rollout"),
+                        method_seed,
+                    },
+                });
+            }
+        }
+    }
+
+    let forests = x.fqi.candidates.iter().map(|c| c.horizon as u64).sum();
+    Plan {
+        experiment: x.clone(),
+        collect: StagePlan {
+            estimate: session_estimate(x, collect_jobs.len(), x.dataset.steps),
+            jobs: collect_jobs,
+        },
+        train: StagePlan {
+            estimate: Estimate {
+                forests,
+                ..Estimate::default()
+            },
+            jobs: train_jobs,
+        },
+        validate: StagePlan {
+            estimate: session_estimate(x, validate_jobs.len(), x.validation.steps),
+            jobs: validate_jobs,
+        },
+        test: StagePlan {
+            estimate: session_estimate(x, test_jobs.len(), x.test.steps),
+            jobs: test_jobs,
+        },
+    }
+}

@@ -1,0 +1,142 @@
+//! The `trmeta plan` output: stages, job counts and estimates, optionally every job.
+
+use serde::Serialize;
+
+use super::{Estimate, Plan, Stage, VERSION};
+
+#[derive(Serialize)]
+struct PlanJson<'a> {
+    name: &'a str,
+    seed: u64,
+    version: &'a str,
+    stages: Vec<StageJson>,
+    total: Totals,
+}
+
+#[derive(Serialize)]
+struct StageJson {
+    stage: Stage,
+    job_count: usize,
+    env_steps: u64,
+    trpo_updates: u64,
+    forests: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    jobs: Option<serde_json::Value>,
+}
+
+#[derive(Serialize)]
+struct Totals {
+    job_count: usize,
+    env_steps: u64,
+    trpo_updates: u64,
+}
+
+/// Groups digits by thousands: 1234567 → `1_234_567`.
+fn grouped(n: u64) -> String {
+    let s = n.to_string();
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i > 0 && (s.len() - i) % 3 == 0 {
+            out.push('_');
+        }
+        out.push(c);
+    }
+    out
+}
+
+fn jobs_json(plan: &Plan, stage: Stage) -> serde_json::Value {
+    let v = match stage {
+        Stage::Collect => serde_json::to_value(&plan.collect.jobs),
+        Stage::Train => serde_json::to_value(&plan.train.jobs),
+        Stage::Validate => serde_json::to_value(&plan.validate.jobs),
+        Stage::Test => serde_json::to_value(&plan.test.jobs),
+    };
+    // Plain structs of numbers and strings: serialization cannot fail.
+    v.unwrap_or_else(|e| serde_json::Value::String(format!("unserializable jobs: {e}")))
+}
+
+fn row(out: &mut String, name: &str, jobs: usize, e: &Estimate) {
+    out.push_str(&format!(
+        "{:<10} {:>8} {:>18} {:>14} {:>8}\n",
+        name,
+        jobs,
+        grouped(e.env_steps),
+        grouped(e.trpo_updates),
+        e.forests
+    ));
+}
+
+/// The `trmeta plan` output: stages, job counts and estimates; with `jobs`, every job's key,
+/// seed and coordinates; with `json`, the same as pretty JSON (a trailing newline either way).
+pub fn render(plan: &Plan, jobs: bool, json: bool) -> String {
+    let x = &plan.experiment;
+    let total = plan.total();
+    if json {
+        let doc = PlanJson {
+            name: &x.name,
+            seed: x.seed,
+            version: VERSION,
+            stages: plan
+                .stages()
+                .iter()
+                .map(|s| StageJson {
+                    stage: s.stage,
+                    job_count: s.jobs.len(),
+                    env_steps: s.estimate.env_steps,
+                    trpo_updates: s.estimate.trpo_updates,
+                    forests: s.estimate.forests,
+                    jobs: jobs.then(|| jobs_json(plan, s.stage)),
+                })
+                .collect(),
+            total: Totals {
+                job_count: plan.job_count(),
+                env_steps: total.env_steps,
+                trpo_updates: total.trpo_updates,
+            },
+        };
+        let mut s = serde_json::to_string_pretty(&doc)
+            .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
+        s.push('\n');
+        return s;
+    }
+    let mut out = format!(
+        "plan of `{}` (seed {}, trmeta {})\n\n",
+        x.name, x.seed, VERSION
+    );
+    out.push_str(&format!(
+        "{:<10} {:>8} {:>18} {:>14} {:>8}\n",
+        "stage", "jobs", "env steps (max)", "trpo updates", "forests"
+    ));
+    for s in plan.stages() {
+        row(&mut out, s.stage.name(), s.jobs.len(), &s.estimate);
+    }
+    row(&mut out, "total", plan.job_count(), &total);
+    if jobs {
+        for s in plan.stages() {
+            out.push_str(&format!("\n[{}]\n", s.stage.name()));
+            for j in &s.jobs {
+                out.push_str(&format!(
+                    "{:>6} {} {:>20} {}\n",
+                    j.index,
+                    j.key,
+                    j.seed,
+                    j.describe()
+                ));
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thousands_are_grouped() {
+        assert_eq!(grouped(0), "0");
+        assert_eq!(grouped(999), "999");
+        assert_eq!(grouped(1000), "1_000");
+        assert_eq!(grouped(1234567), "1_234_567");
+    }
+}
