@@ -11,6 +11,7 @@ pub mod engine;
 pub mod env;
 pub mod fqi;
 pub mod golden;
+pub mod json_f64;
 pub mod metafeatures;
 pub mod plan;
 pub mod policy;

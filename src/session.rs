@@ -16,7 +16,7 @@
 //! whatever their choosers (the common random numbers of the test stage).
 //!
 //! **Architecture Invariant:** this module knows nothing of specs, stages, stores or files; it
-//! takes plain structs. Its logs derive serde with the store's [`json_f64`] float encoding so that the engine
+//! takes plain structs. Its logs derive serde with the [`json_f64`] float encoding so that the engine
 //! can store them and read back the same bits (NaN and infinities included).
 
 use serde::{Deserialize, Serialize};
@@ -25,12 +25,12 @@ use crate::batch::Batch;
 use crate::coords;
 use crate::env::Env;
 use crate::fqi::{FqiModel, Transition};
+use crate::json_f64;
 use crate::metafeatures::{self, Features, MetafeatureConfig};
 use crate::policy::Policy;
 use crate::rng::Rng;
 use crate::rollout::rollout;
 use crate::seed;
-use crate::store::json_f64;
 use crate::trpo::{self, TrpoConfig};
 
 /// Everything about a session except the task, the initial policy, the chooser and the seed.

@@ -3,7 +3,8 @@
 use std::fs;
 
 use serde::{Deserialize, Serialize};
-use trmeta::store::{json_f64, write_atomic, Key, Lookup, Store, StoreError};
+use trmeta::json_f64;
+use trmeta::store::{write_atomic, Key, Lookup, Store, StoreError};
 
 fn key(s: &str) -> Key {
     Key::of("test", &[s.as_bytes()])

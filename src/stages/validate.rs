@@ -10,10 +10,10 @@
 use serde::{Deserialize, Serialize};
 
 use crate::fqi::FqiModel;
+use crate::json_f64;
 use crate::plan::{self, Candidate};
 use crate::session::{self, Chooser, Fixed, Meta, SessionLog};
 use crate::spec::{CriterionName, Spec};
-use crate::store::json_f64;
 
 use super::{draw_task, init_policy, session_config, stream, TaskValues};
 
