@@ -12,6 +12,7 @@ pub mod env;
 pub mod experiment;
 pub mod fqi;
 pub mod golden;
+pub mod json_f64;
 pub mod metafeatures;
 pub mod outcome;
 pub mod plan;
