@@ -11,8 +11,8 @@ use std::path::Path;
 
 use trmeta::engine::{self, ChosenModel, Outcome, TestArchitecture, TestMethod};
 use trmeta::metafeatures::NAMES;
-use trmeta::report::results::{render_results, write_results, ReportError, RunFacts};
 use trmeta::report::table::parse_csv;
+use trmeta::report::{render_results, write_results, ReportError, RunFacts};
 use trmeta::session::{SessionLog, StepLog, Stopped};
 use trmeta::spec::{
     parse_str, ArchitectureSelector, BestBy, ClaimKind, ClaimSpec, CriterionName, Margin, Spec,

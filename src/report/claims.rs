@@ -22,10 +22,11 @@ use crate::spec::{
     ArchitectureSelector, BestBy, ClaimKind, ClaimSpec, CriterionName, Margin, Spec,
 };
 
-use super::fmt::{fmt_ci, fmt_f64, fmt_sig};
-use super::results::{
+use super::error::ReportError;
+use super::fmt::{fmt_ci, fmt_f64, fmt_sig, DIGITS};
+use super::queries::{
     best_fixed_on_test, best_fixed_on_validation, ci_of_finite, finite_part, method, paired_finite,
-    run_scores, ReportError, DIGITS,
+    run_scores,
 };
 use super::stats::{Ci, Paired};
 use super::table::{Cell, Table};

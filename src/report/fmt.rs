@@ -13,6 +13,9 @@
 //! - `0.0` and `-0.0` (the sign is kept: the bits round-trip), `NaN`, `inf`, `-inf` (which
 //!   `str::parse::<f64>` and pandas read back).
 
+/// Significant digits of the Markdown numbers.
+pub const DIGITS: usize = 4;
+
 /// The shortest round-trip decimal of `x` (layout in the module doc).
 pub fn fmt_f64(x: f64) -> String {
     if x.is_nan() {

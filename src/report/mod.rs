@@ -7,26 +7,43 @@
 //! - [`table`]: a small table type written as CSV (exact, RFC 4180) or Markdown (aligned),
 //!   and a CSV reader for golden comparisons.
 //! - [`svg`]: a dependency-free, deterministic SVG line plot with shaded CI bands.
-//! - [`results`]: the results directory of an experiment (`curves.csv`, `runs.csv`,
-//!   `validation.csv`, `dataset.csv`, `summary.md`, `claims.md`, `figures/*.svg`,
-//!   `manifest.json`) rendered from an [`crate::engine::Outcome`] and written atomically.
-//! - [`claims`]: the spec's `[[claims]]` evaluated on the test results.
+//! - [`queries`]: the values every writer and the claims share (return and λ at a step, run
+//!   scores, CIs over the finite values, paired differences, the best fixed λ, curve statistics).
+//! - [`claims`]: the spec's `[[claims]]` evaluated on the test results, and `claims.md`.
+//! - [`tables`] (`curves.csv`, `runs.csv`, `validation.csv`, `validation_runs.csv`,
+//!   `dataset.csv`), [`summary`] (`summary.md`), [`figures`] (`figures/*.svg`) and
+//!   [`manifest`] (`manifest.json`): the writers of the results directory.
+//! - [`write`]: the results directory rendered from an [`crate::engine::Outcome`]
+//!   ([`render_results`]) and written atomically ([`write_results`]).
+//! - [`error`]: [`ReportError`], the room's one error.
 //!
 //! The report room touches the file system only through [`crate::store::write_atomic`] (and
 //! removes stale figures). `stats`, `fmt`, `table` and `svg` know nothing of specs or stages:
-//! they take plain slices and structs; `results` and `claims` are the one place that reads
-//! an outcome and the spec's claims and turns them into files.
+//! they take plain slices and structs; the rest is the one place that reads an outcome and the
+//! spec's claims and turns them into files.
+//!
+//! **Invariant: no import cycle.** `queries` ← `claims` ← the writers (`tables`, `summary`,
+//! `figures`, `manifest`) ← `write`: the claims import the queries, never a writer; a writer
+//! may import the claims and the queries, never `write`.
 
 pub mod claims;
+pub mod error;
+pub mod figures;
 pub mod fmt;
-pub mod results;
+pub mod manifest;
+pub mod queries;
 pub mod stats;
+pub mod summary;
 pub mod svg;
 pub mod table;
+pub mod tables;
+pub mod write;
 
 pub use claims::{ArchVerdict, ClaimVerdict};
+pub use error::ReportError;
 pub use fmt::{fmt_ci, fmt_f64, fmt_sig};
-pub use results::{render_results, write_results, Rendered, ReportError, RunFacts, Written};
+pub use manifest::RunFacts;
 pub use stats::{mean_ci, paired, t_cdf, t_quantile, t_two_sided_p, Ci, Paired, StatsError};
 pub use svg::{LinePlot, PlotError, Series};
 pub use table::{parse_csv, Cell, CsvError, Record, Table, TableError};
+pub use write::{render_results, write_results, Rendered, Written};

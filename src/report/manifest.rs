@@ -1,0 +1,106 @@
+//! `manifest.json`: the resolved spec, its hash, versions, the machine facts of the run and
+//! the SHA-256 of every other file of the results directory.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::engine::Outcome;
+use crate::store::sha256_hex;
+
+/// Facts about the machine and the build that only the manifest records. The CLI gathers
+/// them (git, `option_env!`, CPU-feature *detection*); the report never spawns processes.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct RunFacts {
+    /// The profile the spec was resolved under (`smoke`), if any.
+    pub profile: Option<String>,
+    /// `git rev-parse HEAD` of the checkout, when known.
+    pub git_commit: Option<String>,
+    /// The compiler that built trmeta (`rustc 1.83.0 (…)`), when known.
+    pub rustc: Option<String>,
+    /// `std::env::consts::ARCH`.
+    pub target_arch: String,
+    /// `std::env::consts::OS`.
+    pub target_os: String,
+    /// Detected CPU features (`avx2`, `fma`, …), for the record only: no code path depends
+    /// on them.
+    pub cpu_features: Vec<String>,
+    /// Worker threads of the run, when known.
+    pub threads: Option<usize>,
+}
+
+impl RunFacts {
+    /// Only the compile-time target filled in; everything else unknown.
+    pub fn new() -> RunFacts {
+        RunFacts {
+            profile: None,
+            git_commit: None,
+            rustc: None,
+            target_arch: std::env::consts::ARCH.to_string(),
+            target_os: std::env::consts::OS.to_string(),
+            cpu_features: Vec::new(),
+            threads: None,
+        }
+    }
+}
+
+impl Default for RunFacts {
+    fn default() -> Self {
+        RunFacts::new()
+    }
+}
+
+#[derive(Serialize)]
+struct Target<'a> {
+    arch: &'a str,
+    os: &'a str,
+}
+
+#[derive(Serialize)]
+struct Manifest<'a> {
+    spec_name: &'a str,
+    profile: Option<&'a str>,
+    trmeta_version: &'a str,
+    spec_hash: &'a str,
+    master_seed: u64,
+    git_commit: Option<&'a str>,
+    rustc: Option<&'a str>,
+    target: Target<'a>,
+    cpu_features: &'a [String],
+    threads: Option<usize>,
+    /// Relative path → SHA-256 hex of every other output file.
+    files: BTreeMap<&'a str, String>,
+    spec_toml: &'a str,
+}
+
+pub(super) fn manifest_json(
+    outcome: &Outcome,
+    facts: &RunFacts,
+    files: &[(String, Vec<u8>)],
+) -> String {
+    let m = Manifest {
+        spec_name: &outcome.name,
+        profile: facts.profile.as_deref(),
+        trmeta_version: &outcome.version,
+        spec_hash: &outcome.spec_hash,
+        master_seed: outcome.seed,
+        git_commit: facts.git_commit.as_deref(),
+        rustc: facts.rustc.as_deref(),
+        target: Target {
+            arch: &facts.target_arch,
+            os: &facts.target_os,
+        },
+        cpu_features: &facts.cpu_features,
+        threads: facts.threads,
+        files: files
+            .iter()
+            .map(|(n, b)| (n.as_str(), sha256_hex(b)))
+            .collect(),
+        spec_toml: &outcome.spec_toml,
+    };
+    // Plain strings, integers and maps with string keys: serialization cannot fail.
+    let mut s =
+        serde_json::to_string_pretty(&m).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"));
+    s.push('\n');
+    s
+}

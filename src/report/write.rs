@@ -1,0 +1,212 @@
+//! The result directory `results/<spec>/<profile>/` of an experiment: every table, figure and
+//! the manifest, rendered from an [`Outcome`] and written atomically.
+//!
+//! | file | what |
+//! | ---- | ---- |
+//! | `curves.csv` | per (architecture, method, step): runs, diverged, return mean and CI, λ mean and CI |
+//! | `runs.csv` | per (architecture, method, run, step): the test values behind every mean |
+//! | `validation.csv` | per candidate ((H, ψ) model or fixed λ): sessions, score mean and CI, chosen |
+//! | `validation_runs.csv` | per (candidate, task, architecture, run, step): the validation sessions |
+//! | `dataset.csv` | the meta-dataset ⟨φ_t, λ_t, l_t, φ_{t+1}, last⟩ with session metadata |
+//! | `summary.md` | per architecture and method: mean and final return with CI, best fixed λ, paired meta − best fixed |
+//! | `claims.md` | each `[[claims]]` entry evaluated (see [`super::claims`]) |
+//! | `figures/<arch>-return.svg`, `figures/<arch>-lambda.svg` | return curves and λ_t per step with CI bands |
+//! | `manifest.json` | resolved spec, hashes, versions, machine facts, SHA-256 of every other file |
+//!
+//! The tables are rendered by [`super::tables`], the summary by [`super::summary`], the figures
+//! by [`super::figures`], the manifest by [`super::manifest`]; the values they share (and the
+//! definitions behind every number) are [`super::queries`].
+//!
+//! **Determinism.** Every table is a pure function of (spec, outcome): rows in outcome order
+//! (architectures in `policy.test` order, methods in plan order, runs in run order), columns
+//! fixed, task parameters in sorted name order, floats by [`fmt_f64`](super::fmt::fmt_f64)
+//! (exact) or [`fmt_sig`](super::fmt::fmt_sig) (Markdown). Machine facts (git commit, rustc, target, CPU features, threads) are given by
+//! the caller in [`RunFacts`] and appear in `manifest.json` only.
+//!
+//! **Writing.** All contents are computed first; only then is each file written with
+//! [`write_atomic`] (temporary file + rename), `manifest.json` last. A failure before writing
+//! leaves the directory untouched; a failure while writing leaves every file either old or
+//! new, never torn, and the old manifest, whose hashes then reveal the mix. Stale `*.svg` in
+//! `figures/` (an architecture no longer tested) are removed after a successful write.
+
+use std::collections::BTreeSet;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use crate::engine::Outcome;
+use crate::spec::Spec;
+use crate::store::{sha256_hex, write_atomic, StoreError};
+
+use super::claims::{self, ClaimVerdict};
+use super::error::ReportError;
+use super::figures::figures;
+use super::manifest::{manifest_json, RunFacts};
+use super::summary::summary_markdown;
+use super::tables::{
+    curves_table, dataset_table, runs_table, validation_runs_table, validation_table,
+};
+
+/// Every file of a results directory, rendered but not yet written.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rendered {
+    /// `(relative path with '/', bytes)` in write order; `manifest.json` last.
+    pub files: Vec<(String, Vec<u8>)>,
+    /// The claim verdicts, in spec order.
+    pub claims: Vec<ClaimVerdict>,
+}
+
+impl Rendered {
+    /// The bytes of the file `name` (`"curves.csv"`, `"figures/linear-return.svg"`).
+    pub fn file(&self, name: &str) -> Option<&[u8]> {
+        self.files
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, b)| b.as_slice())
+    }
+
+    /// Whether a claim with `required = true` fails.
+    pub fn required_failed(&self) -> bool {
+        self.claims.iter().any(|c| c.required && !c.holds)
+    }
+}
+
+/// What [`write_results`] wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Written {
+    /// The results directory.
+    pub dir: PathBuf,
+    /// `(relative path, SHA-256 hex)` of every file written, in write order (manifest last).
+    pub files: Vec<(String, String)>,
+    /// The claim verdicts, in spec order.
+    pub claims: Vec<ClaimVerdict>,
+    /// Whether a required claim fails (`trmeta run` then exits 1).
+    pub required_failed: bool,
+}
+
+/// Renders every file of the results directory (see the module doc) without writing.
+pub fn render_results(
+    spec: &Spec,
+    outcome: &Outcome,
+    facts: &RunFacts,
+) -> Result<Rendered, ReportError> {
+    check(spec, outcome)?;
+    let level = outcome.ci_level;
+    let mut files: Vec<(String, Vec<u8>)> = Vec::new();
+    let mut put = |name: &str, text: String| files.push((name.to_string(), text.into_bytes()));
+
+    put("curves.csv", curves_table(spec, outcome)?.to_csv());
+    put("runs.csv", runs_table(outcome)?.to_csv());
+    put("validation.csv", validation_table(outcome, level)?.to_csv());
+    put(
+        "validation_runs.csv",
+        validation_runs_table(outcome)?.to_csv(),
+    );
+    put("dataset.csv", dataset_table(outcome)?.to_csv());
+    put("summary.md", summary_markdown(spec, outcome)?);
+    let verdicts = claims::evaluate(spec, outcome)?;
+    put("claims.md", claims::render(outcome, &verdicts));
+    for (name, svg) in figures(spec, outcome)? {
+        put(&name, svg);
+    }
+    let manifest = manifest_json(outcome, facts, &files);
+    files.push(("manifest.json".to_string(), manifest.into_bytes()));
+    Ok(Rendered {
+        files,
+        claims: verdicts,
+    })
+}
+
+/// Renders the results of `outcome` and writes them into `dir` (created if needed), each file
+/// atomically and only once everything is rendered; removes stale figures afterwards.
+pub fn write_results(
+    spec: &Spec,
+    outcome: &Outcome,
+    dir: &Path,
+    facts: &RunFacts,
+) -> Result<Written, ReportError> {
+    let rendered = render_results(spec, outcome, facts)?;
+    let mut written = Vec::with_capacity(rendered.files.len());
+    for (name, bytes) in &rendered.files {
+        write_atomic(&dir.join(name), bytes)?;
+        written.push((name.clone(), sha256_hex(bytes)));
+    }
+    remove_stale_figures(dir, &rendered)?;
+    let required_failed = rendered.required_failed();
+    Ok(Written {
+        dir: dir.to_path_buf(),
+        files: written,
+        claims: rendered.claims,
+        required_failed,
+    })
+}
+
+fn remove_stale_figures(dir: &Path, rendered: &Rendered) -> Result<(), ReportError> {
+    let figures = dir.join("figures");
+    let Ok(entries) = fs::read_dir(&figures) else {
+        return Ok(());
+    };
+    let keep: BTreeSet<&str> = rendered.files.iter().map(|(n, _)| n.as_str()).collect();
+    // Collected and sorted, so the order of removal never depends on the file system.
+    let mut stale: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| {
+            p.extension().is_some_and(|x| x == "svg")
+                && p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| !keep.contains(format!("figures/{n}").as_str()))
+        })
+        .collect();
+    stale.sort();
+    for p in stale {
+        fs::remove_file(&p).map_err(|source| {
+            ReportError::Io(StoreError::Io {
+                op: "remove stale figure",
+                path: p.clone(),
+                source,
+            })
+        })?;
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------
+// Consistency
+// ---------------------------------------------------------------------------------------
+
+/// The outcome belongs to `spec`, and every architecture's methods share their runs.
+fn check(spec: &Spec, outcome: &Outcome) -> Result<(), ReportError> {
+    let hash = sha256_hex(spec.canonical_toml().as_bytes());
+    if hash != outcome.spec_hash {
+        return Err(ReportError::Inconsistent(format!(
+            "the outcome was computed from another spec (hash {} vs {hash} of the given spec)",
+            outcome.spec_hash
+        )));
+    }
+    for arch in &outcome.test {
+        let Some(first) = arch.methods.first() else {
+            continue;
+        };
+        let runs: Vec<usize> = first.runs.iter().map(|r| r.run).collect();
+        for m in &arch.methods {
+            let these: Vec<usize> = m.runs.iter().map(|r| r.run).collect();
+            if these != runs {
+                return Err(ReportError::Inconsistent(format!(
+                    "{}: method {} has runs {these:?} but {} has {runs:?}; paired comparisons need the same runs",
+                    arch.architecture, m.method, first.method
+                )));
+            }
+            if let Some(r) = m.runs.iter().find(|r| r.log.steps.len() > spec.test.steps) {
+                return Err(ReportError::Inconsistent(format!(
+                    "{} {} run {} has {} steps, more than test.steps = {}",
+                    arch.architecture,
+                    m.method,
+                    r.run,
+                    r.log.steps.len(),
+                    spec.test.steps
+                )));
+            }
+        }
+    }
+    Ok(())
+}
