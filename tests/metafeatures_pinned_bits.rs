@@ -4,37 +4,82 @@
 //! broken, so any faster tree must reproduce these bits exactly; a changed bit means a
 //! distance was summed differently or a floor/dropping rule moved.
 //!
-//! Regenerate (only for a deliberate change of the estimators' definition) with
-//! `TRMETA_PRINT_PINS=1 cargo test --test metafeatures_pinned_bits -- --nocapture`.
+//! The pins are written as shortest round-trip float literals (what `{:?}` prints, which
+//! parses back to the same bits) and compared with `to_bits()`, so −0.0 is not 0.0 and a
+//! moved last bit fails. Regenerate them (only for a deliberate change of the estimators'
+//! definition) with
+//! `TRMETA_PRINT_PINS=1 cargo test --release --test metafeatures_pinned_bits -- --nocapture`,
+//! which prints the constants below as Rust source.
 
 use trmeta::batch::Batch;
 use trmeta::metafeatures::estimators::{cross_entropy, entropy};
 use trmeta::metafeatures::kdtree::KdTree;
-use trmeta::metafeatures::{compute, MetafeatureConfig};
+use trmeta::metafeatures::{compute, MetafeatureConfig, COUNT, NAMES};
 use trmeta::rng::Rng;
 
 fn print_mode() -> bool {
     std::env::var_os("TRMETA_PRINT_PINS").is_some()
 }
 
-/// Compares bits, or prints them in print mode.
-fn check(name: &str, got: &[f64], want: &[u64]) {
-    let bits: Vec<u64> = got.iter().map(|x| x.to_bits()).collect();
-    if print_mode() {
-        let hex: Vec<String> = bits.iter().map(|b| format!("{b:#018x}")).collect();
-        println!("{name}: [{}]", hex.join(", "));
-        return;
+/// `x` as Rust source of exactly its bits: the shortest round-trip literal (`{:?}`, which
+/// keeps the sign of −0.0), a named constant for ±∞ and the default NaN, and the bit pattern
+/// for any other NaN (whose payload no literal can spell).
+fn literal(x: f64) -> String {
+    if x.is_nan() && x.to_bits() != f64::NAN.to_bits() {
+        format!("f64::from_bits({:#018x})", x.to_bits())
+    } else if x.is_nan() {
+        "f64::NAN".to_string()
+    } else if x == f64::INFINITY {
+        "f64::INFINITY".to_string()
+    } else if x == f64::NEG_INFINITY {
+        "f64::NEG_INFINITY".to_string()
+    } else {
+        format!("{x:?}")
     }
-    assert_eq!(bits.len(), want.len(), "{name}: length");
-    for (i, (g, w)) in bits.iter().zip(want).enumerate() {
-        assert_eq!(
-            g,
-            w,
-            "{name}[{i}]: got {} ({g:#018x}), pinned {} ({w:#018x})",
-            f64::from_bits(*g),
-            f64::from_bits(*w)
-        );
+}
+
+/// Asserts `got` equals the pinned `want` bit for bit, listing every value that moved.
+fn assert_bits(name: &str, got: &[f64], want: &[f64]) {
+    assert_eq!(got.len(), want.len(), "{name}: length");
+    let mut report = String::new();
+    for (i, (&g, &w)) in got.iter().zip(want).enumerate() {
+        if g.to_bits() != w.to_bits() {
+            report += &format!(
+                "{name}[{i}]: got {}, pinned {} (moved by {:e})\n",
+                literal(g),
+                literal(w),
+                g - w
+            );
+        }
     }
+    assert!(report.is_empty(), "{report}");
+}
+
+#[test]
+fn pin_literals_parse_back_to_the_same_bits() {
+    for x in [
+        1.0,
+        0.1,
+        -0.0,
+        0.0,
+        1e-7,
+        -2.5e16,
+        f64::MIN_POSITIVE,
+        5e-324,
+        f64::MAX,
+        1.0 + f64::EPSILON,
+        std::f64::consts::PI,
+    ] {
+        let text = literal(x);
+        let back: f64 = text.parse().unwrap_or_else(|e| panic!("{text}: {e}"));
+        assert_eq!(back.to_bits(), x.to_bits(), "{x:e} printed as {text}");
+    }
+    assert_eq!(literal(-0.0), "-0.0");
+    assert_eq!(literal(f64::INFINITY), "f64::INFINITY");
+    assert_eq!(literal(f64::NEG_INFINITY), "f64::NEG_INFINITY");
+    assert_eq!(literal(f64::NAN), "f64::NAN");
+    let other_nan = f64::from_bits(0xfff8_0000_0000_0001);
+    assert_eq!(literal(other_nan), "f64::from_bits(0xfff8000000000001)");
 }
 
 /// Gaussian samples, and samples on a coarse grid with a block of exact duplicates (ties
@@ -52,8 +97,8 @@ fn samples(rng: &mut Rng, n: usize, d: usize, tied: bool) -> Vec<f64> {
     x
 }
 
-/// H(p), H(q), C(p, q), C(q, p) for k = 1, 4, 7, continuous and tied, for one dimension.
-fn estimates(d: usize, seed: u64) -> Vec<f64> {
+/// For continuous then tied samples, k = 1, 4, 7: the row [H(p), H(q), C(p, q), C(q, p)].
+fn estimates(d: usize, seed: u64) -> Vec<[f64; 4]> {
     let mut rng = Rng::new(seed);
     let mut out = Vec::new();
     for tied in [false, true] {
@@ -64,344 +109,198 @@ fn estimates(d: usize, seed: u64) -> Vec<f64> {
             .collect();
         let (tp, tq) = (KdTree::build(&p, d), KdTree::build(&q, d));
         for k in [1, 4, 7] {
-            out.push(entropy(&tp, k, 1e-6));
-            out.push(entropy(&tq, k, 1e-6));
-            out.push(cross_entropy(&tp, &tq, k, 1e-6));
-            out.push(cross_entropy(&tq, &tp, k, 1e-6));
+            out.push([
+                entropy(&tp, k, 1e-6),
+                entropy(&tq, k, 1e-6),
+                cross_entropy(&tp, &tq, k, 1e-6),
+                cross_entropy(&tq, &tp, k, 1e-6),
+            ]);
         }
     }
     out
 }
 
-/// Bits of [`estimates`] per dimension, recorded with commit b23018b.
-const PINS: [(usize, &[u64]); 11] = [
+/// Prints [`PINS`] as Rust source, from the estimates of each dimension.
+fn print_pins(all: &[(usize, Vec<[f64; 4]>)]) {
+    println!("#[rustfmt::skip]");
+    println!("const PINS: [(usize, [[f64; 4]; 6]); {}] = [", all.len());
+    for (d, rows) in all {
+        println!("    (\n        {d},\n        [");
+        for (i, row) in rows.iter().enumerate() {
+            if i % 3 == 0 {
+                let kind = if i == 0 { "continuous" } else { "tied" };
+                println!("            // {kind} samples, k = 1, 4, 7");
+            }
+            let row: Vec<String> = row.iter().map(|&x| literal(x)).collect();
+            println!("            [{}],", row.join(", "));
+        }
+        println!("        ],\n    ),");
+    }
+    println!("];");
+}
+
+/// [`estimates`] per dimension, recorded with commit b23018b: rows k = 1, 4, 7 on continuous
+/// samples, then on tied ones; columns H(p), H(q), C(p, q), C(q, p). Not reformatted, so that
+/// each row stays one line.
+#[rustfmt::skip]
+const PINS: [(usize, [[f64; 4]; 6]); 11] = [
     (
         1,
-        &[
-            0x3ff61608b44efe2c,
-            0x3ff86f8eea26ad6c,
-            0x3ff742089fe3bcf4,
-            0x3ffa879d076fcdf4,
-            0x3ff7232ed9b566e8,
-            0x3ff98c6fec483d6c,
-            0x3ff7967b83787cac,
-            0x3ffa6e7a55441b3c,
-            0x3ff6eba18c0c58bc,
-            0x3ff985d1b78dad66,
-            0x3ff79fb149200820,
-            0x3ffa3b103dcc67dc,
-            0xc017fb638eca4aa9,
-            0xc0195485ca22064e,
-            0x40083aa981acdb9e,
-            0x400d6307242aea84,
-            0xc01f50b8e41f9ffe,
-            0xc02054ed8fbbadd2,
-            0x3ff31ffdae0461e8,
-            0x3ffd70b8f3007fb4,
-            0xc020e4182dcb8bbb,
-            0xc02190a94b77698e,
-            0x3fe2843fa04d0810,
-            0x3ff392db1522a1d4,
+        [
+            // continuous samples, k = 1, 4, 7
+            [1.3803793948462824, 1.5272359034086902, 1.4536215062797142, 1.6581087389466775],
+            [1.4460896019212957, 1.5967864255688609, 1.4742388854572637, 1.6519721346573553],
+            [1.4325271101602501, 1.5951707048469301, 1.4764874321413188, 1.6394197858812651],
+            // tied samples, k = 1, 4, 7
+            [-5.99549697026911, -6.332541616751383, 3.0286436205746687, 3.6733534646603534],
+            [-7.828830303602443, -8.165874950084717, 1.1953102872413357, 1.8400201313270204],
+            [-8.44549697026911, -8.782541616751384, 0.5786436205746686, 1.2233534646603532],
         ],
     ),
     (
         2,
-        &[
-            0x40062ce55ca13756,
-            0x4009c0776ea163aa,
-            0x40079d7bd250bbfe,
-            0x400a8acc9dd541e0,
-            0x4006e53f6ae31949,
-            0x4009b91cc88b40ab,
-            0x400768fd75cac6be,
-            0x400a0cc60b41856b,
-            0x4006b2e23de3052a,
-            0x40099e629cc51830,
-            0x4007732d0da9708f,
-            0x4009d54daed9d4a8,
-            0xc0335c0343e3ea51,
-            0xc033b24bd2b9d935,
-            0x400f99c3502ef021,
-            0x40133298320e7664,
-            0xc035315899393fa6,
-            0xc03587a1280f2e8a,
-            0x4000ef18a5844577,
-            0x4007ba85b972421c,
-            0xc035cf3677171d84,
-            0xc036257f05ed0c68,
-            0x3ff800536d2aad0e,
-            0x4002cb96ca83532c,
+        [
+            // continuous samples, k = 1, 4, 7
+            [2.7719218479823367, 3.2189777987482175, 2.95189632710344, 3.3177730875688525],
+            [2.8619373655848546, 3.2153869311806225, 2.9262646868235995, 3.2562371138926003],
+            [2.8373455843835886, 3.202336525692793, 2.931238276227368, 3.229152074835458],
+            // tied samples, k = 1, 4, 7
+            [-19.359424822944053, -19.696469469426308, 3.950079561645922, 4.799408704884261],
+            [-21.192758156277385, -21.52980280275964, 2.116746228312589, 2.966075371550927],
+            [-21.809424822944052, -22.146469469426307, 1.5000795616459217, 2.34940870488426],
         ],
     ),
     (
         3,
-        &[
-            0x4010e1a5416eb9b2,
-            0x40135e80ef9edbfc,
-            0x4011e71f1ca0a372,
-            0x4013fe1c7e42ac89,
-            0x4010ca1406c260da,
-            0x4012f4eafb1f5feb,
-            0x4011d46e1d4e7c90,
-            0x401396b479c126a2,
-            0x4010ca7ff51423a8,
-            0x4012fb2bc7144607,
-            0x4011dbcad645bd6c,
-            0x4013673f9a02d10c,
-            0xc040719184338b6a,
-            0xc040927dfce67bb6,
-            0x4011220cadf3ce8a,
-            0x401561a15785a01a,
-            0xc0413f70dd3a0cba,
-            0xc03fc8e0b5a0116c,
-            0x4004631aeb31479e,
-            0x400c189804609587,
-            0xc03cdeab653b0020,
-            0xc03164c6f53371bc,
-            0x4009ba33a3b89038,
-            0x4009df12fcbaef28,
+        [
+            // continuous samples, k = 1, 4, 7
+            [4.220356962569371, 4.842288726874354, 4.475704619698137, 4.9981555679506835],
+            [4.197342019666587, 4.739177631177863, 4.457451303401413, 4.89717283479118],
+            [4.197753743509487, 4.745284185993575, 4.46464094925555, 4.850828558370505],
+            // tied samples, k = 1, 4, 7
+            [-32.887253308456664, -33.14446984533372, 4.283251493459497, 5.345342032938811],
+            [-34.495631841034495, -31.784678794459452, 2.548391187135123, 3.512008699605477],
+            [-28.86980278673593, -17.39366085535015, 3.2159188070964113, 3.2339229340122024],
         ],
     ),
     (
         4,
-        &[
-            0x4016ce8128c1fd22,
-            0x40195a1395bd7e9c,
-            0x4017a695c95a5110,
-            0x4019fec53a0efe01,
-            0x401672a168989391,
-            0x401944fe87669ef4,
-            0x4017cd321aa73f9e,
-            0x401995f259fd1b11,
-            0x401683c96aee6642,
-            0x40194592ed3fbb80,
-            0x4017dfea2df44741,
-            0x401967065eeb249d,
-            0xc0454846d61a7106,
-            0xc0434971c516b1a9,
-            0x4012c5dc8ef99ddf,
-            0x4016cc403a5adede,
-            0xc02768bc9e4bdb1c,
-            0xc02151063424ea96,
-            0x4011f3d91ff79d48,
-            0x40136fe1a0079938,
-            0xc0155de425b6ee92,
-            0xc013b4250826f17c,
-            0x40123d2fe92b0748,
-            0x401365e75c09070d,
+        [
+            // continuous samples, k = 1, 4, 7
+            [5.701664578285348, 6.3379653355511, 5.912680765283099, 6.498799235501338],
+            [5.611943849861647, 6.317377200735553, 5.9503864445286165, 6.39643231017432],
+            [5.628698035050151, 6.317943293585699, 5.9686667614312805, 6.350610240079871],
+            // tied samples, k = 1, 4, 7
+            [-42.564661753569496, -38.57378448112588, 4.69322417639293, 5.699463760181713],
+            [-11.7045640437696, -8.65825045538558, 4.4881329531556915, 4.859259129012848],
+            [-5.341690625467566, -4.925922515274916, 4.5597530777466275, 4.849515379000661],
         ],
     ),
     (
         5,
-        &[
-            0x401cb010b63644d0,
-            0x402018f3d9d9f2b8,
-            0x401dcd6c78016942,
-            0x40204a4073efd569,
-            0x401c76935bf2b090,
-            0x401ffc57acabadcd,
-            0x401e08020bfd74ee,
-            0x40200861c3f44c07,
-            0x401c72efd9d1a404,
-            0x4020071570804840,
-            0x401e3074e12b219e,
-            0x401fec509a7c1408,
-            0xc03d41423bd7ac60,
-            0xc036efbe5ceaa318,
-            0x4016bb414c7f805b,
-            0x401d6506cbe36ac0,
-            0xc01fbc42d321852c,
-            0xc018d07fe0892af6,
-            0x4016b19c146cd6e0,
-            0x4019e64e13eb39dd,
-            0xc01bb54fd8e65cfe,
-            0xc018ce618c0ee1a6,
-            0x401655fe11712138,
-            0x40193ae99872a2b4,
+        [
+            // continuous samples, k = 1, 4, 7
+            [7.171938750326447, 8.048735435347552, 7.450609088026171, 8.145022986437384],
+            [7.115796505630115, 7.9964282016548625, 7.507820308060429, 8.016370891162309],
+            [7.112243083401157, 8.01383544507928, 7.547320860154654, 7.980776227782378],
+            // tied samples, k = 1, 4, 7
+            [-29.25491689696753, -22.936498458179898, 5.682866282732074, 7.348658738856727],
+            [-7.933848666115676, -6.2036128123970595, 5.673446959631946, 6.474907218200738],
+            [-6.927062405643708, -6.2015439876635465, 5.583977005510228, 6.30753172111206],
         ],
     ),
     (
         6,
-        &[
-            0x4020f329a7ade632,
-            0x4022cb8b8a2055da,
-            0x4021b4cc0621c988,
-            0x40231e60b476e10d,
-            0x4020f5127de12ee8,
-            0x4022fbc8b770e626,
-            0x4021dd29275538f3,
-            0x4022f9c9dfd49324,
-            0x4020ff0d6c0d5e2e,
-            0x4022f6ba91488a17,
-            0x4021ee951161a942,
-            0x4022eb13f5aee450,
-            0xc03110bcea23730f,
-            0xc029475af360d8f1,
-            0x4019674dfe841d65,
-            0x401ff48e9871d1d3,
-            0xc020f2a17978018f,
-            0xc01e3e033519dca8,
-            0x4019495f3d4761c5,
-            0x401d8dc9c4b902c4,
-            0xc0210eb504042b8b,
-            0xc01e70ad00902220,
-            0x4019a14ce69e25ed,
-            0x401d1add49b13139,
+        [
+            // continuous samples, k = 1, 4, 7
+            [8.474927177408151, 9.397548977324664, 8.85311907923166, 9.559331550132379],
+            [8.478656705606639, 9.491765720874422, 8.931954602387554, 9.487868303965634],
+            [8.498149277335951, 9.481892147164258, 8.965981047793893, 9.45913665542517],
+            // tied samples, k = 1, 4, 7
+            [-17.065382608084345, -12.639365773746677, 6.350883461774491, 7.988825208613394],
+            [-8.473888202571088, -7.560559110358703, 6.321652371866041, 7.388464998047031],
+            [-8.528724790104908, -7.610034951016615, 6.407519915964696, 7.276234771194418],
         ],
     ),
     (
         7,
-        &[
-            0x4023b84e3e4b89dd,
-            0x4026c4731cf3e024,
-            0x4024fa1edf52123e,
-            0x40270f65bd5e001a,
-            0x4023ad51d924ddae,
-            0x4026e67fbf830818,
-            0x402547bbbaf25bc8,
-            0x4026c580f142b206,
-            0x4023bdf8c2dc21c6,
-            0x4027023cf1ba154b,
-            0x402566f7ec73b6f6,
-            0x4026b64d389c23b1,
-            0xc027e53564c8bb67,
-            0xc023b600bea05db4,
-            0x401e594b2ca5a8f7,
-            0x4021be8b6c38957d,
-            0xc023f6a5711f4ad4,
-            0xc021de6e580e558a,
-            0x401fef68c89b8b38,
-            0x402139e2bceb37f6,
-            0xc023fd4a1748f99e,
-            0xc021e88d4f59026d,
-            0x40202621b92ba495,
-            0x40210a8ace6bf228,
+        [
+            // continuous samples, k = 1, 4, 7
+            [9.859971949311268, 11.383690743226971, 10.488516787308182, 11.530073087429674],
+            [9.83851507735275, 11.450193390603133, 10.640104143223553, 11.385749377624062],
+            [9.871038522121022, 11.504371217694503, 10.701110257268265, 11.35605790048598],
+            // tied samples, k = 1, 4, 7
+            [-11.94767298651068, -9.855474431110316, 7.587200830088697, 8.872157461077899],
+            [-9.981730971402989, -8.93443560767152, 7.983798155301706, 8.61305799838372],
+            [-9.994705894144143, -8.954203109374442, 8.074476038529875, 8.520590258290284],
         ],
     ),
     (
         8,
-        &[
-            0x40270612691e9e58,
-            0x4029821db21b834e,
-            0x4028192c900e52c2,
-            0x4029b7e243ac2481,
-            0x4026e2b74dc7beec,
-            0x4029a08258546d7a,
-            0x40284d6efa251d5d,
-            0x40298d0fd0a6a3f2,
-            0x4026f594b7af77d7,
-            0x4029c06fbb87c28a,
-            0x4028725cf3904543,
-            0x402982894cbc8ed0,
-            0xc02a5c568600fe93,
-            0xc0246bfce574e0c1,
-            0x4020d9bea8dc4a21,
-            0x4023d89a9aa99076,
-            0xc02737e69a56d87a,
-            0xc024a8421d6b5e4c,
-            0x40215302081df3e0,
-            0x402319e680128271,
-            0xc0271c00cc9e8008,
-            0xc024ba6f85c69db6,
-            0x4021d907360b8ecc,
-            0x4022ffee16450b7d,
+        [
+            // continuous samples, k = 1, 4, 7
+            [11.51185921190988, 12.754132810457715, 12.049168111561247, 12.859148134959698],
+            [11.442804747231513, 12.813494453722104, 12.151237313299754, 12.775511284200523],
+            [11.4796502496428, 12.87585245163179, 12.223365413056518, 12.754953763978307],
+            // tied samples, k = 1, 4, 7
+            [-13.180347621556654, -10.210913820760085, 8.42528274239618, 9.923054536055343],
+            [-11.609181235409995, -10.328629416805732, 8.662124875694587, 9.550586702594247],
+            [-11.55469359812561, -10.364132099623799, 8.923883141432633, 9.499863334587412],
         ],
     ),
     (
         9,
-        &[
-            0x402927c200ef80ce,
-            0x402d05d935ae96f6,
-            0x402b3b04e38ccf78,
-            0x402d2f598fb73bcc,
-            0x402970c35ecc12c0,
-            0x402d1f9841c32f7a,
-            0x402b804afa634d4d,
-            0x402cf492640fb699,
-            0x402989f06dea7d56,
-            0x402d44228f93d298,
-            0x402ba6d9ab8bb624,
-            0x402cece941be3e3e,
-            0xc02af2a5b62f27c1,
-            0xc0285e9b241d4bbe,
-            0x40235a54defeb2b7,
-            0x40270617a72ce2f9,
-            0xc02a544b870d5d3a,
-            0xc02741d31f2a586e,
-            0x4024b2dc74a1dabd,
-            0x4026378131e20bf6,
-            0xc02a386f9e1c2ed8,
-            0xc0274a072f51e4fe,
-            0x4024c60fe7677120,
-            0x4026002a7712e2ac,
+        [
+            // continuous samples, k = 1, 4, 7
+            [12.577652005420898, 14.511422803461283, 13.615271674097798, 14.592480174176579],
+            [12.72024055710915, 14.561708502842283, 13.750572037336179, 14.477679373663067],
+            [12.769412455438822, 14.633076178354983, 13.825879441074967, 14.462717108223952],
+            // tied samples, k = 1, 4, 7
+            [-13.473920529609929, -12.184777382446438, 9.676428764906957, 11.511899208287547],
+            [-13.16463872945916, -11.628563856047744, 10.34933819270861, 11.10840755352363],
+            [-13.110226574840837, -11.644586066004646, 10.386840087296662, 11.00032398324523],
         ],
     ),
     (
         10,
-        &[
-            0x402c7fce3b019216,
-            0x40300ac9dcbcbaf1,
-            0x402e45c8c6b09939,
-            0x40300ea5afbd71d0,
-            0x402cbdd70c0e56e8,
-            0x40303dcaadb5cf6e,
-            0x402ec39bd8f5ec22,
-            0x402ffa0d3149614a,
-            0x402cda873769a430,
-            0x40305380faa884e4,
-            0x402ef618f7d666ee,
-            0x4030118954c09614,
-            0xc02d565acd14fc3c,
-            0xc02a3112599f2b70,
-            0x402367d6cf160e9f,
-            0x4027c9e2e47cdf1e,
-            0xc02d4e10d7524da4,
-            0xc029e2a7b98f0aa5,
-            0x40266b001198a5c0,
-            0x40274115f0e9a90f,
-            0xc02d40b3fef57f7a,
-            0xc029d786a7b1dcaf,
-            0x4026760d29d0df6c,
-            0x40278e90bf1186dd,
+        [
+            // continuous samples, k = 1, 4, 7
+            [14.249620288793306, 16.042142673565596, 15.136297425324857, 16.05721567511665],
+            [14.370781304121422, 16.241373879325174, 15.382048397083114, 15.988381900985264],
+            [14.426812869687723, 16.326186815397605, 15.480659241602066, 16.068501755731702],
+            // tied samples, k = 1, 4, 7
+            [-14.668661507426911, -13.095843125038044, 9.702810737078208, 11.894309177630529],
+            [-14.652472237393177, -12.942685888968592, 11.208984899409984, 11.627120522044178],
+            [-14.626373259990704, -12.920949211560893, 11.230569178340112, 11.778448077096465],
         ],
     ),
     (
         13,
-        &[
-            0x4032cc22cce73999,
-            0x4035138a361fa6b4,
-            0x4033f6913607c7ae,
-            0x4035025475affe1a,
-            0x4033014031e47989,
-            0x403551a39c389ee4,
-            0x4034558aa17d6c71,
-            0x40350ffd2589ac59,
-            0x40331d5887b3c1d6,
-            0x40356c494df20c04,
-            0x4034827d2528a238,
-            0x403521070583ce09,
-            0xc033462f5a5df58c,
-            0xc0314496b245bdc1,
-            0x402d834e48f7c501,
-            0x402f0fce0ecaa5fa,
-            0xc0331f479d44fcb2,
-            0xc0311c664314d4e6,
-            0x402de4fdcc54d2a6,
-            0x402f117b7f89a4ed,
-            0xc0330f138659f41c,
-            0xc03109b7576aa4e4,
-            0x402e51b5e0b3ff74,
-            0x402f5e57f1729bab,
+        [
+            // continuous samples, k = 1, 4, 7
+            [18.797406012011923, 21.07632768891081, 19.963153244876302, 21.009101253001155],
+            [19.004885786323516, 21.3189027441248, 20.33414658844089, 21.062456461059217],
+            [19.114632111917523, 21.422993537515154, 20.509722063465432, 21.129013390234864],
+            // tied samples, k = 1, 4, 7
+            [-19.27416004938054, -17.26792444422404, 14.756456642384821, 15.530868971097323],
+            [-19.122186498014976, -17.110935394845818, 14.947248826364852, 15.534145341446186],
+            [-19.05889167495853, -17.03795381883255, 15.15959074208488, 15.68426470302605],
         ],
     ),
 ];
 
 #[test]
 fn knn_estimates_keep_their_pinned_bits_in_every_dimension() {
-    for &d in &[1usize, 2, 3, 4, 5, 6, 7, 8, 9, 10, 13] {
-        let got = estimates(d, 100 + d as u64);
-        let want = PINS.iter().find(|p| p.0 == d).map_or(&[][..], |p| p.1);
-        check(&format!("d{d}"), &got, want);
+    let got: Vec<(usize, Vec<[f64; 4]>)> = PINS
+        .iter()
+        .map(|&(d, _)| (d, estimates(d, 100 + d as u64)))
+        .collect();
+    if print_mode() {
+        print_pins(&got);
+        return;
+    }
+    for ((d, got), (_, want)) in got.iter().zip(&PINS) {
+        assert_bits(&format!("d{d}"), got.as_flattened(), want.as_flattened());
     }
 }
 
@@ -449,74 +348,86 @@ fn walk_batch(rng: &mut Rng, n: usize, gain: f64) -> Batch {
     b
 }
 
-/// Bits of the feature vectors below, recorded with commit b23018b.
-const PAIR: [u64; 20] = [
-    0x405482da0a2ab454,
-    0x405203b5cef5d6dc,
-    0x40557fa3d9226aa5,
-    0x4052d5f1c0a45852,
-    0x400f9939def6ca20,
-    0x400a477e35d02ec0,
-    0x4033fa5e787dd044,
-    0x40315598509d5f38,
-    0x4034028e932fd764,
-    0x4031603155db1894,
-    0x3fa06035640e4000,
-    0x3fa5320a7b72b800,
-    0x4053263b1f2618cd,
-    0x40509ea48e583066,
-    0x4054075706d9405a,
-    0x405148c8a4e91fed,
-    0x400c237cf664f1a0,
-    0x40054482d21df0e0,
-    0x408c200000000000,
-    0x413802a200000000,
+/// Prints a feature vector as a constant, one feature per line with its name.
+fn print_features(name: &str, phi: &[f64; COUNT]) {
+    println!("const {name}: [f64; COUNT] = [");
+    for (x, feature) in phi.iter().zip(NAMES) {
+        println!("    {}, // {feature}", literal(*x));
+    }
+    println!("];");
+}
+
+/// φ of (b_t, b_prev) with the default config, recorded with commit b23018b.
+const PAIR: [f64; COUNT] = [
+    82.04455808801987,   // h_s_t
+    72.05797170646423,   // h_s_prev
+    85.99437549935335,   // c_s_t_prev
+    75.34288040208165,   // c_s_prev_t
+    3.949817411333484,   // kl_s_t_prev
+    3.2849086956174176,  // kl_s_prev_t
+    19.978004008022495,  // h_a_given_s_t
+    17.334355390950094,  // h_a_given_s_prev
+    20.009988021068594,  // c_a_given_s_t_prev
+    17.375752798071133,  // c_a_given_s_prev_t
+    0.03198401304609888, // kl_a_given_s_t_prev
+    0.04139740712103901, // kl_a_given_s_prev_t
+    76.59735850067518,   // h_next_given_sa_t
+    66.47879370319569,   // h_next_given_sa_prev
+    80.11468669143633,   // c_next_given_sa_t_prev
+    69.13724634901128,   // c_next_given_sa_prev_t
+    3.517328190761148,   // kl_next_given_sa_t_prev
+    2.6584526458155864,  // kl_next_given_sa_prev_t
+    900.0,               // return_mean
+    1573538.0,           // return_var
 ];
 
-const FIRST: [u64; 20] = [
-    0x405482da0a2ab454,
-    0x405482da0a2ab454,
-    0x405482da0a2ab454,
-    0x405482da0a2ab454,
-    0x0000000000000000,
-    0x0000000000000000,
-    0x4033fa5e787dd044,
-    0x4033fa5e787dd044,
-    0x4033fa5e787dd044,
-    0x4033fa5e787dd044,
-    0x0000000000000000,
-    0x0000000000000000,
-    0x4053263b1f2618cd,
-    0x4053263b1f2618cd,
-    0x4053263b1f2618cd,
-    0x4053263b1f2618cd,
-    0x0000000000000000,
-    0x0000000000000000,
-    0x408c200000000000,
-    0x413802a200000000,
+/// φ of b_t as a session's first step (no previous batch), recorded with commit b23018b.
+const FIRST: [f64; COUNT] = [
+    82.04455808801987,  // h_s_t
+    82.04455808801987,  // h_s_prev
+    82.04455808801987,  // c_s_t_prev
+    82.04455808801987,  // c_s_prev_t
+    0.0,                // kl_s_t_prev
+    0.0,                // kl_s_prev_t
+    19.978004008022495, // h_a_given_s_t
+    19.978004008022495, // h_a_given_s_prev
+    19.978004008022495, // c_a_given_s_t_prev
+    19.978004008022495, // c_a_given_s_prev_t
+    0.0,                // kl_a_given_s_t_prev
+    0.0,                // kl_a_given_s_prev_t
+    76.59735850067518,  // h_next_given_sa_t
+    76.59735850067518,  // h_next_given_sa_prev
+    76.59735850067518,  // c_next_given_sa_t_prev
+    76.59735850067518,  // c_next_given_sa_prev_t
+    0.0,                // kl_next_given_sa_t_prev
+    0.0,                // kl_next_given_sa_prev_t
+    900.0,              // return_mean
+    1573538.0,          // return_var
 ];
 
-const CAPPED: [u64; 20] = [
-    0x4054fcc3ee5a6713,
-    0x405716a47bb07770,
-    0x405545fb8943be7d,
-    0x405788091285f279,
-    0x3ff24de6ba55da80,
-    0x3ffc5925b55ec240,
-    0x4034241a93cd616c,
-    0x4036529baefcc4bc,
-    0x40340149e8e90b78,
-    0x40363af1ccaf9a9c,
-    0xbfc16855722afa00,
-    0xbfb7a9e24d2a2000,
-    0x405381fd839582be,
-    0x4055b119b1ef717f,
-    0x4053c3e7dcdf49cf,
-    0x405619e075e46a48,
-    0x3ff07a965271c440,
-    0x3ffa31b0fd3e3240,
-    0x4087700000000000,
-    0x4130e48000000000,
+/// φ of (b_prev, b_t) with k = 6, both batches thinned to 1000 samples and a 1e-8 floor,
+/// recorded with commit b23018b.
+const CAPPED: [f64; COUNT] = [
+    83.94945868328459,    // h_s_t
+    92.35378925545751,    // h_s_prev
+    85.09347755065569,    // c_s_t_prev
+    94.12555373268869,    // c_s_prev_t
+    1.144018867371102,    // kl_s_t_prev
+    1.771764477231173,    // kl_s_prev_t
+    20.141030538217294,   // h_a_given_s_t
+    22.32268804236513,    // h_a_given_s_prev
+    20.00503402413912,    // c_a_given_s_t_prev
+    22.230252068397576,   // c_a_given_s_prev_t
+    -0.13599651407817248, // kl_a_given_s_t_prev
+    -0.09243597396755376, // kl_a_given_s_prev_t
+    78.03109826660781,    // h_next_given_sa_t
+    86.76719330199374,    // h_next_given_sa_prev
+    79.0610267811346,     // c_next_given_sa_t_prev
+    88.40432498270195,    // c_next_given_sa_prev_t
+    1.0299285145267874,   // kl_next_given_sa_t_prev
+    1.6371316807082081,   // kl_next_given_sa_prev_t
+    750.0,                // return_mean
+    1107072.0,            // return_var
 ];
 
 #[test]
@@ -525,12 +436,20 @@ fn full_feature_vectors_keep_their_pinned_bits() {
     let b_prev = walk_batch(&mut rng, 1500, 0.8);
     let b_t = walk_batch(&mut rng, 1800, 1.0);
     let cfg = MetafeatureConfig::default();
-    check("pair", &compute(&b_t, Some(&b_prev), &cfg), &PAIR);
-    check("first", &compute(&b_t, None, &cfg), &FIRST);
     let capped = MetafeatureConfig {
         k: 6,
         sample_cap: 1000,
         dist_floor: 1e-8,
     };
-    check("capped", &compute(&b_prev, Some(&b_t), &capped), &CAPPED);
+    for (name, got, want) in [
+        ("PAIR", compute(&b_t, Some(&b_prev), &cfg), &PAIR),
+        ("FIRST", compute(&b_t, None, &cfg), &FIRST),
+        ("CAPPED", compute(&b_prev, Some(&b_t), &capped), &CAPPED),
+    ] {
+        if print_mode() {
+            print_features(name, &got);
+        } else {
+            assert_bits(name, &got, want);
+        }
+    }
 }
