@@ -162,7 +162,8 @@ fn conditional_features_match_a_linear_gaussian_system() {
     };
     let mut report = String::new();
     for (i, (&est, &exact)) in phi[..18].iter().zip(&truth).enumerate() {
-        if (est - exact).abs() > tol(i) {
+        let err = (est - exact).abs();
+        if err.is_nan() || err > tol(i) {
             report += &format!("{}: estimated {est}, closed form {exact}\n", NAMES[i]);
         }
     }

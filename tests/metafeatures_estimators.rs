@@ -153,7 +153,8 @@ fn max_error(d: usize, seed: u64) -> (f64, String) {
     let mut worst = (0.0, String::new());
     for (what, est, truth) in exact {
         let err = (est - truth).abs();
-        if err >= worst.0 {
+        // A NaN estimate must become the worst error, not slip past the comparison.
+        if err.is_nan() || err >= worst.0 {
             worst = (
                 err,
                 format!("{what} estimated {est}, closed form {truth}, error {err}"),
