@@ -26,15 +26,7 @@ fn run_writes_every_result_file_prints_the_summary_and_the_claims() {
     let s = spec("minigolf");
     let out = ok_in(dir.path(), &smoke_args(&s, &[]));
     let r = smoke_results(dir.path());
-    for f in [
-        "curves.csv",
-        "runs.csv",
-        "validation.csv",
-        "dataset.csv",
-        "summary.md",
-        "claims.md",
-        "manifest.json",
-    ] {
+    for f in TABLES.iter().chain(&["manifest.json"]) {
         assert!(r.join(f).is_file(), "{f} missing");
     }
     let figs = fs::read_dir(r.join("figures")).expect("figures/").count();

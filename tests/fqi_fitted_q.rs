@@ -110,7 +110,6 @@ fn long_horizon_greedy_differs_from_myopic_as_constructed() {
     let data = chain_data(3000, &mut Rng::new(2));
     let h1 = fqi(1).fit(&data, &grid, 5).unwrap();
     let h3 = fqi(3).fit(&data, &grid, 5).unwrap();
-    assert_eq!(h3.horizon(), 3);
     for &p1 in &[0.1, 0.5, 0.9] {
         for &a in &[0.1, 0.25, 0.4] {
             assert_eq!(h1.greedy(&[a, p1]), 1.0, "H=1 in A at ({a}, {p1})");

@@ -352,7 +352,7 @@ fn sample_cap_keeps_evenly_spaced_samples() {
     // The same as handing over the samples ⌊j·n/300⌋ explicitly.
     let thin = |b: &Batch| {
         let rows: Vec<usize> = (0..300).map(|j| j * b.len() / 300).collect();
-        let mut t = Batch { ..b.clone() };
+        let mut t = b.clone();
         t.obs = rows.iter().flat_map(|&i| b.obs_row(i).to_vec()).collect();
         t.actions = rows
             .iter()
@@ -410,12 +410,11 @@ fn malformed_input_is_an_error_not_a_panic() {
 }
 
 #[test]
-fn names_are_unique_snake_case_headers() {
-    assert_eq!(NAMES.len(), COUNT);
+fn names_are_unique_snake_case_headers_in_the_vector_layout() {
     let mut sorted = NAMES.to_vec();
     sorted.sort_unstable();
     sorted.dedup();
-    assert_eq!(sorted.len(), COUNT);
+    assert_eq!(sorted.len(), COUNT, "duplicate names");
     for name in NAMES {
         assert!(
             !name.is_empty()
@@ -425,8 +424,22 @@ fn names_are_unique_snake_case_headers() {
             "{name}"
         );
     }
-    assert_eq!(
-        (NAMES[0], NAMES[17], NAMES[19]),
-        ("h_s_t", "kl_next_given_sa_prev_t", "return_var")
-    );
+    // Each block of six names one distribution in the order the vector stores it (and the
+    // KL = C − H test above reads it): H_t, H_{t−1}, C_{t,t−1}, C_{t−1,t}, KL both ways.
+    for base in [0, 6, 12] {
+        let x = NAMES[base]
+            .strip_prefix("h_")
+            .and_then(|n| n.strip_suffix("_t"))
+            .unwrap_or_else(|| panic!("{} does not open a block", NAMES[base]));
+        let block = [
+            format!("h_{x}_t"),
+            format!("h_{x}_prev"),
+            format!("c_{x}_t_prev"),
+            format!("c_{x}_prev_t"),
+            format!("kl_{x}_t_prev"),
+            format!("kl_{x}_prev_t"),
+        ];
+        assert_eq!(&NAMES[base..base + 6], &block, "block at {base}");
+    }
+    assert!(NAMES[18..].iter().all(|n| n.starts_with("return_")));
 }
