@@ -40,7 +40,7 @@ fn job_counts_follow_the_spec() {
 #[test]
 fn changing_test_runs_keeps_every_existing_key() {
     let a = common::tiny_plan(&[]);
-    let b = common::tiny_plan((&["test.runs=3"]));
+    let b = common::tiny_plan(&["test.runs=3"]);
     for s in [Stage::Collect, Stage::Train, Stage::Validate] {
         assert_eq!(keys(&a, s), keys(&b, s), "{s:?}");
     }
@@ -54,7 +54,7 @@ fn changing_test_runs_keeps_every_existing_key() {
 #[test]
 fn changing_fqi_trees_changes_only_what_reads_the_models() {
     let a = common::tiny_plan(&[]);
-    let b = common::tiny_plan((&["fqi.trees=4"]));
+    let b = common::tiny_plan(&["fqi.trees=4"]);
     assert_eq!(keys(&a, Stage::Collect), keys(&b, Stage::Collect));
     let ta = keys(&a, Stage::Train);
     let tb = keys(&b, Stage::Train);
@@ -77,7 +77,7 @@ fn changing_fqi_trees_changes_only_what_reads_the_models() {
 #[test]
 fn changing_dataset_sessions_keeps_existing_sessions() {
     let a = common::tiny_plan(&[]);
-    let b = common::tiny_plan((&["dataset.sessions=5"]));
+    let b = common::tiny_plan(&["dataset.sessions=5"]);
     let ca = keys(&a, Stage::Collect);
     assert_eq!(ca[..], keys(&b, Stage::Collect)[..4]);
     assert_ne!(keys(&a, Stage::Train), keys(&b, Stage::Train));
@@ -86,7 +86,7 @@ fn changing_dataset_sessions_keeps_existing_sessions() {
 #[test]
 fn changing_an_inner_setting_changes_every_session_job() {
     let a = common::tiny_plan(&[]);
-    let b = common::tiny_plan((&["inner.cg_iterations=5"]));
+    let b = common::tiny_plan(&["inner.cg_iterations=5"]);
     for s in Stage::ALL {
         for (x, y) in keys(&a, s).iter().zip(keys(&b, s)) {
             assert_ne!(*x, y, "{s:?}");
@@ -97,7 +97,7 @@ fn changing_an_inner_setting_changes_every_session_job() {
 #[test]
 fn validation_criterion_reaches_only_the_meta_tests() {
     let a = common::tiny_plan(&[]);
-    let b = common::tiny_plan((&["validation.criterion=\"final_return\""]));
+    let b = common::tiny_plan(&["validation.criterion=\"final_return\""]);
     for s in [Stage::Collect, Stage::Train, Stage::Validate] {
         assert_eq!(keys(&a, s), keys(&b, s));
     }

@@ -9,17 +9,20 @@ use std::collections::BTreeMap;
 use std::fs;
 use std::path::Path;
 
-use trmeta::engine::{self, ChosenModel, Outcome, TestArchitecture, TestMethod};
+use trmeta::engine;
+use trmeta::experiment::{
+    self, BestBy, Candidate, Claim, ClaimKind, Criterion, Experiment, FqiCandidate, Margin,
+    Method, Selector,
+};
 use trmeta::metafeatures::NAMES;
+use trmeta::outcome::{
+    CandidateScore, ChosenModel, CollectRecord, Outcome, TestArchitecture, TestMethod, TestRecord,
+    ValidationRecord, ValidationSummary,
+};
 use trmeta::report::table::parse_csv;
 use trmeta::report::{render_results, write_results, ReportError, RunFacts};
 use trmeta::session::{SessionLog, StepLog, Stopped};
-use trmeta::spec::{
-    parse_str, ArchitectureSelector, BestBy, ClaimKind, ClaimSpec, CriterionName, Margin, Spec,
-};
-use trmeta::stages::collect::CollectRecord;
-use trmeta::stages::test::TestRecord;
-use trmeta::stages::validate::{CandidateScore, ValidationRecord, ValidationSummary};
+use trmeta::spec::parse_str;
 use trmeta::store::sha256_hex;
 
 /// A tiny Minigolf experiment with claims: one that fails and is required (meta beats the
@@ -84,10 +87,10 @@ architectures = "unseen"
 required = false
 "#;
 
-fn spec(sets: &[&str]) -> Spec {
+fn spec(sets: &[&str]) -> Experiment {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     match parse_str(SPEC, "tiny-report.toml", None, &sets) {
-        Ok(s) => s,
+        Ok(s) => experiment::lower(&s),
         Err(e) => panic!("spec does not load: {}", e.message()),
     }
 }
@@ -130,10 +133,15 @@ fn log(k: usize, r: usize, steps: usize, lambda: impl Fn(usize) -> f64) -> Sessi
 
 /// An outcome for [`spec`] with `runs` runs and `steps` steps, methods meta, fixed:0.1,
 /// fixed:1, random; random's run 3 on the unseen architecture diverges after step 0.
-fn outcome(spec: &Spec) -> Outcome {
+fn outcome(spec: &Experiment) -> Outcome {
     let runs = spec.test.runs;
     let steps = spec.test.steps;
-    let methods = ["meta", "fixed:0.1", "fixed:1", "random"];
+    let methods = [
+        Method::Meta,
+        Method::Fixed(0.1),
+        Method::Fixed(1.0),
+        Method::Random,
+    ];
     let test = [("linear", true), ("mlp(2,3)", false)]
         .iter()
         .map(|&(arch, seen)| TestArchitecture {
@@ -142,8 +150,8 @@ fn outcome(spec: &Spec) -> Outcome {
             methods: methods
                 .iter()
                 .enumerate()
-                .map(|(k, &m)| TestMethod {
-                    method: m.to_string(),
+                .map(|(k, m)| TestMethod {
+                    method: m.clone(),
                     runs: (0..runs)
                         .map(|r| {
                             let mut l = log(k, r, steps, |t| match k {
@@ -152,7 +160,7 @@ fn outcome(spec: &Spec) -> Outcome {
                                 2 => 1.0,
                                 _ => 0.01 + (r * 13 + t * 5) as f64 % 10.0 / 10.0,
                             });
-                            if !seen && m == "random" && r == 3 {
+                            if !seen && *m == Method::Random && r == 3 {
                                 l.steps.truncate(1);
                                 l.final_return_mean = f64::NAN;
                                 l.final_return_var = f64::NAN;
@@ -165,7 +173,7 @@ fn outcome(spec: &Spec) -> Outcome {
                             TestRecord {
                                 architecture: arch.to_string(),
                                 run: r,
-                                method: m.to_string(),
+                                method: m.clone(),
                                 task: vec![
                                     ("friction".into(), 0.1 + r as f64 / 1000.0),
                                     ("putter_length".into(), 0.8),
@@ -178,21 +186,22 @@ fn outcome(spec: &Spec) -> Outcome {
                 .collect(),
         })
         .collect();
-    let spec_toml = spec.canonical_toml();
+    let spec_toml = spec.spec_toml.clone();
+    let fqi = |min_split| FqiCandidate {
+        horizon: 1,
+        min_split,
+    };
     let model = |i: usize, psi: f64, mean: f64, chosen| CandidateScore {
-        label: format!("fqi(1,{psi})"),
-        horizon: Some(1),
-        min_split: Some(psi),
-        lambda: None,
+        candidate: Candidate::Model {
+            index: i,
+            fqi: fqi(psi),
+        },
         scores: vec![mean - 0.5, mean + 0.5, mean + i as f64],
         mean: mean + i as f64 / 3.0,
         chosen,
     };
     let fixed = |l: f64, scores: Vec<f64>, chosen| CandidateScore {
-        label: format!("fixed:{l}"),
-        horizon: None,
-        min_split: None,
-        lambda: Some(l),
+        candidate: Candidate::Fixed(l),
         mean: scores.iter().sum::<f64>() / scores.len() as f64,
         scores,
         chosen,
@@ -205,8 +214,11 @@ fn outcome(spec: &Spec) -> Outcome {
         spec_toml,
         env: "minigolf".into(),
         metafeature_names: NAMES.iter().map(|s| s.to_string()).collect(),
-        lambda_grid: spec.meta.lambda_grid(),
+        lambda_grid: spec.grid.clone(),
         ci_level: spec.test.ci_level,
+        test_runs: spec.test.runs,
+        test_steps: spec.test.steps,
+        claims: spec.claims.clone(),
         dataset: (0..2)
             .map(|i| CollectRecord {
                 session: i,
@@ -219,7 +231,10 @@ fn outcome(spec: &Spec) -> Outcome {
             })
             .collect(),
         validation_runs: vec![ValidationRecord {
-            candidate: "fqi(1,0.1)".into(),
+            candidate: Candidate::Model {
+                index: 0,
+                fqi: fqi(0.1),
+            },
             task: 0,
             task_values: vec![("friction".into(), 0.1), ("putter_length".into(), 0.75)],
             architecture: "linear".into(),
@@ -227,7 +242,7 @@ fn outcome(spec: &Spec) -> Outcome {
             log: log(0, 0, 2, |_| 0.1),
         }],
         validation: ValidationSummary {
-            criterion: CriterionName::MeanReturn,
+            criterion: Criterion::MeanReturn,
             candidates: vec![
                 model(0, 0.1, 3.0, true),
                 model(1, 0.3, 2.0, false),
@@ -239,9 +254,7 @@ fn outcome(spec: &Spec) -> Outcome {
         },
         chosen_model: ChosenModel {
             index: 0,
-            label: "fqi(1,0.1)".into(),
-            horizon: 1,
-            min_split: 0.1,
+            candidate: fqi(0.1),
         },
         test,
     }
@@ -307,7 +320,7 @@ fn every_file_is_written_and_the_manifest_hashes_them() {
     let spec = spec(&[]);
     let out = outcome(&spec);
     let dir = tempfile::tempdir().unwrap();
-    let w = write_results(&spec, &out, dir.path(), &RunFacts::new()).unwrap();
+    let w = write_results(&out, dir.path(), &RunFacts::new()).unwrap();
     let files = tree(dir.path());
     let names: Vec<&str> = files.keys().map(|s| s.as_str()).collect();
     let mut expected = FILES.to_vec();
@@ -332,7 +345,7 @@ fn every_file_is_written_and_the_manifest_hashes_them() {
 fn curves_have_one_row_per_architecture_method_and_step() {
     let spec = spec(&[]);
     let out = outcome(&spec);
-    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let r = render_results(&out, &RunFacts::new()).unwrap();
     let (header, rows) = csv(std::str::from_utf8(r.file("curves.csv").unwrap()).unwrap());
     assert_eq!(
         header,
@@ -363,7 +376,7 @@ fn curves_have_one_row_per_architecture_method_and_step() {
 fn curve_means_are_the_means_of_the_per_run_values() {
     let spec = spec(&[]);
     let out = outcome(&spec);
-    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let r = render_results(&out, &RunFacts::new()).unwrap();
     let (ch, curves) = csv(std::str::from_utf8(r.file("curves.csv").unwrap()).unwrap());
     let (rh, runs) = csv(std::str::from_utf8(r.file("runs.csv").unwrap()).unwrap());
     let (a, m, s, v) = (
@@ -407,7 +420,7 @@ fn curve_means_are_the_means_of_the_per_run_values() {
 fn ci_half_width_is_the_student_t_quantile_times_the_standard_error() {
     let spec = spec(&[]);
     let out = outcome(&spec);
-    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let r = render_results(&out, &RunFacts::new()).unwrap();
     let (_, curves) = csv(std::str::from_utf8(r.file("curves.csv").unwrap()).unwrap());
     // linear, meta, step 0: the 30 values ret(0, r, 0).
     let row = curves
@@ -434,7 +447,7 @@ fn a_failing_required_claim_is_reported() {
     let spec = spec(&[]);
     let out = outcome(&spec);
     let dir = tempfile::tempdir().unwrap();
-    let w = write_results(&spec, &out, dir.path(), &RunFacts::new()).unwrap();
+    let w = write_results(&out, dir.path(), &RunFacts::new()).unwrap();
     assert!(w.required_failed);
     assert_eq!(w.claims.len(), 2);
     let beats = &w.claims[0];
@@ -459,15 +472,13 @@ fn a_failing_required_claim_is_reported() {
     assert!(claims.contains("Fails by construction"));
 
     // Without the failing claim nothing required fails.
-    let spec2 = spec_with_claims(&spec, 1..2);
     let mut out2 = out.clone();
-    out2.spec_toml = spec2.canonical_toml();
-    out2.spec_hash = sha256_hex(out2.spec_toml.as_bytes());
-    let r = render_results(&spec2, &out2, &RunFacts::new()).unwrap();
+    out2.claims = spec_with_claims(&spec, 1..2).claims;
+    let r = render_results(&out2, &RunFacts::new()).unwrap();
     assert!(!r.required_failed());
 }
 
-fn spec_with_claims(spec: &Spec, keep: std::ops::Range<usize>) -> Spec {
+fn spec_with_claims(spec: &Experiment, keep: std::ops::Range<usize>) -> Experiment {
     let mut s = spec.clone();
     s.claims = s.claims[keep].to_vec();
     s
@@ -477,7 +488,7 @@ fn spec_with_claims(spec: &Spec, keep: std::ops::Range<usize>) -> Spec {
 fn summary_marks_best_fixed_and_reports_paired_differences_and_divergence() {
     let spec = spec(&[]);
     let out = outcome(&spec);
-    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let r = render_results(&out, &RunFacts::new()).unwrap();
     let s = std::str::from_utf8(r.file("summary.md").unwrap()).unwrap();
     assert!(s.contains("## linear (seen in training)"), "{s}");
     assert!(s.contains("## mlp(2,3) (unseen in training)"), "{s}");
@@ -500,7 +511,7 @@ fn summary_marks_best_fixed_and_reports_paired_differences_and_divergence() {
 fn validation_table_lists_every_candidate_with_its_scores() {
     let spec = spec(&[]);
     let out = outcome(&spec);
-    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let r = render_results(&out, &RunFacts::new()).unwrap();
     let (h, rows) = csv(std::str::from_utf8(r.file("validation.csv").unwrap()).unwrap());
     let labels: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
     assert_eq!(labels, ["fqi(1,0.1)", "fqi(1,0.3)", "fixed:0.1", "fixed:1"]);
@@ -522,7 +533,7 @@ fn validation_table_lists_every_candidate_with_its_scores() {
 fn dataset_csv_has_named_metafeature_columns_for_pandas() {
     let spec = spec(&[]);
     let out = outcome(&spec);
-    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let r = render_results(&out, &RunFacts::new()).unwrap();
     let (h, rows) = csv(std::str::from_utf8(r.file("dataset.csv").unwrap()).unwrap());
     assert_eq!(h.len(), 3 + 2 + 20 + 2 + 20 + 1);
     assert_eq!(
@@ -564,12 +575,12 @@ fn output_is_byte_identical_when_written_twice_and_from_the_outcome_json() {
         tempfile::tempdir().unwrap(),
         tempfile::tempdir().unwrap(),
     );
-    write_results(&spec, &out, a.path(), &facts).unwrap();
-    write_results(&spec, &out, b.path(), &facts).unwrap();
+    write_results(&out, a.path(), &facts).unwrap();
+    write_results(&out, b.path(), &facts).unwrap();
     let back: Outcome = serde_json::from_str(&out.to_json()).unwrap();
-    write_results(&spec, &back, c.path(), &facts).unwrap();
+    write_results(&back, c.path(), &facts).unwrap();
     // Rewriting into the same directory changes nothing either.
-    write_results(&spec, &out, a.path(), &facts).unwrap();
+    write_results(&out, a.path(), &facts).unwrap();
     let (ta, tb, tc) = (tree(a.path()), tree(b.path()), tree(c.path()));
     assert_eq!(ta, tb);
     assert_eq!(ta, tc);
@@ -584,15 +595,24 @@ fn output_is_byte_identical_when_written_twice_and_from_the_outcome_json() {
 }
 
 #[test]
-fn a_spec_that_does_not_match_the_outcome_is_refused_and_nothing_is_written() {
+fn an_inconsistent_outcome_is_refused_and_nothing_is_written() {
     let spec = spec(&[]);
     let out = outcome(&spec);
     let dir = tempfile::tempdir().unwrap();
-    write_results(&spec, &out, dir.path(), &RunFacts::new()).unwrap();
+    write_results(&out, dir.path(), &RunFacts::new()).unwrap();
     let before = tree(dir.path());
-    let other = spec_with_claims(&spec, 0..0);
-    match write_results(&other, &out, dir.path(), &RunFacts::new()) {
-        Err(ReportError::Inconsistent(m)) => assert!(m.contains("another spec"), "{m}"),
+    // A method that lost a run can no longer be paired with the others.
+    let mut unpaired = out.clone();
+    unpaired.test[0].methods[1].runs.pop();
+    match write_results(&unpaired, dir.path(), &RunFacts::new()) {
+        Err(ReportError::Inconsistent(m)) => assert!(m.contains("paired"), "{m}"),
+        other => panic!("expected an inconsistency, got {other:?}"),
+    }
+    // A session longer than planned.
+    let mut long = out.clone();
+    long.test_steps -= 1;
+    match write_results(&long, dir.path(), &RunFacts::new()) {
+        Err(ReportError::Inconsistent(m)) => assert!(m.contains("more than test.steps"), "{m}"),
         other => panic!("expected an inconsistency, got {other:?}"),
     }
     assert_eq!(tree(dir.path()), before);
@@ -605,7 +625,7 @@ fn an_unwritable_directory_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let blocked = dir.path().join("not-a-dir");
     fs::write(&blocked, b"a file where the results directory should be").unwrap();
-    let err = write_results(&spec, &out, &blocked, &RunFacts::new()).unwrap_err();
+    let err = write_results(&out, &blocked, &RunFacts::new()).unwrap_err();
     assert!(matches!(err, ReportError::Io(_)), "{err:?}");
     assert!(err.to_string().contains("not-a-dir"), "{err}");
 }
@@ -618,7 +638,7 @@ fn stale_figures_are_removed() {
     fs::create_dir_all(dir.path().join("figures")).unwrap();
     fs::write(dir.path().join("figures/gone-return.svg"), b"<svg/>").unwrap();
     fs::write(dir.path().join("figures/notes.txt"), b"kept").unwrap();
-    write_results(&spec, &out, dir.path(), &RunFacts::new()).unwrap();
+    write_results(&out, dir.path(), &RunFacts::new()).unwrap();
     assert!(!dir.path().join("figures/gone-return.svg").exists());
     assert!(dir.path().join("figures/notes.txt").exists());
 }
@@ -628,7 +648,7 @@ fn small_curves_csv_snapshot() {
     let spec = spec(&["test.runs=3", "test.steps=2"]);
     let mut out = outcome(&spec);
     out.test.truncate(1);
-    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let r = render_results(&out, &RunFacts::new()).unwrap();
     let text = String::from_utf8(r.file("curves.csv").unwrap().to_vec()).unwrap();
     insta::assert_snapshot!("curves_small", text);
 }
@@ -644,40 +664,39 @@ fn engine_outcome_writes_consistent_results() {
     let run = engine::run_experiment(&spec, &opts).expect("the tiny spec runs");
     let out = run.outcome.expect("an unsharded run has an outcome");
     let dir = tempfile::tempdir().unwrap();
-    let w = write_results(&spec, &out, dir.path(), &RunFacts::new()).unwrap();
+    let w = write_results(&out, dir.path(), &RunFacts::new()).unwrap();
     assert_eq!(w.claims.len(), 2);
     let files = tree(dir.path());
     for f in FILES {
         assert!(files.contains_key(f), "{f} missing");
     }
     let (_, curves) = csv(&read(dir.path(), "curves.csv"));
-    let methods = 1 + spec.test.fixed.len() + 1 + spec.test.schedule.len();
+    let methods = spec.test.methods.len();
     assert_eq!(
         curves.len(),
-        spec.policy.test.len() * methods * (spec.test.steps + 1)
+        spec.architectures.test.len() * methods * (spec.test.steps + 1)
     );
     let (dh, dataset) = csv(&read(dir.path(), "dataset.csv"));
     assert_eq!(dh.len(), 3 + 2 + 20 + 2 + 20 + 1);
     assert_eq!(dataset.len(), out.dataset_rows().len());
     let back: Outcome = serde_json::from_str(&out.to_json()).unwrap();
     let again = tempfile::tempdir().unwrap();
-    write_results(&spec, &back, again.path(), &RunFacts::new()).unwrap();
+    write_results(&back, again.path(), &RunFacts::new()).unwrap();
     assert_eq!(tree(again.path()), files);
 }
 
-/// `out` re-keyed to `spec` (same results, the spec's claims changed).
-fn rekey(out: &Outcome, spec: &Spec) -> Outcome {
+/// `out` with the claims of `spec` (same results, other claims).
+fn rekey(out: &Outcome, spec: &Experiment) -> Outcome {
     let mut o = out.clone();
-    o.spec_toml = spec.canonical_toml();
-    o.spec_hash = sha256_hex(o.spec_toml.as_bytes());
+    o.claims = spec.claims.clone();
     o
 }
 
-fn claim(kind: ClaimKind, margin: Margin, best_by: BestBy) -> ClaimSpec {
-    ClaimSpec {
+fn claim(kind: ClaimKind, margin: Margin, best_by: BestBy) -> Claim {
+    Claim {
         kind,
-        architectures: ArchitectureSelector::Seen,
-        metric: CriterionName::MeanReturn,
+        architectures: Selector::Seen,
+        metric: Criterion::MeanReturn,
         margin,
         best_by,
         required: true,
@@ -693,7 +712,7 @@ fn meta_ge_best_fixed_compares_means_with_the_margin() {
     let verdict = |margin: Margin| {
         let mut s = base.clone();
         s.claims = vec![claim(ClaimKind::MetaGeBestFixed, margin, BestBy::Test)];
-        let r = render_results(&s, &rekey(&out, &s), &RunFacts::new()).unwrap();
+        let r = render_results(&rekey(&out, &s), &RunFacts::new()).unwrap();
         r.claims[0].clone()
     };
     assert!(verdict(Margin::Absolute(1.3)).holds);
@@ -719,13 +738,13 @@ fn a_claim_fails_where_meta_diverged() {
     )];
     let mut out = rekey(&outcome(&base), &s);
     let meta = &mut out.test[0].methods[0];
-    assert_eq!(meta.method, "meta");
+    assert_eq!(meta.method, Method::Meta);
     meta.runs[5].log.stopped = Some(Stopped {
         step: 2,
         reason: "chooser returned lambda NaN at step 2".into(),
     });
     meta.runs[5].log.steps.truncate(2);
-    let r = render_results(&s, &out, &RunFacts::new()).unwrap();
+    let r = render_results(&out, &RunFacts::new()).unwrap();
     assert!(!r.claims[0].holds);
     assert!(r.required_failed());
     assert_eq!(r.claims[0].architectures[0].meta_diverged, 1);
@@ -737,7 +756,7 @@ fn a_claim_fails_where_meta_diverged() {
 fn figures_show_meta_the_best_fixed_and_random_but_not_other_fixed() {
     let spec = spec(&[]);
     let out = outcome(&spec);
-    let r = render_results(&spec, &out, &RunFacts::new()).unwrap();
+    let r = render_results(&out, &RunFacts::new()).unwrap();
     let svg = String::from_utf8(r.file("figures/linear-return.svg").unwrap().to_vec()).unwrap();
     assert!(svg.starts_with("<svg"), "{svg}");
     assert!(svg.contains("fixed:0.1 (best on validation and test)"));

@@ -16,7 +16,7 @@ use crate::env::TaskValues;
 use crate::experiment::{Candidate, Claim, Criterion, FqiCandidate, Method};
 use crate::fqi::Transition;
 use crate::session::SessionLog;
-use crate::store::json_f64;
+use crate::json_f64;
 
 /// The artifact of one collect job: a meta-dataset session.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -1,7 +1,7 @@
-//! The `[[claims]]` of a spec evaluated on the test results, and `claims.md`.
+//! The experiment's claims evaluated on the test results, and `claims.md`.
 //!
 //! A claim is checked on each test architecture it selects, with the per-run scores of its
-//! `metric` (see [`crate::stages::validate::score`]: −∞ for a diverged run):
+//! `metric` (see [`crate::outcome::queries::score`]: −∞ for a diverged run):
 //!
 //! - `meta_ge_best_fixed`: mean(meta) ≥ mean(best fixed λ) − margin;
 //! - `meta_ge_random`: mean(meta) ≥ mean(random) − margin;
@@ -17,17 +17,13 @@
 
 use std::fmt::Write as _;
 
-use crate::engine::{Outcome, TestArchitecture};
-use crate::spec::{
-    ArchitectureSelector, BestBy, ClaimKind, ClaimSpec, CriterionName, Margin, Spec,
-};
+use crate::experiment::{BestBy, Claim, ClaimKind, Margin, Method};
+use crate::outcome::queries::{best_fixed_on_test, best_fixed_on_validation, method, run_scores};
+use crate::outcome::{Outcome, TestArchitecture};
 
 use super::error::ReportError;
 use super::fmt::{fmt_ci, fmt_f64, fmt_sig, DIGITS};
-use super::queries::{
-    best_fixed_on_test, best_fixed_on_validation, ci_of_finite, finite_part, method, paired_finite,
-    run_scores,
-};
+use super::intervals::{ci_of_finite, finite_part, paired_finite};
 use super::stats::{Ci, Paired};
 use super::table::{Cell, Table};
 
@@ -59,8 +55,8 @@ pub struct ArchVerdict {
 pub struct ClaimVerdict {
     /// 1-based position in the spec's `[[claims]]`.
     pub number: usize,
-    /// The claim as written in the resolved spec.
-    pub claim: ClaimSpec,
+    /// The claim.
+    pub claim: Claim,
     /// Whether it holds on every selected architecture (false when it selects none).
     pub holds: bool,
     pub required: bool,
@@ -91,33 +87,8 @@ impl ClaimVerdict {
         format!(
             "claim {} {} ({req}): {verdict}",
             self.number,
-            kind_name(self.claim.kind)
+            self.claim.kind.name()
         )
-    }
-}
-
-/// The spec spelling of a claim kind.
-pub fn kind_name(k: ClaimKind) -> &'static str {
-    match k {
-        ClaimKind::MetaGeBestFixed => "meta_ge_best_fixed",
-        ClaimKind::MetaGeRandom => "meta_ge_random",
-        ClaimKind::MetaBeatsBestFixed => "meta_beats_best_fixed",
-    }
-}
-
-fn metric_name(c: CriterionName) -> &'static str {
-    match c {
-        CriterionName::MeanReturn => "mean_return",
-        CriterionName::FinalReturn => "final_return",
-    }
-}
-
-fn selector_text(s: &ArchitectureSelector) -> String {
-    match s {
-        ArchitectureSelector::All => "all".into(),
-        ArchitectureSelector::Seen => "seen".into(),
-        ArchitectureSelector::Unseen => "unseen".into(),
-        ArchitectureSelector::Labels(ls) => ls.join(", "),
     }
 }
 
@@ -128,26 +99,17 @@ fn margin_text(m: Margin) -> String {
     }
 }
 
-fn selects(sel: &ArchitectureSelector, arch: &TestArchitecture) -> bool {
-    match sel {
-        ArchitectureSelector::All => true,
-        ArchitectureSelector::Seen => arch.seen_in_training,
-        ArchitectureSelector::Unseen => !arch.seen_in_training,
-        ArchitectureSelector::Labels(ls) => ls.contains(&arch.architecture),
-    }
-}
-
-/// Evaluates every claim of `spec` on `outcome`, in spec order.
-pub fn evaluate(spec: &Spec, outcome: &Outcome) -> Result<Vec<ClaimVerdict>, ReportError> {
+/// Evaluates every claim of the outcome, in spec order.
+pub fn evaluate(outcome: &Outcome) -> Result<Vec<ClaimVerdict>, ReportError> {
     let mut out = Vec::new();
-    for (i, claim) in spec.claims.iter().enumerate() {
+    for (i, claim) in outcome.claims.iter().enumerate() {
         let mut archs = Vec::new();
-        for arch in outcome
-            .test
-            .iter()
-            .filter(|a| selects(&claim.architectures, a))
-        {
-            archs.push(on_architecture(spec, outcome, claim, arch)?);
+        for arch in outcome.test.iter().filter(|a| {
+            claim
+                .architectures
+                .selects(&a.architecture, a.seen_in_training)
+        }) {
+            archs.push(on_architecture(outcome, claim, arch)?);
         }
         let holds = !archs.is_empty() && archs.iter().all(|a| a.holds);
         out.push(ClaimVerdict {
@@ -162,23 +124,22 @@ pub fn evaluate(spec: &Spec, outcome: &Outcome) -> Result<Vec<ClaimVerdict>, Rep
 }
 
 fn on_architecture(
-    spec: &Spec,
     outcome: &Outcome,
-    claim: &ClaimSpec,
+    claim: &Claim,
     arch: &TestArchitecture,
 ) -> Result<ArchVerdict, ReportError> {
     let level = outcome.ci_level;
     let baseline = match claim.kind {
-        ClaimKind::MetaGeRandom => Some("random".to_string()),
+        ClaimKind::MetaGeRandom => Some(Method::Random),
         ClaimKind::MetaGeBestFixed | ClaimKind::MetaBeatsBestFixed => match claim.best_by {
             BestBy::Validation => best_fixed_on_validation(outcome),
-            BestBy::Test => best_fixed_on_test(spec, arch, claim.metric).map(|m| m.method.clone()),
+            BestBy::Test => best_fixed_on_test(arch, claim.metric).map(|m| m.method.clone()),
         },
     };
     let mut v = ArchVerdict {
         architecture: arch.architecture.clone(),
         seen_in_training: arch.seen_in_training,
-        baseline: baseline.clone(),
+        baseline: baseline.as_ref().map(Method::label),
         meta: None,
         base: None,
         meta_diverged: 0,
@@ -188,15 +149,16 @@ fn on_architecture(
         holds: false,
         reason: String::new(),
     };
-    let Some(meta) = method(arch, "meta") else {
+    let Some(meta) = method(arch, &Method::Meta) else {
         v.reason = "no meta sessions on this architecture".into();
         return Ok(v);
     };
-    let Some(label) = baseline else {
+    let Some(baseline) = baseline else {
         v.reason = "no fixed-λ baseline to compare with".into();
         return Ok(v);
     };
-    let Some(base) = method(arch, &label) else {
+    let label = baseline.label();
+    let Some(base) = method(arch, &baseline) else {
         v.reason = format!("no {label} sessions on this architecture");
         return Ok(v);
     };
@@ -304,9 +266,9 @@ pub fn render(outcome: &Outcome, verdicts: &[ClaimVerdict]) -> String {
         let c = &v.claim;
         let row = vec![
             Cell::from(v.number),
-            Cell::from(kind_name(c.kind)),
-            Cell::Text(selector_text(&c.architectures)),
-            Cell::from(metric_name(c.metric)),
+            Cell::from(c.kind.name()),
+            Cell::Text(c.architectures.text()),
+            Cell::from(c.metric.name()),
             Cell::from(match c.kind {
                 ClaimKind::MetaGeRandom => "—",
                 _ => match c.best_by {
@@ -330,7 +292,7 @@ pub fn render(outcome: &Outcome, verdicts: &[ClaimVerdict]) -> String {
             o,
             "\n## Claim {}: {} ({}) — {}\n",
             v.number,
-            kind_name(v.claim.kind),
+            v.claim.kind.name(),
             if v.required { "required" } else { "optional" },
             if v.holds { "holds" } else { "fails" }
         );

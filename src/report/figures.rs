@@ -4,14 +4,12 @@
 
 use std::collections::BTreeMap;
 
-use crate::engine::{Outcome, TestArchitecture, TestMethod};
-use crate::spec::Spec;
+use crate::outcome::queries::{best_fixed_on_test, best_fixed_on_validation};
+use crate::outcome::{Outcome, TestArchitecture, TestMethod};
 
 use super::error::ReportError;
 use super::fmt::{fmt_sig, DIGITS};
-use super::queries::{
-    best_fixed_on_test, best_fixed_on_validation, curve_stats, fixed_lambda, StepStats,
-};
+use super::intervals::{curve_stats, StepStats};
 use super::svg::{LinePlot, Series};
 
 /// `mlp(2,32)` → `mlp-2-32`: lowercase ASCII letters and digits, runs of anything else as
@@ -36,22 +34,22 @@ pub fn slug(label: &str) -> String {
 /// The methods a figure shows, with their legend names: meta, the best fixed λ on
 /// validation (and on test when it differs), random, the schedules.
 fn figure_methods<'a>(
-    spec: &Spec,
     outcome: &Outcome,
     arch: &'a TestArchitecture,
 ) -> Vec<(&'a TestMethod, String)> {
     let best_val = best_fixed_on_validation(outcome);
-    let best_test = best_fixed_on_test(spec, arch, outcome.validation.criterion);
+    let best_test = best_fixed_on_test(arch, outcome.validation.criterion);
     let mut out = Vec::new();
     for m in &arch.methods {
-        let is_val = best_val.as_deref() == Some(m.method.as_str());
+        let is_val = best_val.as_ref() == Some(&m.method);
         let is_test = best_test.is_some_and(|b| b.method == m.method);
+        let label = m.method.label();
         let name = match (is_val, is_test) {
-            (true, true) => format!("{} (best on validation and test)", m.method),
-            (true, false) => format!("{} (best on validation)", m.method),
-            (false, true) => format!("{} (best on test)", m.method),
-            _ if fixed_lambda(spec, &m.method).is_some() => continue,
-            _ => m.method.clone(),
+            (true, true) => format!("{label} (best on validation and test)"),
+            (true, false) => format!("{label} (best on validation)"),
+            (false, true) => format!("{label} (best on test)"),
+            _ if m.method.fixed_lambda().is_some() => continue,
+            _ => label,
         };
         out.push((m, name));
     }
@@ -86,7 +84,7 @@ fn series(name: &str, stats: &[StepStats], lambda: bool) -> Series {
 }
 
 /// Every figure: `(file name, SVG)`, two per test architecture.
-pub fn figures(spec: &Spec, outcome: &Outcome) -> Result<Vec<(String, String)>, ReportError> {
+pub fn figures(outcome: &Outcome) -> Result<Vec<(String, String)>, ReportError> {
     let mut out = Vec::new();
     let mut used: BTreeMap<String, usize> = BTreeMap::new();
     for arch in &outcome.test {
@@ -119,8 +117,8 @@ pub fn figures(spec: &Spec, outcome: &Outcome) -> Result<Vec<(String, String)>, 
             series: Vec::new(),
             log_y: true,
         };
-        for (m, legend) in figure_methods(spec, outcome, arch) {
-            let stats = curve_stats(m, spec.test.steps, outcome.ci_level)?;
+        for (m, legend) in figure_methods(outcome, arch) {
+            let stats = curve_stats(m, outcome.test_steps, outcome.ci_level)?;
             ret.series.push(series(&legend, &stats, false));
             lam.series.push(series(&legend, &stats, true));
         }

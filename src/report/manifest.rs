@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use crate::engine::Outcome;
+use crate::outcome::Outcome;
 use crate::store::sha256_hex;
 
 /// Facts about the machine and the build that only the manifest records. The CLI gathers

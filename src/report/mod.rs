@@ -7,31 +7,31 @@
 //! - [`table`]: a small table type written as CSV (exact, RFC 4180) or Markdown (aligned),
 //!   and a CSV reader for golden comparisons.
 //! - [`svg`]: a dependency-free, deterministic SVG line plot with shaded CI bands.
-//! - [`queries`]: the values every writer and the claims share (return and λ at a step, run
-//!   scores, CIs over the finite values, paired differences, the best fixed λ, curve statistics).
-//! - [`claims`]: the spec's `[[claims]]` evaluated on the test results, and `claims.md`.
+//! - [`intervals`]: the intervals every writer and the claims share (CIs over the finite
+//!   values, paired differences, curve statistics).
+//! - [`claims`]: the experiment's claims evaluated on the test results, and `claims.md`.
 //! - [`tables`] (`curves.csv`, `runs.csv`, `validation.csv`, `validation_runs.csv`,
 //!   `dataset.csv`), [`summary`] (`summary.md`), [`figures`] (`figures/*.svg`) and
 //!   [`manifest`] (`manifest.json`): the writers of the results directory.
-//! - [`write`]: the results directory rendered from an [`crate::engine::Outcome`]
+//! - [`write`]: the results directory rendered from an [`crate::outcome::Outcome`]
 //!   ([`render_results`]) and written atomically ([`write_results`]).
 //! - [`error`]: [`ReportError`], the room's one error.
 //!
 //! The report room touches the file system only through [`crate::store::write_atomic`] (and
-//! removes stale figures). `stats`, `fmt`, `table` and `svg` know nothing of specs or stages:
-//! they take plain slices and structs; the rest is the one place that reads an outcome and the
-//! spec's claims and turns them into files.
+//! removes stale figures). `stats`, `fmt`, `table` and `svg` know nothing of experiments:
+//! they take plain slices and structs; the rest reads an [`crate::outcome::Outcome`] — and
+//! nothing else: not the spec, the plan or the stages — and turns it into files.
 //!
-//! **Invariant: no import cycle.** `queries` ← `claims` ← the writers (`tables`, `summary`,
-//! `figures`, `manifest`) ← `write`: the claims import the queries, never a writer; a writer
-//! may import the claims and the queries, never `write`.
+//! **Invariant: no import cycle.** `intervals` ← `claims` ← the writers (`tables`, `summary`,
+//! `figures`, `manifest`) ← `write`: the claims import the intervals, never a writer; a writer
+//! may import the claims and the intervals, never `write`.
 
 pub mod claims;
 pub mod error;
 pub mod figures;
 pub mod fmt;
+pub mod intervals;
 pub mod manifest;
-pub mod queries;
 pub mod stats;
 pub mod summary;
 pub mod svg;

@@ -3,22 +3,22 @@
 
 use std::fmt::Write as _;
 
-use crate::engine::Outcome;
-use crate::spec::{CriterionName, Spec};
+use crate::experiment::{Criterion, Method};
+use crate::outcome::queries::{best_fixed_on_test, best_fixed_on_validation, method, run_scores};
+use crate::outcome::Outcome;
 
 use super::error::ReportError;
 use super::fmt::{fmt_ci, fmt_f64, fmt_sig, DIGITS};
-use super::queries::{
-    best_fixed_on_test, best_fixed_on_validation, ci_of_finite, method, paired_finite, run_scores,
-};
+use super::intervals::{ci_of_finite, paired_finite};
 use super::stats::Ci;
 use super::table::{Cell, Table};
 use super::tables::push;
 
-fn criterion_words(c: CriterionName) -> &'static str {
+/// `mean return`, `final return`.
+pub(super) fn criterion_words(c: Criterion) -> &'static str {
     match c {
-        CriterionName::MeanReturn => "mean return",
-        CriterionName::FinalReturn => "final return",
+        Criterion::MeanReturn => "mean return",
+        Criterion::FinalReturn => "final return",
     }
 }
 
@@ -31,7 +31,7 @@ fn ci_text(ci: Option<Ci>) -> String {
 }
 
 /// `summary.md` (see the module doc).
-pub fn summary_markdown(spec: &Spec, outcome: &Outcome) -> Result<String, ReportError> {
+pub fn summary_markdown(outcome: &Outcome) -> Result<String, ReportError> {
     let level = outcome.ci_level;
     let criterion = outcome.validation.criterion;
     let best_val = best_fixed_on_validation(outcome);
@@ -54,20 +54,22 @@ pub fn summary_markdown(spec: &Spec, outcome: &Outcome) -> Result<String, Report
     let _ = writeln!(
         o,
         "- test: {} runs × {} steps per architecture and method; intervals are two-sided Student t at level {}",
-        spec.test.runs,
-        spec.test.steps,
+        outcome.test_runs,
+        outcome.test_steps,
         fmt_f64(level)
     );
     let _ = writeln!(
         o,
         "- chosen model (validation, {}): {}",
         criterion_words(criterion),
-        outcome.chosen_model.label
+        outcome.chosen_model.candidate.label()
     );
     let _ = writeln!(
         o,
         "- best fixed λ on validation: {}",
-        best_val.as_deref().unwrap_or("none")
+        best_val
+            .as_ref()
+            .map_or_else(|| "none".to_string(), Method::label)
     );
     let _ = writeln!(o, "- diverged test sessions: {diverged} of {total}");
 
@@ -78,7 +80,7 @@ pub fn summary_markdown(spec: &Spec, outcome: &Outcome) -> Result<String, Report
             "unseen in training"
         };
         let _ = writeln!(o, "\n## {} ({seen})\n", arch.architecture);
-        let best_test = best_fixed_on_test(spec, arch, criterion).map(|m| m.method.clone());
+        let best_test = best_fixed_on_test(arch, criterion).map(|m| m.method.clone());
         let mut t = Table::new(&[
             "method",
             "mean return",
@@ -87,22 +89,22 @@ pub fn summary_markdown(spec: &Spec, outcome: &Outcome) -> Result<String, Report
             "best fixed",
         ]);
         for m in &arch.methods {
-            let what = format!("{} {}", arch.architecture, m.method);
-            let mean = ci_of_finite(&run_scores(m, CriterionName::MeanReturn), level, &what)?;
-            let fin = ci_of_finite(&run_scores(m, CriterionName::FinalReturn), level, &what)?;
+            let what = format!("{} {}", arch.architecture, m.method.label());
+            let mean = ci_of_finite(&run_scores(m, Criterion::MeanReturn), level, &what)?;
+            let fin = ci_of_finite(&run_scores(m, Criterion::FinalReturn), level, &what)?;
             let div = m.runs.iter().filter(|r| r.log.stopped.is_some()).count();
             let mut marks = Vec::new();
-            if best_val.as_deref() == Some(m.method.as_str()) {
+            if best_val.as_ref() == Some(&m.method) {
                 marks.push("validation");
             }
-            if best_test.as_deref() == Some(m.method.as_str()) {
+            if best_test.as_ref() == Some(&m.method) {
                 marks.push("test");
             }
             push(
                 &mut t,
                 "summary.md",
                 vec![
-                    Cell::from(m.method.as_str()),
+                    Cell::from(m.method.label()),
                     Cell::Text(ci_text(mean)),
                     Cell::Text(ci_text(fin)),
                     Cell::from(div),
@@ -112,10 +114,10 @@ pub fn summary_markdown(spec: &Spec, outcome: &Outcome) -> Result<String, Report
         }
         o.push_str(&t.to_markdown());
 
-        let Some(meta) = method(arch, "meta") else {
+        let Some(meta) = method(arch, &Method::Meta) else {
             continue;
         };
-        let mut baselines: Vec<(String, &str)> = Vec::new();
+        let mut baselines: Vec<(Method, &str)> = Vec::new();
         match (&best_val, &best_test) {
             (Some(v), Some(t)) if v == t => baselines.push((v.clone(), "validation, test")),
             (v, t) => {
@@ -143,11 +145,12 @@ pub fn summary_markdown(spec: &Spec, outcome: &Outcome) -> Result<String, Report
             "t",
             "p",
         ]);
-        for (label, on) in baselines {
-            let Some(base) = method(arch, &label) else {
+        for (baseline, on) in baselines {
+            let Some(base) = method(arch, &baseline) else {
                 continue;
             };
-            for metric in [CriterionName::MeanReturn, CriterionName::FinalReturn] {
+            let label = baseline.label();
+            for metric in [Criterion::MeanReturn, Criterion::FinalReturn] {
                 let d = paired_finite(
                     &run_scores(meta, metric),
                     &run_scores(base, metric),

@@ -1,15 +1,15 @@
 //! The CSV tables of the results directory: `curves.csv`, `runs.csv`, `validation.csv`,
 //! `validation_runs.csv` and `dataset.csv` (the file table is in `write.rs`, the definitions in
-//! [`super::queries`]).
+//! [`super::intervals`]).
 
 use std::collections::BTreeSet;
 
-use crate::engine::Outcome;
+use crate::experiment::Candidate;
+use crate::outcome::Outcome;
 use crate::session::SessionLog;
-use crate::spec::{CriterionName, Spec};
 
 use super::error::ReportError;
-use super::queries::{ci_of_finite, curve_stats, finite_part};
+use super::intervals::{ci_of_finite, curve_stats, finite_part};
 use super::table::{Cell, Table};
 
 fn empty() -> Cell {
@@ -47,11 +47,11 @@ pub const CURVES_COLUMNS: [&str; 11] = [
 ];
 
 /// `curves.csv`: one row per (architecture, method, step), steps 0..=`test.steps`.
-pub fn curves_table(spec: &Spec, outcome: &Outcome) -> Result<Table, ReportError> {
+pub fn curves_table(outcome: &Outcome) -> Result<Table, ReportError> {
     let mut t = Table::new(&CURVES_COLUMNS);
     for arch in &outcome.test {
         for m in &arch.methods {
-            for s in curve_stats(m, spec.test.steps, outcome.ci_level)? {
+            for s in curve_stats(m, outcome.test_steps, outcome.ci_level)? {
                 push(
                     &mut t,
                     "curves.csv",
@@ -59,7 +59,7 @@ pub fn curves_table(spec: &Spec, outcome: &Outcome) -> Result<Table, ReportError
                         Cell::from(outcome.env.as_str()),
                         Cell::from(arch.architecture.as_str()),
                         Cell::from(arch.seen_in_training),
-                        Cell::from(m.method.as_str()),
+                        Cell::from(m.method.label()),
                         Cell::from(s.step),
                         Cell::from(s.runs),
                         Cell::from(s.diverged),
@@ -175,7 +175,7 @@ pub fn runs_table(outcome: &Outcome) -> Result<Table, ReportError> {
                 let prefix = [
                     Cell::from(arch.architecture.as_str()),
                     Cell::from(arch.seen_in_training),
-                    Cell::from(m.method.as_str()),
+                    Cell::from(m.method.label()),
                     Cell::from(r.run),
                 ];
                 for row in session_rows(&prefix, &r.log, &task_cells(&names, &r.task)) {
@@ -213,7 +213,7 @@ pub fn validation_runs_table(outcome: &Outcome) -> Result<Table, ReportError> {
     ));
     for r in &outcome.validation_runs {
         let prefix = [
-            Cell::from(r.candidate.as_str()),
+            Cell::from(r.candidate.label()),
             Cell::from(r.task),
             Cell::from(r.architecture.as_str()),
             Cell::from(r.run),
@@ -246,23 +246,24 @@ pub fn validation_table(outcome: &Outcome, level: f64) -> Result<Table, ReportEr
         "score_ci",
         "chosen",
     ]);
-    let criterion = match outcome.validation.criterion {
-        CriterionName::MeanReturn => "mean_return",
-        CriterionName::FinalReturn => "final_return",
-    };
+    let criterion = outcome.validation.criterion.name();
     for c in &outcome.validation.candidates {
+        let label = c.candidate.label();
         let (finite, diverged) = finite_part(&c.scores);
-        let ci = ci_of_finite(&finite, level, &format!("validation of {}", c.label))?;
-        let kind = if c.lambda.is_some() { "fixed" } else { "model" };
+        let ci = ci_of_finite(&finite, level, &format!("validation of {label}"))?;
+        let (kind, horizon, min_split, lambda) = match c.candidate {
+            Candidate::Model { fqi, .. } => ("model", Cell::from(fqi.horizon), opt(Some(fqi.min_split)), empty()),
+            Candidate::Fixed(l) => ("fixed", empty(), empty(), opt(Some(l))),
+        };
         push(
             &mut t,
             "validation.csv",
             vec![
-                Cell::from(c.label.as_str()),
+                Cell::from(label),
                 Cell::from(kind),
-                c.horizon.map(Cell::from).unwrap_or_else(empty),
-                opt(c.min_split),
-                opt(c.lambda),
+                horizon,
+                min_split,
+                lambda,
                 Cell::from(criterion),
                 Cell::from(c.scores.len()),
                 Cell::from(diverged),

@@ -17,7 +17,7 @@
 //! by [`super::figures`], the manifest by [`super::manifest`]; the values they share (and the
 //! definitions behind every number) are [`super::queries`].
 //!
-//! **Determinism.** Every table is a pure function of (spec, outcome): rows in outcome order
+//! **Determinism.** Every table is a pure function of the outcome: rows in outcome order
 //! (architectures in `policy.test` order, methods in plan order, runs in run order), columns
 //! fixed, task parameters in sorted name order, floats by [`fmt_f64`](super::fmt::fmt_f64)
 //! (exact) or [`fmt_sig`](super::fmt::fmt_sig) (Markdown). Machine facts (git commit, rustc, target, CPU features, threads) are given by
@@ -33,8 +33,7 @@ use std::collections::BTreeSet;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use crate::engine::Outcome;
-use crate::spec::Spec;
+use crate::outcome::Outcome;
 use crate::store::{sha256_hex, write_atomic, StoreError};
 
 use super::claims::{self, ClaimVerdict};
@@ -84,17 +83,13 @@ pub struct Written {
 }
 
 /// Renders every file of the results directory (see the module doc) without writing.
-pub fn render_results(
-    spec: &Spec,
-    outcome: &Outcome,
-    facts: &RunFacts,
-) -> Result<Rendered, ReportError> {
-    check(spec, outcome)?;
+pub fn render_results(outcome: &Outcome, facts: &RunFacts) -> Result<Rendered, ReportError> {
+    check(outcome)?;
     let level = outcome.ci_level;
     let mut files: Vec<(String, Vec<u8>)> = Vec::new();
     let mut put = |name: &str, text: String| files.push((name.to_string(), text.into_bytes()));
 
-    put("curves.csv", curves_table(spec, outcome)?.to_csv());
+    put("curves.csv", curves_table(outcome)?.to_csv());
     put("runs.csv", runs_table(outcome)?.to_csv());
     put("validation.csv", validation_table(outcome, level)?.to_csv());
     put(
@@ -102,10 +97,10 @@ pub fn render_results(
         validation_runs_table(outcome)?.to_csv(),
     );
     put("dataset.csv", dataset_table(outcome)?.to_csv());
-    put("summary.md", summary_markdown(spec, outcome)?);
-    let verdicts = claims::evaluate(spec, outcome)?;
+    put("summary.md", summary_markdown(outcome)?);
+    let verdicts = claims::evaluate(outcome)?;
     put("claims.md", claims::render(outcome, &verdicts));
-    for (name, svg) in figures(spec, outcome)? {
+    for (name, svg) in figures(outcome)? {
         put(&name, svg);
     }
     let manifest = manifest_json(outcome, facts, &files);
@@ -119,12 +114,11 @@ pub fn render_results(
 /// Renders the results of `outcome` and writes them into `dir` (created if needed), each file
 /// atomically and only once everything is rendered; removes stale figures afterwards.
 pub fn write_results(
-    spec: &Spec,
     outcome: &Outcome,
     dir: &Path,
     facts: &RunFacts,
 ) -> Result<Written, ReportError> {
-    let rendered = render_results(spec, outcome, facts)?;
+    let rendered = render_results(outcome, facts)?;
     let mut written = Vec::with_capacity(rendered.files.len());
     for (name, bytes) in &rendered.files {
         write_atomic(&dir.join(name), bytes)?;
@@ -174,15 +168,9 @@ fn remove_stale_figures(dir: &Path, rendered: &Rendered) -> Result<(), ReportErr
 // Consistency
 // ---------------------------------------------------------------------------------------
 
-/// The outcome belongs to `spec`, and every architecture's methods share their runs.
-fn check(spec: &Spec, outcome: &Outcome) -> Result<(), ReportError> {
-    let hash = sha256_hex(spec.canonical_toml().as_bytes());
-    if hash != outcome.spec_hash {
-        return Err(ReportError::Inconsistent(format!(
-            "the outcome was computed from another spec (hash {} vs {hash} of the given spec)",
-            outcome.spec_hash
-        )));
-    }
+/// Every architecture's methods share their runs, and no session has more steps than
+/// planned (an outcome assembled by hand, e.g. in a test, may break either).
+fn check(outcome: &Outcome) -> Result<(), ReportError> {
     for arch in &outcome.test {
         let Some(first) = arch.methods.first() else {
             continue;
@@ -193,17 +181,17 @@ fn check(spec: &Spec, outcome: &Outcome) -> Result<(), ReportError> {
             if these != runs {
                 return Err(ReportError::Inconsistent(format!(
                     "{}: method {} has runs {these:?} but {} has {runs:?}; paired comparisons need the same runs",
-                    arch.architecture, m.method, first.method
+                    arch.architecture, m.method.label(), first.method.label()
                 )));
             }
-            if let Some(r) = m.runs.iter().find(|r| r.log.steps.len() > spec.test.steps) {
+            if let Some(r) = m.runs.iter().find(|r| r.log.steps.len() > outcome.test_steps) {
                 return Err(ReportError::Inconsistent(format!(
                     "{} {} run {} has {} steps, more than test.steps = {}",
                     arch.architecture,
-                    m.method,
+                    m.method.label(),
                     r.run,
                     r.log.steps.len(),
-                    spec.test.steps
+                    outcome.test_steps
                 )));
             }
         }

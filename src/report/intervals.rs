@@ -1,6 +1,6 @@
-//! The values every writer and the claims share: a session's return and λ at a step, per-run
-//! scores, CIs and paired differences over the finite values, the best fixed λ (on validation,
-//! on test), and the curve statistics of a method.
+//! The intervals every writer and the claims share: CIs and paired differences over the finite
+//! values, and the curve statistics of a method. (A session's values at a step, its score and
+//! the best fixed λ are queries on the outcome: [`crate::outcome::queries`].)
 //!
 //! **Definitions.**
 //! - The return curve of a session is Ĵ(B_0), …, Ĵ(B_T): step 0 is the initial batch, step
@@ -14,48 +14,18 @@
 //!   (`sum / n`, summed left to right; when every value is the same, exactly that value). With
 //!   no finite value the mean and CI cells are empty; with one, the CI half-width is 0.
 //! - CI half-widths are two-sided Student t at `test.ci_level`: `t_{(1+level)/2, n−1}·s/√n`.
-//! - A session's score (validation, summary, claims) is [`crate::stages::validate::score`]:
+//! - A session's score (validation, summary, claims) is [`crate::outcome::queries::score`]:
 //!   the mean of its curve (`mean_return`) or its last value (`final_return`), −∞ for a
 //!   session that stopped on a non-finite value. Summary CIs are over the finite scores, and
 //!   the diverged ones are counted; paired differences use the runs where both methods are
 //!   finite. The best fixed λ *on test* is chosen like the validation's (highest mean score,
 //!   −∞ counted, ties to the smaller λ), by the validation criterion.
 
-use crate::engine::{Outcome, TestArchitecture, TestMethod};
-use crate::plan::Method;
-use crate::session::SessionLog;
-use crate::spec::{CriterionName, Spec};
-use crate::stages::validate::{choose_fixed, score};
+use crate::outcome::queries::{lambda_at, return_at};
+use crate::outcome::TestMethod;
 
 use super::error::ReportError;
 use super::stats::{mean_ci, paired, Ci, Paired};
-
-/// Ĵ(B_step) of a session, `None` when the session did not reach `step` or it is not finite.
-pub fn return_at(log: &SessionLog, step: usize) -> Option<f64> {
-    let v = match step.cmp(&log.steps.len()) {
-        std::cmp::Ordering::Less => log.steps[step].return_mean,
-        std::cmp::Ordering::Equal => log.final_return_mean,
-        std::cmp::Ordering::Greater => return None,
-    };
-    v.is_finite().then_some(v)
-}
-
-/// λ_step of a session, `None` at or after its last update.
-pub fn lambda_at(log: &SessionLog, step: usize) -> Option<f64> {
-    log.steps
-        .get(step)
-        .map(|s| s.lambda)
-        .filter(|l| l.is_finite())
-}
-
-/// Each run's score under `criterion`, in run order (−∞ for a run that diverged).
-pub fn run_scores(method: &TestMethod, criterion: CriterionName) -> Vec<f64> {
-    method
-        .runs
-        .iter()
-        .map(|r| score(&r.log, criterion))
-        .collect()
-}
 
 /// The finite values of `xs` and how many were not finite.
 pub fn finite_part(xs: &[f64]) -> (Vec<f64>, usize) {
@@ -112,57 +82,6 @@ pub fn paired_finite(
         })
 }
 
-/// The λ of a fixed-λ method label (`fixed:0.1` → 0.1), matched against `test.fixed`.
-pub fn fixed_lambda(spec: &Spec, label: &str) -> Option<f64> {
-    spec.test
-        .fixed
-        .iter()
-        .copied()
-        .find(|&l| Method::Fixed(l).label() == label)
-}
-
-/// The label of the best fixed λ on validation, if the outcome has one.
-pub fn best_fixed_on_validation(outcome: &Outcome) -> Option<String> {
-    outcome
-        .validation
-        .candidates
-        .iter()
-        .find(|c| c.lambda.is_some() && c.chosen)
-        .map(|c| c.label.clone())
-}
-
-/// The best fixed-λ method of `arch` on its own test runs under `criterion`: highest mean
-/// score (a diverged run counts −∞), ties to the smaller λ.
-pub fn best_fixed_on_test<'a>(
-    spec: &Spec,
-    arch: &'a TestArchitecture,
-    criterion: CriterionName,
-) -> Option<&'a TestMethod> {
-    let fixed: Vec<(&TestMethod, f64)> = arch
-        .methods
-        .iter()
-        .filter_map(|m| fixed_lambda(spec, &m.method).map(|l| (m, l)))
-        .collect();
-    let lambdas: Vec<f64> = fixed.iter().map(|(_, l)| *l).collect();
-    let means: Vec<f64> = fixed
-        .iter()
-        .map(|(m, _)| {
-            let s = run_scores(m, criterion);
-            if s.is_empty() {
-                f64::NEG_INFINITY
-            } else {
-                s.iter().sum::<f64>() / s.len() as f64
-            }
-        })
-        .collect();
-    choose_fixed(&lambdas, &means).map(|i| fixed[i].0)
-}
-
-/// `method` of `arch`, by label.
-pub fn method<'a>(arch: &'a TestArchitecture, label: &str) -> Option<&'a TestMethod> {
-    arch.methods.iter().find(|m| m.method == label)
-}
-
 /// The statistics of one (architecture, method, step).
 #[derive(Clone, Debug, PartialEq)]
 pub struct StepStats {
@@ -194,7 +113,7 @@ pub fn curve_stats(
             .iter()
             .filter_map(|r| lambda_at(&r.log, step))
             .collect();
-        let what = format!("{} step {step}", method.method);
+        let what = format!("{} step {step}", method.method.label());
         out.push(StepStats {
             step,
             runs: rets.len(),
