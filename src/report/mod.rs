@@ -22,9 +22,9 @@
 //! they take plain slices and structs; the rest is the one place that reads an outcome and the
 //! spec's claims and turns them into files.
 //!
-//! **Invariant: no import cycle.** `queries` ← `claims` ← the writers (`tables`, `summary`,
-//! `figures`, `manifest`) ← `write`: the claims import the queries, never a writer; a writer
-//! may import the claims and the queries, never `write`.
+//! **Invariant: no import cycle.** `queries` ← `claims`, and `queries` ← the writers
+//! (`tables`, `summary`, `figures`, `manifest`); `write` imports both. The claims never import
+//! a writer, and nothing here imports `write`.
 
 pub mod claims;
 pub mod error;
