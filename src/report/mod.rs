@@ -22,9 +22,9 @@
 //! they take plain slices and structs; the rest reads an [`crate::outcome::Outcome`] — and
 //! nothing else: not the spec, the plan or the stages — and turns it into files.
 //!
-//! **Invariant: no import cycle.** `intervals` ← `claims` ← the writers (`tables`, `summary`,
-//! `figures`, `manifest`) ← `write`: the claims import the intervals, never a writer; a writer
-//! may import the claims and the intervals, never `write`.
+//! **Invariant: no import cycle.** `intervals` ← `claims`, and `intervals` ← the writers
+//! (`tables`, `summary`, `figures`, `manifest`); `write` imports both. The claims never import
+//! a writer, and nothing here imports `write`.
 
 pub mod claims;
 pub mod error;
