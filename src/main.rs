@@ -12,8 +12,8 @@ use clap::{Args, Parser, Subcommand};
 
 use trmeta::app::{self, AppError};
 use trmeta::engine::{self, Options};
-use trmeta::plan::Stage;
 use trmeta::experiment::{self, Experiment};
+use trmeta::plan::Stage;
 use trmeta::spec::{self, SpecError};
 
 /// Declarative experiment specs for Trust Region Meta Learning (FQI-chosen TRPO trust

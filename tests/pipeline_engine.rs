@@ -83,11 +83,7 @@ fn outcome_is_complete_and_methods_share_their_runs_random_numbers() {
     assert!(o.validation.candidates[o.chosen_model.index].chosen);
     assert_eq!(o.test.len(), 2);
     assert!(o.test[0].seen_in_training && !o.test[1].seen_in_training);
-    let labels: Vec<String> = o.test[0]
-        .methods
-        .iter()
-        .map(|m| m.method.label())
-        .collect();
+    let labels: Vec<String> = o.test[0].methods.iter().map(|m| m.method.label()).collect();
     assert_eq!(
         labels,
         ["meta", "fixed:0.1", "fixed:1", "random", "schedule:1x0.5"]
@@ -98,7 +94,13 @@ fn outcome_is_complete_and_methods_share_their_runs_random_numbers() {
             assert_eq!(m.runs.len(), 2);
             for (r, rec) in m.runs.iter().enumerate() {
                 assert_eq!(rec.run, r);
-                assert_eq!(rec.log.steps.len(), 3, "{} {:?}", arch.architecture, m.method);
+                assert_eq!(
+                    rec.log.steps.len(),
+                    3,
+                    "{} {:?}",
+                    arch.architecture,
+                    m.method
+                );
                 let base = &first.runs[r];
                 // Same task, same initial policy, same rollout noise: the same B_0, bit for bit.
                 assert_eq!(rec.task, base.task);

@@ -133,7 +133,11 @@ fn seeds_are_derived_from_named_coordinates() {
     let meta = &p.test.jobs[0];
     assert_eq!(meta.work.method, Method::Meta);
     assert_eq!(
-        (meta.work.task_seed, meta.work.policy_seed, meta.work.rollout_seed),
+        (
+            meta.work.task_seed,
+            meta.work.policy_seed,
+            meta.work.rollout_seed
+        ),
         (t.work.task_seed, t.work.policy_seed, t.work.rollout_seed)
     );
     assert_ne!(meta.id.seed, t.id.seed);

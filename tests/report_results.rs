@@ -11,8 +11,8 @@ use std::path::Path;
 
 use trmeta::engine;
 use trmeta::experiment::{
-    self, BestBy, Candidate, Claim, ClaimKind, Criterion, Experiment, FqiCandidate, Margin,
-    Method, Selector,
+    self, BestBy, Candidate, Claim, ClaimKind, Criterion, Experiment, FqiCandidate, Margin, Method,
+    Selector,
 };
 use trmeta::metafeatures::NAMES;
 use trmeta::outcome::{

@@ -64,7 +64,12 @@ pub(super) struct Engine<'a> {
 }
 
 impl<'a> Engine<'a> {
-    pub fn new(name: &'a str, store: &'a Store, pool: rayon::ThreadPool, opts: &'a Options) -> Self {
+    pub fn new(
+        name: &'a str,
+        store: &'a Store,
+        pool: rayon::ThreadPool,
+        opts: &'a Options,
+    ) -> Self {
         Engine {
             name,
             store,
@@ -149,7 +154,11 @@ impl<'a> Engine<'a> {
     }
 
     /// [`Engine::lookup_with`] decoding each artifact.
-    pub fn lookup<A, W>(&mut self, stage: Stage, jobs: &[Job<W>]) -> Result<Vec<Slot<A>>, EngineError>
+    pub fn lookup<A, W>(
+        &mut self,
+        stage: Stage,
+        jobs: &[Job<W>],
+    ) -> Result<Vec<Slot<A>>, EngineError>
     where
         A: DeserializeOwned + Send,
         W: Sync,

@@ -199,7 +199,6 @@ pub fn render_stats(stats: &[StageStats]) -> String {
     s
 }
 
-
 /// Builds the plan of `x` and runs it.
 pub fn run_experiment(
     x: &crate::experiment::Experiment,

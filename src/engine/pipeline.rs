@@ -95,9 +95,12 @@ pub(super) fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outco
         models.loaded[m] = Some(Arc::new(model));
     }
     // Completed meanwhile by another shard?
-    if !e.complete_with(Stage::Train, train_jobs, &mut present, |store, key: &Key| {
-        Ok(store.contains(key)?.then_some(()))
-    })? {
+    if !e.complete_with(
+        Stage::Train,
+        train_jobs,
+        &mut present,
+        |store, key: &Key| Ok(store.contains(key)?.then_some(())),
+    )? {
         return Ok(None);
     }
     if stop_after(Stage::Train) {
@@ -111,8 +114,8 @@ pub(super) fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outco
     let mut loaded: BTreeMap<usize, Arc<FqiModel>> = BTreeMap::new();
     for i in e.todo(validate_jobs, &vslots) {
         if let Candidate::Model { index, .. } = validate_jobs[i].work.candidate {
-            if !loaded.contains_key(&index) {
-                loaded.insert(index, models.get(e, plan, &data, index)?);
+            if let std::collections::btree_map::Entry::Vacant(slot) = loaded.entry(index) {
+                slot.insert(models.get(e, plan, &data, index)?);
             }
         }
     }
@@ -184,7 +187,11 @@ pub(super) fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outco
         .collect();
     for (job, rec) in test_jobs.iter().zip(have_all(tslots)) {
         let arch = &mut test[job.work.architecture];
-        match arch.methods.iter_mut().find(|m| m.method == job.work.method) {
+        match arch
+            .methods
+            .iter_mut()
+            .find(|m| m.method == job.work.method)
+        {
             Some(m) => m.runs.push(rec),
             None => arch.methods.push(TestMethod {
                 method: job.work.method.clone(),

@@ -22,8 +22,8 @@ pub mod elikoeidis;
 pub mod minigolf;
 
 use crate::rng::Rng;
-pub use dist::{ParamDist, TaskDist, TaskValues};
 use cartpole::Cartpole;
+pub use dist::{ParamDist, TaskDist, TaskValues};
 use elikoeidis::Elikoeidis;
 use minigolf::Minigolf;
 

@@ -12,10 +12,7 @@ pub fn lower(spec: &Spec) -> Experiment {
     let kind = spec.env.kind.to_env_kind();
     let dist = |flat: Vec<(String, spec::ParamDist)>| TaskDist {
         kind,
-        params: flat
-            .into_iter()
-            .map(|(n, d)| (n, param_dist(&d)))
-            .collect(),
+        params: flat.into_iter().map(|(n, d)| (n, param_dist(&d))).collect(),
     };
     let mut methods = vec![Method::Meta];
     methods.extend(spec.test.fixed.iter().map(|&l| Method::Fixed(l)));

@@ -15,8 +15,8 @@ use serde::{Deserialize, Serialize};
 use crate::env::TaskValues;
 use crate::experiment::{Candidate, Claim, Criterion, FqiCandidate, Method};
 use crate::fqi::Transition;
-use crate::session::SessionLog;
 use crate::json_f64;
+use crate::session::SessionLog;
 
 /// The artifact of one collect job: a meta-dataset session.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

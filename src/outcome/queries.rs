@@ -5,7 +5,9 @@
 use crate::experiment::{Candidate, Criterion, FqiCandidate, Method};
 use crate::session::SessionLog;
 
-use super::{CandidateScore, Outcome, TestArchitecture, TestMethod, ValidationRecord, ValidationSummary};
+use super::{
+    CandidateScore, Outcome, TestArchitecture, TestMethod, ValidationRecord, ValidationSummary,
+};
 
 /// A session's score: the mean of its learning curve Ĵ(B_0..B_T) (`mean_return`) or Ĵ(B_T)
 /// (`final_return`). A session that stopped on a non-finite value scores −∞, so that a

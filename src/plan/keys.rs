@@ -135,7 +135,10 @@ impl Serialize for Dist<'_> {
 }
 
 fn task(d: &TaskDist) -> Vec<(&str, Dist<'_>)> {
-    d.params.iter().map(|(n, p)| (n.as_str(), Dist(p))).collect()
+    d.params
+        .iter()
+        .map(|(n, p)| (n.as_str(), Dist(p)))
+        .collect()
 }
 
 #[derive(Serialize)]

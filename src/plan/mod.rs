@@ -373,7 +373,12 @@ pub fn build(x: &Experiment) -> Plan {
             )
         })
         .collect();
-    candidates.extend(x.test.fixed.iter().map(|&l| (Candidate::Fixed(l), String::new())));
+    candidates.extend(
+        x.test
+            .fixed
+            .iter()
+            .map(|&l| (Candidate::Fixed(l), String::new())),
+    );
     let mut validate_jobs = Vec::new();
     for (candidate, inputs) in &candidates {
         for task in 0..x.validation.tasks {

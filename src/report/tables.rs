@@ -252,7 +252,12 @@ pub fn validation_table(outcome: &Outcome, level: f64) -> Result<Table, ReportEr
         let (finite, diverged) = finite_part(&c.scores);
         let ci = ci_of_finite(&finite, level, &format!("validation of {label}"))?;
         let (kind, horizon, min_split, lambda) = match c.candidate {
-            Candidate::Model { fqi, .. } => ("model", Cell::from(fqi.horizon), opt(Some(fqi.min_split)), empty()),
+            Candidate::Model { fqi, .. } => (
+                "model",
+                Cell::from(fqi.horizon),
+                opt(Some(fqi.min_split)),
+                empty(),
+            ),
             Candidate::Fixed(l) => ("fixed", empty(), empty(), opt(Some(l))),
         };
         push(

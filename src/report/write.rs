@@ -184,7 +184,11 @@ fn check(outcome: &Outcome) -> Result<(), ReportError> {
                     arch.architecture, m.method.label(), first.method.label()
                 )));
             }
-            if let Some(r) = m.runs.iter().find(|r| r.log.steps.len() > outcome.test_steps) {
+            if let Some(r) = m
+                .runs
+                .iter()
+                .find(|r| r.log.steps.len() > outcome.test_steps)
+            {
                 return Err(ReportError::Inconsistent(format!(
                     "{} {} run {} has {} steps, more than test.steps = {}",
                     arch.architecture,
