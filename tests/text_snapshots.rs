@@ -19,21 +19,41 @@ fn json_schema_snapshot() {
     insta::assert_snapshot!("json_schema", trmeta::spec::json_schema());
 }
 
+/// Snapshots say `trmeta [version]`: a release must not rewrite them.
+fn without_version(text: &str) -> String {
+    text.replace(
+        &format!("trmeta {}", trmeta::plan::VERSION),
+        "trmeta [version]",
+    )
+}
+
 #[test]
 fn plan_text_snapshot() {
     let plan = trmeta::plan::build(&trmeta::experiment::lower(&spec("minigolf", "smoke")));
     insta::assert_snapshot!(
         "plan_minigolf_smoke",
-        trmeta::plan::render(&plan, false, false)
+        without_version(&trmeta::plan::render(&plan, false, false))
     );
 }
 
 #[test]
 fn plan_jobs_snapshot() {
-    // Every job's key and seed: a moved seed or key is a visible diff.
+    // Every job's identity and seed: a moved seed or a changed job (its coordinates, the
+    // fragment of the experiment it reads, its inputs) is a visible diff. Identities carry no
+    // version, so a release leaves this file alone (the cache keys change with it).
     let plan = trmeta::plan::build(&trmeta::experiment::lower(&spec("elikoeidis", "smoke")));
-    insta::assert_snapshot!(
-        "plan_elikoeidis_smoke_jobs",
-        trmeta::plan::render(&plan, true, false)
-    );
+    let mut text = String::new();
+    for stage in plan.stages() {
+        text.push_str(&format!("[{}]\n", stage.stage.name()));
+        for j in &stage.jobs {
+            text.push_str(&format!(
+                "{:>6} {} {:>20} {}\n",
+                j.index,
+                j.identity,
+                j.seed,
+                j.describe()
+            ));
+        }
+    }
+    insta::assert_snapshot!("plan_elikoeidis_smoke_jobs", text);
 }

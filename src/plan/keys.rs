@@ -1,9 +1,13 @@
-//! Cache keys: `store::Key::of("job", [stage, coordinates JSON, fragment JSON, inputs])`, which
-//! also hashes the trmeta version.
+//! Job identities and cache keys.
+//!
+//! A job's *identity* is the SHA-256 of (stage, coordinates JSON, fragment JSON, inputs), with
+//! no trmeta version in it; its cache *key* is `store::Key::of("job", [identity])`, which adds
+//! the version. So identities are stable across releases (the plan snapshot pins them) while
+//! every release gets fresh keys.
 //!
 //! The *fragment* is exactly the part of the experiment a job reads, serialized by serde_json
-//! from the fixed structs below (so canonical); *inputs* is the SHA-256 of the keys of the
-//! artifacts it consumes. Hence, e.g.: `test.runs` enters no key (a run's job does not depend
+//! from the fixed structs below (so canonical); *inputs* is the SHA-256 of the identities of
+//! the jobs whose artifacts it consumes. Hence, e.g.: `test.runs` enters no key (a run's job does not depend
 //! on how many runs there are, so adding runs adds jobs); `fqi.trees` enters the train keys
 //! and, through them, the keys of the model validations and of the `meta` test jobs, but no
 //! collect key and no fixed-λ key; `dataset.sessions` enters no collect key, only the train
@@ -23,16 +27,17 @@ use crate::trpo::{Algorithm, Baseline};
 
 use super::{CoordValue, Stage};
 
-/// The key of a job.
-pub(super) fn job_key(
+/// The version-free identity of a job.
+pub(super) fn job_identity(
     stage: Stage,
     coords: &[(String, CoordValue)],
     fragment: &str,
     inputs: &str,
 ) -> Key {
     let coords_json = to_json(&coords);
-    Key::of(
-        "job",
+    Key::of_version(
+        "-",
+        "job-identity",
         &[
             stage.name().as_bytes(),
             coords_json.as_bytes(),
@@ -42,7 +47,12 @@ pub(super) fn job_key(
     )
 }
 
-/// SHA-256 hex of a list of keys (one per line); empty for no inputs.
+/// The cache key of a job with `identity`, under this trmeta version.
+pub(super) fn job_key(identity: &Key) -> Key {
+    Key::of("job", &[identity.as_str().as_bytes()])
+}
+
+/// SHA-256 hex of a list of identities (one per line); empty for no inputs.
 pub(super) fn digest<'a>(keys: impl IntoIterator<Item = &'a Key>) -> String {
     let mut text = String::new();
     for k in keys {

@@ -28,8 +28,9 @@
 //! | test run (task, policy, rollout) | `derive(master, [stage=test, architecture, run])`, then `[stream=task|policy|rollout]` |
 //! | a test method's own draws (random λ) | job seed `derive(master, [stage=test, architecture, run, method])` |
 //!
-//! **Keys.** See [`keys`]: a key hashes the stage, the coordinates, exactly the fragment of the
-//! experiment the job reads, and the keys of its inputs.
+//! **Identities and keys.** See [`keys`]: a job's identity hashes the stage, the coordinates,
+//! exactly the fragment of the experiment the job reads, and the identities of its inputs; its
+//! cache key is the identity under this trmeta version.
 
 mod keys;
 mod render;
@@ -98,13 +99,16 @@ pub struct JobId {
     pub coords: Vec<(String, CoordValue)>,
     /// `seed::derive(master, coords)`.
     pub seed: u64,
-    /// The artifact key.
+    /// What the job is, independent of trmeta's version (see [`keys`]).
+    #[serde(serialize_with = "key_as_str")]
+    pub identity: Key,
+    /// The artifact key: the identity under this trmeta version.
     #[serde(serialize_with = "key_as_str")]
     pub key: Key,
     /// Canonical JSON of the fragment of the experiment the job reads.
     #[serde(skip)]
     pub fragment: String,
-    /// SHA-256 hex of the keys of its inputs (empty when it has none).
+    /// SHA-256 hex of the identities of its inputs (empty when it has none).
     #[serde(skip)]
     pub inputs: String,
 }
@@ -282,12 +286,14 @@ fn job_id(
     inputs: String,
 ) -> JobId {
     let seed = derive(x.seed, &coords);
-    let key = keys::job_key(stage, &coords, &fragment, &inputs);
+    let identity = keys::job_identity(stage, &coords, &fragment, &inputs);
+    let key = keys::job_key(&identity);
     JobId {
         stage,
         index,
         coords,
         seed,
+        identity,
         key,
         fragment,
         inputs,
@@ -332,7 +338,7 @@ pub fn build(x: &Experiment) -> Plan {
             }
         })
         .collect();
-    let collect_digest = keys::digest(collect_jobs.iter().map(|j| &j.id.key));
+    let collect_digest = keys::digest(collect_jobs.iter().map(|j| &j.id.identity));
 
     // train
     let train_jobs: Vec<Job<Train>> = x
@@ -369,7 +375,7 @@ pub fn build(x: &Experiment) -> Plan {
                     index: j.work.model,
                     fqi: j.work.candidate,
                 },
-                keys::digest([&j.id.key]),
+                keys::digest([&j.id.identity]),
             )
         })
         .collect();
@@ -431,11 +437,11 @@ pub fn build(x: &Experiment) -> Plan {
     }
     // The meta test jobs depend on every model and every model validation (the choice).
     let choice_digest = keys::digest(
-        train_jobs.iter().map(|j| &j.id.key).chain(
+        train_jobs.iter().map(|j| &j.id.identity).chain(
             validate_jobs
                 .iter()
                 .filter(|j| matches!(j.work.candidate, Candidate::Model { .. }))
-                .map(|j| &j.id.key),
+                .map(|j| &j.id.identity),
         ),
     );
 
