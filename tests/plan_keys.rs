@@ -1,6 +1,6 @@
 //! The plan's cache keys depend on exactly the spec fragment each job reads.
 
-#[path = "pipeline_common.rs"]
+#[path = "tiny/mod.rs"]
 mod common;
 
 use std::collections::BTreeSet;

@@ -1,5 +1,5 @@
-//! Shared helpers of the `pipeline_*` tests: a tiny in-code spec that runs end to end in
-//! seconds. (Included with `#[path]`; as a test target of its own it has no tests.)
+//! Shared by the plan, engine and session tests: a tiny in-code spec that runs end to end in
+//! seconds (included with `#[path = "tiny/mod.rs"] mod common;`).
 
 #![allow(dead_code)]
 

@@ -1,7 +1,7 @@
 //! The engine end to end on a tiny spec: determinism across reruns, threads and shards,
 //! common random numbers, corrupt artifacts, and the cache.
 
-#[path = "pipeline_common.rs"]
+#[path = "tiny/mod.rs"]
 mod common;
 
 use std::path::Path;

@@ -1,6 +1,6 @@
 //! The learning-session loop against an independent step-by-step replay of §4.1.
 
-#[path = "pipeline_common.rs"]
+#[path = "tiny/mod.rs"]
 mod common;
 
 use trmeta::env::{Env, EnvKind};
