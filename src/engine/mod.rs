@@ -8,9 +8,9 @@
 //! computed artifact is written (atomically, by the store) as soon as its job ends, so a
 //! killed run resumes where it stopped and ends with the same bytes as an uninterrupted one.
 //!
-//! **Layout.** [`exec`] is the generic machinery of one stage (lookup, compute this process's
-//! share in parallel, complete); [`pipeline`] wires the four typed stages into the one flow;
-//! [`explain`] says why jobs are not cached.
+//! **Layout.** `exec` is the generic machinery of one stage (lookup, compute this process's
+//! share in parallel, complete); `pipeline` wires the four typed stages into the one flow;
+//! [`explain()`] says why jobs are not cached.
 //!
 //! **Determinism.** Jobs are pure functions of (experiment, job, inputs); parallel results
 //! are put back in job order before any reduction, so the outcome is byte-identical for any

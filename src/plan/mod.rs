@@ -28,7 +28,7 @@
 //! | test run (task, policy, rollout) | `derive(master, [stage=test, architecture, run])`, then `[stream=task|policy|rollout]` |
 //! | a test method's own draws (random λ) | job seed `derive(master, [stage=test, architecture, run, method])` |
 //!
-//! **Identities and keys.** See [`keys`]: a job's identity hashes the stage, the coordinates,
+//! **Identities and keys.** See `keys.rs`: a job's identity hashes the stage, the coordinates,
 //! exactly the fragment of the experiment the job reads, and the identities of its inputs; its
 //! cache key is the identity under this trmeta version.
 
@@ -99,7 +99,7 @@ pub struct JobId {
     pub coords: Vec<(String, CoordValue)>,
     /// `seed::derive(master, coords)`.
     pub seed: u64,
-    /// What the job is, independent of trmeta's version (see [`keys`]).
+    /// What the job is, independent of trmeta's version (see `plan/keys.rs`).
     #[serde(serialize_with = "key_as_str")]
     pub identity: Key,
     /// The artifact key: the identity under this trmeta version.

@@ -13,7 +13,7 @@
 //! - [`tables`] (`curves.csv`, `runs.csv`, `validation.csv`, `validation_runs.csv`,
 //!   `dataset.csv`), [`summary`] (`summary.md`), [`figures`] (`figures/*.svg`) and
 //!   [`manifest`] (`manifest.json`): the writers of the results directory.
-//! - [`write`]: the results directory rendered from an [`crate::outcome::Outcome`]
+//! - [`mod@write`]: the results directory rendered from an [`crate::outcome::Outcome`]
 //!   ([`render_results`]) and written atomically ([`write_results`]).
 //! - [`error`]: [`ReportError`], the room's one error.
 //!

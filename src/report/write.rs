@@ -15,7 +15,7 @@
 //!
 //! The tables are rendered by [`super::tables`], the summary by [`super::summary`], the figures
 //! by [`super::figures`], the manifest by [`super::manifest`]; the values they share (and the
-//! definitions behind every number) are [`super::queries`].
+//! definitions behind every number) are [`super::intervals`] and [`crate::outcome::queries`].
 //!
 //! **Determinism.** Every table is a pure function of the outcome: rows in outcome order
 //! (architectures in `policy.test` order, methods in plan order, runs in run order), columns
