@@ -48,9 +48,12 @@ pub struct SessionConfig {
     pub trpo: TrpoConfig,
     /// The metafeature estimators' settings.
     pub metafeatures: MetafeatureConfig,
-    /// Also compute φ_{steps} = φ(B_steps, B_{steps−1}) after the last update. The collect stage
-    /// needs it (the last tuple's next φ); validation and test sessions can skip the cost.
-    pub final_features: bool,
+    /// Record φ_t at every step and φ_{steps} = φ(B_steps, B_{steps−1}) after the last update:
+    /// the meta-dataset needs them (the tuples and the last tuple's next φ). Otherwise φ_t is
+    /// computed only for a chooser that reads it ([`Chooser::reads_features`]), and not at all
+    /// for the fixed, random and schedule baselines: metafeatures are the hot path of small
+    /// policies.
+    pub record_features: bool,
 }
 
 /// Picks the trust region λ_t from the metafeatures φ_t at step t.
@@ -58,7 +61,17 @@ pub trait Chooser {
     /// λ_t for the state φ_t at step `t` (0-based). Must be positive and finite; anything else
     /// stops the session cleanly.
     fn choose(&mut self, phi: &Features, t: usize) -> f64;
+
+    /// Whether [`Chooser::choose`] reads φ_t. When it does not (and the session does not record
+    /// features), the session skips the metafeatures and passes [`UNREAD`].
+    fn reads_features(&self) -> bool {
+        true
+    }
 }
+
+/// The φ_t given to a chooser that does not read it: all NaN, so that a chooser that wrongly
+/// claims not to read φ cannot silently use a stale or zero state.
+pub const UNREAD: Features = [f64::NAN; crate::metafeatures::COUNT];
 
 /// λ_t ~ U(min, max), or log-uniform on [min, max) when `log` (the meta-dataset's exploration).
 /// The chooser draws from its own stream, so it never disturbs the rollout noise.
@@ -78,6 +91,10 @@ impl Chooser for Uniform {
             self.rng.uniform(self.min, self.max)
         }
     }
+
+    fn reads_features(&self) -> bool {
+        false
+    }
 }
 
 /// A constant λ (the fixed-λ baselines).
@@ -87,6 +104,10 @@ pub struct Fixed(pub f64);
 impl Chooser for Fixed {
     fn choose(&mut self, _phi: &Features, _t: usize) -> f64 {
         self.0
+    }
+
+    fn reads_features(&self) -> bool {
+        false
     }
 }
 
@@ -100,6 +121,10 @@ pub struct Schedule {
 impl Chooser for Schedule {
     fn choose(&mut self, _phi: &Features, t: usize) -> f64 {
         self.lambda0 * libm::pow(self.kappa, t as f64)
+    }
+
+    fn reads_features(&self) -> bool {
+        false
     }
 }
 
@@ -149,7 +174,8 @@ pub struct StepLog {
     pub accepted: bool,
     /// Whether the update met a NaN or an infinity (and was rejected for it).
     pub non_finite: bool,
-    /// φ_t, in the order of [`metafeatures::NAMES`].
+    /// φ_t, in the order of [`metafeatures::NAMES`]; empty when the session neither records
+    /// features nor has a chooser that reads them.
     #[serde(with = "json_f64::vec")]
     pub phi: Vec<f64>,
     /// l_t = Ĵ(B_{t+1}) − Ĵ(B_t), the meta-reward.
@@ -177,7 +203,7 @@ pub struct SessionLog {
     /// Variance of the trajectory returns of B_T.
     #[serde(with = "json_f64")]
     pub final_return_var: f64,
-    /// φ_T (empty unless [`SessionConfig::final_features`]).
+    /// φ_T (empty unless [`SessionConfig::record_features`]).
     #[serde(with = "json_f64::vec")]
     pub final_phi: Vec<f64>,
     /// Set when the session ended early on a non-finite value (never a panic).
@@ -273,6 +299,7 @@ pub fn run(
     let mut previous: Option<Batch> = None;
     let mut current = sample(&policy, 0);
     let mut stopped = None;
+    let compute_phi = cfg.record_features || chooser.reads_features();
     for t in 0..cfg.steps {
         let j_t = current.return_mean();
         let var_t = current.return_var();
@@ -283,14 +310,18 @@ pub fn run(
             });
             break;
         }
-        let phi = match features(&current, previous.as_ref(), &cfg.metafeatures, t) {
-            Ok(phi) => phi,
-            Err(reason) => {
-                stopped = Some(Stopped { step: t, reason });
-                break;
+        let phi = if compute_phi {
+            match features(&current, previous.as_ref(), &cfg.metafeatures, t) {
+                Ok(phi) => Some(phi),
+                Err(reason) => {
+                    stopped = Some(Stopped { step: t, reason });
+                    break;
+                }
             }
+        } else {
+            None
         };
-        let lambda = chooser.choose(&phi, t);
+        let lambda = chooser.choose(phi.as_ref().unwrap_or(&UNREAD), t);
         if !(lambda.is_finite() && lambda > 0.0) {
             stopped = Some(Stopped {
                 step: t,
@@ -312,7 +343,7 @@ pub fn run(
             halvings: report.halvings,
             accepted: report.accepted,
             non_finite: report.non_finite,
-            phi: phi.to_vec(),
+            phi: phi.map(|p| p.to_vec()).unwrap_or_default(),
             reward,
         });
         previous = Some(std::mem::replace(&mut current, next));
@@ -329,7 +360,7 @@ pub fn run(
         });
     }
     let mut final_phi = Vec::new();
-    if stopped.is_none() && cfg.final_features {
+    if stopped.is_none() && cfg.record_features {
         match features(&current, previous.as_ref(), &cfg.metafeatures, cfg.steps) {
             Ok(phi) => final_phi = phi.to_vec(),
             Err(reason) => {

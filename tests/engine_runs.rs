@@ -7,7 +7,7 @@ mod common;
 use std::path::Path;
 
 use trmeta::engine::{self, Options, Run};
-use trmeta::experiment::Experiment;
+use trmeta::experiment::{Experiment, Method};
 use trmeta::outcome::Outcome;
 use trmeta::plan::{self, Stage};
 use trmeta::store::Store;
@@ -107,7 +107,18 @@ fn outcome_is_complete_and_methods_share_their_runs_random_numbers() {
                 let (s, b) = (&rec.log.steps[0], &base.log.steps[0]);
                 assert_eq!(s.return_mean.to_bits(), b.return_mean.to_bits());
                 assert_eq!(s.return_var.to_bits(), b.return_var.to_bits());
-                assert_eq!(s.phi, b.phi);
+                // φ is computed only where it is read (meta) or recorded; where two sessions
+                // both have it, it is the same.
+                if !s.phi.is_empty() && !b.phi.is_empty() {
+                    assert_eq!(s.phi, b.phi);
+                }
+                assert_eq!(
+                    s.phi.is_empty(),
+                    m.method != Method::Meta,
+                    "{} {:?}",
+                    arch.architecture,
+                    m.method
+                );
             }
         }
         // Different runs are different draws.

@@ -31,7 +31,7 @@ fn config(steps: usize) -> SessionConfig {
             sample_cap: 100,
             ..MetafeatureConfig::default()
         },
-        final_features: true,
+        record_features: true,
     }
 }
 
@@ -197,4 +197,52 @@ fn session_logs_round_trip_non_finite_floats_exactly() {
     assert_eq!(back.steps[1].surrogate_change, f64::NEG_INFINITY);
     assert_eq!(back.steps[1].phi[3], f64::INFINITY);
     assert_eq!(serde_json::to_string(&back).expect("serializes"), json);
+}
+
+/// A chooser that reads φ and remembers what it was given.
+struct Reader(Vec<[f64; metafeatures::COUNT]>);
+
+impl session::Chooser for Reader {
+    fn choose(&mut self, phi: &metafeatures::Features, _t: usize) -> f64 {
+        self.0.push(*phi);
+        0.1
+    }
+}
+
+#[test]
+fn features_are_computed_only_where_read_or_recorded_and_nothing_else_moves() {
+    let (env, policy) = task_and_policy();
+    let recorded = config(3);
+    let unrecorded = SessionConfig {
+        record_features: false,
+        ..config(3)
+    };
+    // A baseline that does not read φ skips the metafeatures when they are not recorded...
+    let full = session::run(&env, policy.clone(), &recorded, &mut Fixed(0.1), 5);
+    let lean = session::run(&env, policy.clone(), &unrecorded, &mut Fixed(0.1), 5);
+    assert!(lean.steps.iter().all(|s| s.phi.is_empty()) && lean.final_phi.is_empty());
+    assert!(full
+        .steps
+        .iter()
+        .all(|s| s.phi.len() == metafeatures::COUNT));
+    // ... and everything else of the session is the same, bit for bit.
+    for (a, b) in full.steps.iter().zip(&lean.steps) {
+        assert_eq!(a.return_mean.to_bits(), b.return_mean.to_bits());
+        assert_eq!(a.kl.to_bits(), b.kl.to_bits());
+        assert_eq!(a.reward.to_bits(), b.reward.to_bits());
+    }
+    assert_eq!(
+        full.final_return_mean.to_bits(),
+        lean.final_return_mean.to_bits()
+    );
+    // A chooser that reads φ gets the real φ_t even when features are not recorded.
+    let mut reader = Reader(Vec::new());
+    let read = session::run(&env, policy, &unrecorded, &mut reader, 5);
+    assert_eq!(reader.0.len(), 3);
+    for (seen, s) in reader.0.iter().zip(&full.steps) {
+        assert!(seen.iter().all(|x| x.is_finite()));
+        assert_eq!(seen.to_vec(), s.phi);
+    }
+    assert_eq!(read.steps[0].phi, full.steps[0].phi);
+    assert!(read.final_phi.is_empty());
 }

@@ -85,9 +85,9 @@ pub struct SessionSettings {
 }
 
 impl SessionSettings {
-    /// The session loop's configuration for sessions of `steps` updates (`final_features`:
-    /// also compute φ after the last update, which only the meta-dataset needs).
-    pub fn config(&self, steps: usize, final_features: bool) -> SessionConfig {
+    /// The session loop's configuration for sessions of `steps` updates (`record_features`:
+    /// record φ at every step and after the last update, which only the meta-dataset needs).
+    pub fn config(&self, steps: usize, record_features: bool) -> SessionConfig {
         SessionConfig {
             steps,
             trajectories: self.trajectories,
@@ -95,7 +95,7 @@ impl SessionSettings {
             gamma: self.gamma,
             trpo: self.trpo.clone(),
             metafeatures: self.metafeatures.clone(),
-            final_features,
+            record_features,
         }
     }
 }
