@@ -10,7 +10,9 @@
 //! sizes, grids). Errors point at the text that supplied the offending value: the file, the
 //! profile's line in it, or the `--set` argument.
 
+mod de;
 mod error;
+mod set;
 mod tree;
 pub mod types;
 mod validate;
@@ -23,7 +25,9 @@ pub use error::{edit_distance, nearest, Diagnostic, Loc, SourceId, SpecError};
 pub use types::*;
 
 use error::Sources;
-use tree::{apply_set, parse_set, Kind, Node, NodeDe};
+use de::NodeDe;
+use set::{apply_set, parse_set};
+use tree::{Kind, Node};
 
 /// Reads, resolves and validates the spec at `path` under an optional profile and `--set`
 /// overrides (`"test.runs=5"`, applied in order after the profile).
