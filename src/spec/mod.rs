@@ -11,7 +11,9 @@
 //! profile's line in it, or the `--set` argument.
 
 mod de;
+mod defaults;
 mod error;
+mod forms;
 mod set;
 mod tree;
 pub mod types;
@@ -24,8 +26,8 @@ use serde::Deserialize;
 pub use error::{edit_distance, nearest, Diagnostic, Loc, SourceId, SpecError};
 pub use types::*;
 
-use error::Sources;
 use de::NodeDe;
+use error::Sources;
 use set::{apply_set, parse_set};
 use tree::{Kind, Node};
 

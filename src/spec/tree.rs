@@ -34,7 +34,11 @@ pub(crate) struct Entry {
 }
 
 /// Converts a span of a toml_edit item into a location, shifting by `offset` bytes.
-pub(crate) fn loc_of(span: Option<std::ops::Range<usize>>, source: SourceId, offset: usize) -> Option<Loc> {
+pub(crate) fn loc_of(
+    span: Option<std::ops::Range<usize>>,
+    source: SourceId,
+    offset: usize,
+) -> Option<Loc> {
     span.map(|s| Loc::new(source, s.start + offset..s.end + offset))
 }
 

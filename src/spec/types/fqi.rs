@@ -1,0 +1,79 @@
+//! `[dataset]` and `[fqi]`: the meta-dataset and the Fitted-Q Iteration grid.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// Meta-dataset collection: `sessions × steps` tuples.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetSpec {
+    /// Learning sessions, each on a fresh task from `env.task` and policy from q.
+    pub sessions: usize,
+    /// xTRPO updates per session; each yields one tuple ⟨φ_t, λ_t, l_t, φ_t+1⟩.
+    pub steps: usize,
+}
+
+impl DatasetSpec {
+    /// Number of meta-transitions collected.
+    pub fn tuples(&self) -> usize {
+        self.sessions.saturating_mul(self.steps)
+    }
+}
+
+/// Fitted-Q Iteration with Extra Trees; one model per (H, ψ) of the grid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FqiSpec {
+    /// Grid of FQI horizons H (iterations), each ≥ 1.
+    pub horizon: Vec<usize>,
+    /// Grid of Extra Trees minimum split sizes ψ, as a fraction of the samples in (0, 1).
+    pub min_split: Vec<f64>,
+    /// Trees per Extra Trees ensemble.
+    pub trees: usize,
+    /// Features tried per split: `"all"` (scikit-learn's regression default), `"sqrt"`, or
+    /// a count.
+    #[serde(default)]
+    pub max_features: MaxFeatures,
+}
+
+impl FqiSpec {
+    /// The (H, ψ) grid in a fixed order: H ascending as written, then ψ as written.
+    pub fn grid(&self) -> Vec<(usize, f64)> {
+        let mut out = Vec::new();
+        for &h in &self.horizon {
+            for &psi in &self.min_split {
+                out.push((h, psi));
+            }
+        }
+        out
+    }
+}
+
+/// Features tried per split.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MaxFeatures {
+    /// All features.
+    #[default]
+    All,
+    /// ⌈√d⌉ features.
+    Sqrt,
+    /// This many (capped at d).
+    Count(usize),
+}
+
+impl MaxFeatures {
+    /// Number of features tried out of `d`.
+    pub fn resolve(self, d: usize) -> usize {
+        match self {
+            MaxFeatures::All => d,
+            MaxFeatures::Sqrt => {
+                let mut k = 0usize;
+                while k * k < d {
+                    k += 1;
+                }
+                k.max(1).min(d)
+            }
+            MaxFeatures::Count(k) => k.min(d),
+        }
+    }
+}

@@ -1,0 +1,71 @@
+//! `[inner]`: the inner learner, one (x)TRPO update per meta-step.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+use crate::spec::defaults;
+
+/// The inner learner: one (x)TRPO update per meta-step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct InnerSpec {
+    /// `xtrpo` (the paper's update rule: the line search only enforces KL ≤ λ) or `trpo`
+    /// (it also requires the surrogate to improve).
+    pub algorithm: AlgorithmName,
+    /// Trajectories per batch N (the paper: 8 for Elikoeidis, 64 otherwise).
+    pub trajectories: usize,
+    /// Conjugate-gradient iterations for the natural-gradient direction.
+    pub cg_iterations: usize,
+    /// Damping added to the Fisher-vector product (F + δI) v.
+    pub cg_damping: f64,
+    /// CG stops early when the squared residual falls below this.
+    #[serde(default = "defaults::cg_tolerance")]
+    pub cg_tolerance: f64,
+    /// Maximum backtracking halvings of the step in the line search.
+    pub line_search_steps: usize,
+    /// λ of generalised advantage estimation (1 = Monte-Carlo returns), in [0, 1].
+    pub gae_lambda: f64,
+    /// Value baseline subtracted in the advantages: `none` or `linear`.
+    pub baseline: BaselineName,
+}
+
+/// TRPO variant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum AlgorithmName {
+    /// Line search until KL ≤ λ and the surrogate improves.
+    Trpo,
+    /// Line search until KL ≤ λ only (§3.1).
+    Xtrpo,
+}
+
+/// Value baseline.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum BaselineName {
+    /// No baseline.
+    None,
+    /// A linear value function of time-augmented state features, refit per batch.
+    Linear,
+}
+
+impl InnerSpec {
+    /// The TRPO room's configuration.
+    pub fn to_trpo_config(&self) -> crate::trpo::TrpoConfig {
+        crate::trpo::TrpoConfig {
+            algorithm: match self.algorithm {
+                AlgorithmName::Trpo => crate::trpo::Algorithm::Trpo,
+                AlgorithmName::Xtrpo => crate::trpo::Algorithm::Xtrpo,
+            },
+            cg_iterations: self.cg_iterations,
+            cg_damping: self.cg_damping,
+            cg_tolerance: self.cg_tolerance,
+            line_search_steps: self.line_search_steps,
+            gae_lambda: self.gae_lambda,
+            baseline: match self.baseline {
+                BaselineName::None => crate::trpo::Baseline::None,
+                BaselineName::Linear => crate::trpo::Baseline::Linear,
+            },
+        }
+    }
+}
