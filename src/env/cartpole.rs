@@ -6,14 +6,43 @@
 //! velocities. Reward +1 per step, including the one that fails; the episode ends when
 //! |x| > 2.4 or |θ| > 12°.
 
+use super::params::{self, Param, NON_NEGATIVE, POSITIVE};
 use crate::rng::Rng;
 
-/// Task parameter names, in the fixed order of [`Cartpole::values`].
-pub const PARAM_NAMES: [&str; 4] = ["pole_mass", "pole_length", "cart_mass", "force_mag"];
+/// The task parameters, in the fixed order of [`Cartpole::values`]. Defaults of gym's
+/// CartPole: pole mass 0.1 kg, pole half-length 0.5 m, cart mass 1 kg, force magnitude 10 N.
+pub const PARAMS: [Param; 4] = [
+    Param {
+        name: "pole_mass",
+        default: 0.1,
+        allowed: POSITIVE,
+        why: "a mass",
+    },
+    Param {
+        name: "pole_length",
+        default: 0.5,
+        allowed: POSITIVE,
+        why: "a length",
+    },
+    Param {
+        name: "cart_mass",
+        default: 1.0,
+        allowed: POSITIVE,
+        why: "a mass",
+    },
+    Param {
+        name: "force_mag",
+        default: 10.0,
+        allowed: NON_NEGATIVE,
+        why: "the force is force_mag times the action",
+    },
+];
 
-/// Defaults of gym's CartPole: pole mass 0.1 kg, pole half-length 0.5 m, cart mass 1 kg,
-/// force magnitude 10 N.
-pub const DEFAULTS: [f64; 4] = [0.1, 0.5, 1.0, 10.0];
+/// Task parameter names, in the fixed order of [`Cartpole::values`].
+pub const PARAM_NAMES: [&str; 4] = params::names(&PARAMS);
+
+/// Default of each parameter, aligned with [`PARAM_NAMES`].
+pub const DEFAULTS: [f64; 4] = params::defaults(&PARAMS);
 
 /// gym CartPole: gravity 9.8 m/s².
 pub const GRAVITY: f64 = 9.8;
@@ -40,30 +69,15 @@ pub struct Cartpole {
 }
 
 impl Cartpole {
-    /// The task from values in [`PARAM_NAMES`] order (already checked finite).
+    /// The task from values in [`PARAM_NAMES`] order, each checked against [`PARAMS`].
     pub fn from_values(v: &[f64]) -> Result<Self, String> {
-        let task = Cartpole {
+        params::check_all("cartpole", &PARAMS, v)?;
+        Ok(Cartpole {
             pole_mass: v[0],
             pole_length: v[1],
             cart_mass: v[2],
             force_mag: v[3],
-        };
-        for (name, value) in [
-            ("pole_mass", task.pole_mass),
-            ("pole_length", task.pole_length),
-            ("cart_mass", task.cart_mass),
-        ] {
-            if value <= 0.0 {
-                return Err(format!("cartpole: {name} must be > 0, got {value}"));
-            }
-        }
-        if task.force_mag < 0.0 {
-            return Err(format!(
-                "cartpole: force_mag must be >= 0, got {}",
-                task.force_mag
-            ));
-        }
-        Ok(task)
+        })
     }
 
     /// The values in [`PARAM_NAMES`] order.

@@ -5,14 +5,61 @@
 //! r ~ N(c1·a·sin(a^(1+1/c2)) + c3·a, c4²), c4 read as the standard deviation. The episode
 //! never terminates by itself: the rollout's horizon cuts it.
 
+use super::params::{self, Bound, Interval, Param, ANY, NON_NEGATIVE, POSITIVE};
 use crate::rng::Rng;
 
-/// Task parameter names, in the fixed order of [`Elikoeidis::values`].
-pub const PARAM_NAMES: [&str; 5] = ["c1", "c2", "c3", "c4", "action_max"];
+/// The task parameters, in the fixed order of [`Elikoeidis::values`]. Defaults: the paper's
+/// single task c = [0.5, 3, 0.5, 1] (§5); action_max 10 (issue 3), which brackets the four
+/// local maxima of the mean reward.
+pub const PARAMS: [Param; 5] = [
+    Param {
+        name: "c1",
+        default: 0.5,
+        allowed: ANY,
+        why: "",
+    },
+    Param {
+        name: "c2",
+        default: 3.0,
+        // a^(1+1/c2) at a = 0 is undefined unless the exponent is positive: c2 = 0 has no
+        // exponent and c2 in [-1, 0) gives a non-positive one.
+        allowed: &[
+            Interval {
+                lo: Bound::Unbounded,
+                hi: Bound::Open(-1.0),
+            },
+            Interval {
+                lo: Bound::Open(0.0),
+                hi: Bound::Unbounded,
+            },
+        ],
+        why: "the exponent 1 + 1/c2 must be positive",
+    },
+    Param {
+        name: "c3",
+        default: 0.5,
+        allowed: ANY,
+        why: "",
+    },
+    Param {
+        name: "c4",
+        default: 1.0,
+        allowed: NON_NEGATIVE,
+        why: "the reward's standard deviation",
+    },
+    Param {
+        name: "action_max",
+        default: 10.0,
+        allowed: POSITIVE,
+        why: "the action range is [0, action_max]",
+    },
+];
 
-/// Defaults: the paper's single task c = [0.5, 3, 0.5, 1] (§5); action_max 10 (issue 3),
-/// which brackets the four local maxima of the mean reward.
-pub const DEFAULTS: [f64; 5] = [0.5, 3.0, 0.5, 1.0, 10.0];
+/// Task parameter names, in the fixed order of [`Elikoeidis::values`].
+pub const PARAM_NAMES: [&str; 5] = params::names(&PARAMS);
+
+/// Default of each parameter, aligned with [`PARAM_NAMES`].
+pub const DEFAULTS: [f64; 5] = params::defaults(&PARAMS);
 
 /// One Elikoeidis task.
 #[derive(Clone, Debug, PartialEq)]
@@ -27,40 +74,16 @@ pub struct Elikoeidis {
 }
 
 impl Elikoeidis {
-    /// The task from values in [`PARAM_NAMES`] order (already checked finite).
+    /// The task from values in [`PARAM_NAMES`] order, each checked against [`PARAMS`].
     pub fn from_values(v: &[f64]) -> Result<Self, String> {
-        let task = Elikoeidis {
+        params::check_all("elikoeidis", &PARAMS, v)?;
+        Ok(Elikoeidis {
             c1: v[0],
             c2: v[1],
             c3: v[2],
             c4: v[3],
             action_max: v[4],
-        };
-        if task.c2 == 0.0 {
-            return Err("elikoeidis: c2 must not be 0 (the exponent is 1 + 1/c2)".into());
-        }
-        // a^(1+1/c2) at a = 0 is infinite for a non-positive exponent (c2 in [-1, 0)).
-        if 1.0 + 1.0 / task.c2 <= 0.0 {
-            return Err(format!(
-                "elikoeidis: c2 = {} gives the exponent 1 + 1/c2 = {} <= 0, undefined at a = 0; \
-                 use c2 > 0 or c2 < -1",
-                task.c2,
-                1.0 + 1.0 / task.c2
-            ));
-        }
-        if task.c4 < 0.0 {
-            return Err(format!(
-                "elikoeidis: c4 (the reward standard deviation) must be >= 0, got {}",
-                task.c4
-            ));
-        }
-        if task.action_max <= 0.0 {
-            return Err(format!(
-                "elikoeidis: action_max must be > 0, got {}",
-                task.action_max
-            ));
-        }
-        Ok(task)
+        })
     }
 
     /// The values in [`PARAM_NAMES`] order.

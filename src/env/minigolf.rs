@@ -11,15 +11,50 @@
 //! The next state is always the formula's s' = s − u²/(2d), as in the reference code: > 0 when
 //! the ball stops short, ≤ 0 (past the hole) on the two terminal outcomes.
 
+use super::params::{self, Bound, Interval, Param, POSITIVE};
 use crate::rng::Rng;
 
-/// Task parameter names, in the fixed order of [`Minigolf::values`].
-pub const PARAM_NAMES: [&str; 4] = ["putter_length", "friction", "hole_size", "noise_scale"];
+/// The task parameters, in the fixed order of [`Minigolf::values`]. Defaults: putter length
+/// and friction at the midpoints of the task distribution U(0.7, 1.0) × U(0.065, 0.196)
+/// (Tirinzoni et al. 2019); hole size 0.10 m and noise scale 0.3 from the same reference.
+pub const PARAMS: [Param; 4] = [
+    Param {
+        name: "putter_length",
+        default: 0.85,
+        allowed: POSITIVE,
+        why: "a length",
+    },
+    Param {
+        name: "friction",
+        default: 0.1305,
+        allowed: POSITIVE,
+        why: "it divides the ball's travel",
+    },
+    Param {
+        name: "hole_size",
+        default: 0.10,
+        allowed: &[Interval {
+            lo: Bound::Open(BALL_RADIUS),
+            hi: Bound::Unbounded,
+        }],
+        why: "it must exceed the ball's radius",
+    },
+    Param {
+        name: "noise_scale",
+        default: 0.3,
+        allowed: &[Interval {
+            lo: Bound::Closed(0.0),
+            hi: Bound::Closed(MAX_NOISE_SCALE),
+        }],
+        why: "beyond it the draw of |ε| ≤ 1 rarely succeeds",
+    },
+];
 
-/// Defaults: putter length and friction at the midpoints of the task distribution
-/// U(0.7, 1.0) × U(0.065, 0.196) (Tirinzoni et al. 2019); hole size 0.10 m and noise scale 0.3
-/// from the same reference.
-pub const DEFAULTS: [f64; 4] = [0.85, 0.1305, 0.10, 0.3];
+/// Task parameter names, in the fixed order of [`Minigolf::values`].
+pub const PARAM_NAMES: [&str; 4] = params::names(&PARAMS);
+
+/// Default of each parameter, aligned with [`PARAM_NAMES`].
+pub const DEFAULTS: [f64; 4] = params::defaults(&PARAMS);
 
 /// Tirinzoni et al. 2019 minigolf: ball radius 0.02135 m.
 pub const BALL_RADIUS: f64 = 0.02135;
@@ -55,39 +90,15 @@ pub struct Minigolf {
 }
 
 impl Minigolf {
-    /// The task from values in [`PARAM_NAMES`] order (already checked finite).
+    /// The task from values in [`PARAM_NAMES`] order, each checked against [`PARAMS`].
     pub fn from_values(v: &[f64]) -> Result<Self, String> {
-        let task = Minigolf {
+        params::check_all("minigolf", &PARAMS, v)?;
+        Ok(Minigolf {
             putter_length: v[0],
             friction: v[1],
             hole_size: v[2],
             noise_scale: v[3],
-        };
-        if task.putter_length <= 0.0 {
-            return Err(format!(
-                "minigolf: putter_length must be > 0, got {}",
-                task.putter_length
-            ));
-        }
-        if task.friction <= 0.0 {
-            return Err(format!(
-                "minigolf: friction must be > 0 (it divides the travel), got {}",
-                task.friction
-            ));
-        }
-        if task.hole_size <= BALL_RADIUS {
-            return Err(format!(
-                "minigolf: hole_size must exceed the ball radius {BALL_RADIUS}, got {}",
-                task.hole_size
-            ));
-        }
-        if !(0.0..=MAX_NOISE_SCALE).contains(&task.noise_scale) {
-            return Err(format!(
-                "minigolf: noise_scale must be in [0, {MAX_NOISE_SCALE}], got {}",
-                task.noise_scale
-            ));
-        }
-        Ok(task)
+        })
     }
 
     /// The values in [`PARAM_NAMES`] order.

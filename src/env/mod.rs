@@ -1,9 +1,11 @@
 //! Inner tasks (paper §5): Elikoeidis, Minigolf and Cartpole.
 //!
-//! This room owns the dynamics of each environment and the validation of its flat scalar task
-//! parameters. It knows nothing of specs or task *distributions*: the caller draws a task (the
-//! spec does that) and builds an [`Env`] from named values, e.g.
-//! `Env::new(EnvKind::Cartpole, &[("pole_mass", 0.12)])`; unnamed parameters take defaults.
+//! This room owns the dynamics of each environment and its flat scalar task parameters as
+//! data ([`params`]: name, default, allowed values, and the one check, which spec validation
+//! also runs over a distribution's support). It knows nothing of specs or task
+//! *distributions*: the caller draws a task (the spec does that) and builds an [`Env`] from
+//! named values, e.g. `Env::new(EnvKind::Cartpole, &[("pole_mass", 0.12)])`; unnamed
+//! parameters take defaults.
 //!
 //! **Contract.** State = observation. Every env declares its observation size, the fixed
 //! observation scale the policy divides by ([`Env::obs_scale`]), its action bounds and the
@@ -18,6 +20,7 @@
 pub mod cartpole;
 pub mod elikoeidis;
 pub mod minigolf;
+pub mod params;
 
 use crate::rng::Rng;
 use cartpole::Cartpole;
@@ -53,6 +56,21 @@ impl EnvKind {
             .ok_or_else(|| {
                 format!("unknown environment '{name}' (known: elikoeidis, minigolf, cartpole)")
             })
+    }
+
+    /// The task parameters (name, default, allowed values), in the fixed order of
+    /// [`Env::params`].
+    pub fn params(self) -> &'static [params::Param] {
+        match self {
+            EnvKind::Elikoeidis => &elikoeidis::PARAMS,
+            EnvKind::Minigolf => &minigolf::PARAMS,
+            EnvKind::Cartpole => &cartpole::PARAMS,
+        }
+    }
+
+    /// One task parameter by name, `None` for an unknown name.
+    pub fn param(self, name: &str) -> Option<&'static params::Param> {
+        self.params().iter().find(|p| p.name == name)
     }
 
     /// Task parameter names, in the fixed order of [`Env::params`].
@@ -136,7 +154,7 @@ fn clip(a: f64, lo: f64, hi: f64) -> f64 {
 impl Env {
     /// The task with the given named scalar parameters; unnamed ones take their defaults.
     /// Errors name the offending parameter: an unknown or repeated name, a non-finite value, or
-    /// a value outside the parameter's domain (a non-positive mass, c2 = 0, …).
+    /// a value its [`params::Param`] does not allow (a non-positive mass, c2 = 0, …).
     pub fn new(kind: EnvKind, params: &[(&str, f64)]) -> Result<Env, String> {
         let names = kind.param_names();
         let mut values = kind.param_defaults().to_vec();

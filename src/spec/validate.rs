@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 
 use super::error::unknown_name_notes;
 use super::types::*;
+use crate::env::params::Param;
 
 /// One semantic problem.
 pub(crate) struct Problem {
@@ -86,11 +87,17 @@ impl Checker {
         }
     }
 
-    fn dist(&mut self, path: Vec<String>, d: &ParamDist, must_be_positive: bool) {
+    /// A task parameter's distribution: well-formed (finite, min < max, 0 < min for
+    /// log_uniform, a non-empty choice), and its whole support allowed by the environment's
+    /// [`Param`] (one definition, the one the environment checks a built task with).
+    fn dist(&mut self, path: Vec<String>, d: &ParamDist, kind: EnvKindName, param: &Param) {
+        let env = kind.as_str();
+        let outside = format!("a distribution whose every value {env} allows");
         match d {
             ParamDist::Const(v) => {
-                if self.finite(path.clone(), *v) && must_be_positive && *v <= 0.0 {
-                    self.err(path, format!("must be > 0, found {v}"), "a positive value");
+                if self.finite(path.clone(), *v) && !param.allows(*v) {
+                    let expected = format!("a value {env} allows");
+                    self.err(path, format!("{}, found {v}", param.rule()), &expected);
                 }
             }
             ParamDist::Uniform(a, b) | ParamDist::LogUniform(a, b) => {
@@ -118,12 +125,9 @@ impl Checker {
                         format!("log_uniform needs 0 < min, found [{a}, {b}]"),
                         "positive bounds",
                     );
-                } else if must_be_positive && *a <= 0.0 {
-                    self.err(
-                        at,
-                        format!("must be > 0, found lower bound {a}"),
-                        "positive bounds",
-                    );
+                } else if let Some(bad) = param.first_disallowed(*a, *b) {
+                    let message = format!("{}, but {which} [{a}, {b}] reaches {bad}", param.rule());
+                    self.err(at, message, &outside);
                 }
             }
             ParamDist::Choice(vs) => {
@@ -133,12 +137,9 @@ impl Checker {
                     return;
                 }
                 for (i, v) in vs.iter().enumerate() {
-                    if self.finite(with(&at, i), *v) && must_be_positive && *v <= 0.0 {
-                        self.err(
-                            with(&at, i),
-                            format!("must be > 0, found {v}"),
-                            "positive values",
-                        );
+                    if self.finite(with(&at, i), *v) && !param.allows(*v) {
+                        let message = format!("{}, but the choice holds {v}", param.rule());
+                        self.err(with(&at, i), message, &outside);
                     }
                 }
             }
@@ -146,6 +147,7 @@ impl Checker {
     }
 
     fn task(&mut self, kind: EnvKindName, table_name: &str, task: &BTreeMap<String, TaskParam>) {
+        let env_kind = kind.to_env_kind();
         let scalars = kind.task_parameter_names();
         let vectors = kind.task_vector_names();
         let mut all: Vec<&str> = scalars.to_vec();
@@ -164,14 +166,10 @@ impl Checker {
                 });
                 continue;
             }
-            // Elikoeidis' c2 is an exponent 1 + 1/c2 and c4 a standard deviation; the physical
-            // parameters (masses, lengths, friction, …) must be positive.
-            let positive = |flat: &str| !matches!(flat, "c1" | "c3" | "c4");
             match (param, vector) {
                 (TaskParam::Scalar(d), None) => {
-                    self.dist(path.clone(), d, positive(name));
-                    if name == "c4" {
-                        self.non_negative_dist(path.clone(), d);
+                    if let Some(param) = env_kind.param(name) {
+                        self.dist(path.clone(), d, kind, param);
                     }
                     if let Some(prev) = given.insert(name.clone(), name.clone()) {
                         self.err(
@@ -190,9 +188,8 @@ impl Checker {
                         );
                     }
                     for (i, (d, f)) in ds.iter().zip(flat.iter()).enumerate() {
-                        self.dist(with(&path, i), d, positive(f));
-                        if *f == "c4" {
-                            self.non_negative_dist(with(&path, i), d);
+                        if let Some(param) = env_kind.param(f) {
+                            self.dist(with(&path, i), d, kind, param);
                         }
                         if let Some(prev) = given.insert(f.to_string(), name.clone()) {
                             self.err(
@@ -218,21 +215,6 @@ impl Checker {
                     );
                 }
             }
-        }
-    }
-
-    fn non_negative_dist(&mut self, path: Vec<String>, d: &ParamDist) {
-        let low = match d {
-            ParamDist::Const(v) => *v,
-            ParamDist::Uniform(a, _) | ParamDist::LogUniform(a, _) => *a,
-            ParamDist::Choice(vs) => vs.iter().cloned().fold(f64::INFINITY, f64::min),
-        };
-        if low < 0.0 {
-            self.err(
-                path,
-                format!("a standard deviation must be ≥ 0, found {low}"),
-                "a non-negative value",
-            );
         }
     }
 

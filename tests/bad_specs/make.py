@@ -51,6 +51,23 @@ cases = {
     "ci_level_as_percent": [("fixed = [0.1, 1.0]", "fixed = [0.1, 1.0]\nci_level = 90")],
     "duplicate_fixed_lambda": [("fixed = [0.1, 1.0]", "fixed = [0.1, 0.1]")],
     "claim_unknown_architecture_label": [('architectures = "all"', 'architectures = ["mlp(2,16)"]')],
+    # task distributions against the environment's parameter rules (src/env/params.rs)
+    "task_constant_outside_env_range": [("friction = 0.131\n", "friction = 0.131\nhole_size = 0.02\n")],
+    "task_uniform_reaches_outside_env_range": [("{ uniform = [0.7, 1.0] }", "{ uniform = [-0.1, 1.0] }")],
+    "validation_task_outside_env_range": [
+        ("friction = 0.131\n", "friction = 0.131\n\n[env.validation_task]\nfriction = { uniform = [0.0, 0.2] }\n"),
+    ],
+    "test_task_choice_outside_env_range": [
+        ("friction = 0.131\n", "friction = 0.131\n\n[env.test_task]\nnoise_scale = { choice = [0.3, 12.0] }\n"),
+    ],
+    "elikoeidis_c2_constant_in_the_gap": [
+        ('kind = "minigolf"', 'kind = "elikoeidis"'),
+        ("putter_length = { uniform = [0.7, 1.0] }\nfriction = 0.131", "c = [0.5, -0.5, 0.5, 1.0]"),
+    ],
+    "elikoeidis_c2_uniform_crosses_the_gap": [
+        ('kind = "minigolf"', 'kind = "elikoeidis"'),
+        ("putter_length = { uniform = [0.7, 1.0] }\nfriction = 0.131", "c = [0.5, { uniform = [-2.0, 3.0] }, 0.5, 1.0]"),
+    ],
     "vector_parameter_wrong_length": [
         ('kind = "minigolf"', 'kind = "elikoeidis"'),
         ("putter_length = { uniform = [0.7, 1.0] }\nfriction = 0.131", "c = [0.5, 3.0, 0.5]"),

@@ -67,11 +67,7 @@ impl EnvKindName {
 
     /// The flat scalar task-parameter names the environment understands.
     pub fn task_parameter_names(self) -> &'static [&'static str] {
-        match self {
-            EnvKindName::Elikoeidis => &["c1", "c2", "c3", "c4", "action_max"],
-            EnvKindName::Minigolf => &["putter_length", "friction", "hole_size", "noise_scale"],
-            EnvKindName::Cartpole => &["pole_mass", "pole_length", "cart_mass", "force_mag"],
-        }
+        self.to_env_kind().param_names()
     }
 
     /// Vector-valued spellings: `(name, flat names of its entries)`.
