@@ -274,9 +274,9 @@ struct LambdaRange {
 
 fn lambda_range(spec: &Spec) -> LambdaRange {
     LambdaRange {
-        min: spec.meta.lambda_min,
-        max: spec.meta.lambda_max,
-        sampling: spec.meta.sampling,
+        min: spec.meta.lambda_min(),
+        max: spec.meta.lambda_max(),
+        sampling: spec.meta.sampling(),
     }
 }
 

@@ -30,10 +30,8 @@ line_search_steps = 5
 gae_lambda = 1.0
 baseline = "linear"
 [meta]
-lambda_min = 0.01
-lambda_max = 1.0
-sampling = "log_uniform"
-grid = { log_space = { min = 0.01, max = 1.0, count = 4 } }
+lambda = { log_uniform = [0.01, 1.0] }
+grid = { count = 4 }
 knn_k = 2
 sample_cap = 60
 [dataset]

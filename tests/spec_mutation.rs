@@ -89,7 +89,8 @@ fn random_set_arguments_never_panic() {
         "test.runs=5",
         "fqi.horizon=[1,3]",
         "env.task.friction={uniform=[0.1,0.15]}",
-        "meta.grid={log_space={min=0.01,max=1,count=5}}",
+        "meta.grid={count=5}",
+        "meta.lambda={uniform=[0.01,1]}",
     ];
     let mut rng = Rng::new(0x5e7);
     for i in 0..300 {

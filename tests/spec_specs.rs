@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use trmeta::spec::{self, load, parse_str, LambdaGrid, ParamDist, Spec};
+use trmeta::spec::{self, load, parse_str, LambdaGrid, ParamDist, SamplingName, Spec};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -124,7 +124,8 @@ fn schema_is_draft07_and_describes_every_top_level_field() {
 fn specs_encode_the_paper_and_prototype_settings() {
     let m = spec("minigolf", None);
     assert_eq!((m.policy.init_mean, m.policy.init_std), (2.5, 1.0));
-    assert_eq!((m.meta.lambda_min, m.meta.lambda_max), (1e-2, 1.0));
+    assert_eq!((m.meta.lambda_min(), m.meta.lambda_max()), (1e-2, 1.0));
+    assert_eq!(m.meta.sampling(), SamplingName::LogUniform);
     assert_eq!(m.meta.lambda_grid().len(), 13);
     assert_eq!(
         (m.env.gamma, m.env.horizon, m.inner.trajectories),
@@ -159,7 +160,7 @@ fn specs_encode_the_paper_and_prototype_settings() {
     assert_eq!(spec("elikoeidis", Some("extended")).dataset.tuples(), 1500);
     assert_eq!((e.env.horizon, e.inner.trajectories), (1, 8));
     assert_eq!((e.policy.init_mean, e.policy.init_std), (0.0, 0.5));
-    assert_eq!((e.meta.lambda_min, e.meta.lambda_max), (1e-3, 10.0));
+    assert_eq!((e.meta.lambda_min(), e.meta.lambda_max()), (1e-3, 10.0));
     assert!(
         e.policy.train.iter().all(|a| a.hidden.is_empty()),
         "linear policies only"
@@ -231,7 +232,7 @@ fn test_lists_contain_the_paper_unseen_architectures_in_every_profile() {
 }
 
 #[test]
-fn log_space_grid_has_exact_endpoints_and_equal_log_steps() {
+fn counted_grid_over_a_log_uniform_range_is_log_spaced_with_exact_endpoints() {
     let m = spec("minigolf", None);
     let g = m.meta.lambda_grid();
     assert_eq!((g[0], g[12]), (1e-2, 1.0));
@@ -244,7 +245,7 @@ fn log_space_grid_has_exact_endpoints_and_equal_log_steps() {
             "{ratio}"
         );
     }
-    assert!(matches!(m.meta.grid, LambdaGrid::LogSpace(_)));
+    assert_eq!(m.meta.grid, LambdaGrid::Count(13));
 }
 
 fn base() -> String {
@@ -320,4 +321,19 @@ fn readme_spec_example_is_a_valid_spec() {
     let example = &readme[start..start + len];
     parse_str(example, "README.md", None, &[]).unwrap_or_else(|e| panic!("{e}"));
     parse_str(example, "README.md", Some("smoke"), &[]).unwrap_or_else(|e| panic!("{e}"));
+}
+
+#[test]
+fn counted_grid_over_a_uniform_range_is_evenly_spaced_with_exact_endpoints() {
+    let sets = vec![
+        "meta.lambda={uniform=[0.1,1.0]}".to_string(),
+        "meta.grid={count=4}".to_string(),
+    ];
+    let s = parse_str(&base(), "base", None, &sets).expect("valid");
+    assert!(!s.meta.log_sampling());
+    let g = s.meta.lambda_grid();
+    assert_eq!((g.len(), g[0], g[3]), (4, 0.1, 1.0));
+    for (v, want) in g.iter().zip([0.1, 0.4, 0.7, 1.0]) {
+        assert!((v - want).abs() < 1e-15, "{g:?}");
+    }
 }

@@ -16,6 +16,9 @@ use super::types::*;
 /// The keys of the table forms of a distribution.
 const DIST_KEYS: &[&str] = &["uniform", "log_uniform", "choice"];
 
+/// The keys of the table forms of a range (the λ range): the distributions over an interval.
+const RANGE_KEYS: &[&str] = &["uniform", "log_uniform"];
+
 /// The table forms of a distribution, `{ uniform = [a, b] }` etc. (serialization only).
 #[derive(Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -67,11 +70,25 @@ impl<'de> Visitor<'de> for ParamDistVisitor {
     fn visit_u64<E: de::Error>(self, v: u64) -> Result<ParamDist, E> {
         Ok(ParamDist::Const(v as f64))
     }
-    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<ParamDist, A::Error> {
-        let Some(key) = map.next_key_seed(KeyOneOf(DIST_KEYS))? else {
-            return Err(de::Error::custom(
-                "empty table: expected `{ uniform = [a, b] }`, `{ log_uniform = [a, b] }` or `{ choice = [..] }`",
-            ));
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<ParamDist, A::Error> {
+        dist_table(
+            map,
+            DIST_KEYS,
+            "empty table: expected `{ uniform = [a, b] }`, `{ log_uniform = [a, b] }` or `{ choice = [..] }`",
+        )
+    }
+}
+
+/// A distribution table with one of `keys` (`{ uniform = [a, b] }`, …); `empty` is the
+/// message for a table without a key.
+fn dist_table<'de, A: MapAccess<'de>>(
+    mut map: A,
+    keys: &'static [&'static str],
+    empty: &str,
+) -> Result<ParamDist, A::Error> {
+    {
+        let Some(key) = map.next_key_seed(KeyOneOf(keys))? else {
+            return Err(de::Error::custom(empty));
         };
         let d = match key {
             "uniform" => {
@@ -90,6 +107,56 @@ impl<'de> Visitor<'de> for ParamDistVisitor {
             )));
         }
         Ok(d)
+    }
+}
+
+impl Serialize for LambdaRange {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let bounds = [self.min, self.max];
+        match self.sampling {
+            SamplingName::Uniform => DistForm::Uniform(bounds).serialize(s),
+            SamplingName::LogUniform => DistForm::LogUniform(bounds).serialize(s),
+        }
+    }
+}
+
+struct LambdaRangeVisitor;
+
+impl<'de> Visitor<'de> for LambdaRangeVisitor {
+    type Value = LambdaRange;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("`{ log_uniform = [a, b] }` or `{ uniform = [a, b] }`")
+    }
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<LambdaRange, A::Error> {
+        let d = dist_table(
+            map,
+            RANGE_KEYS,
+            "empty table: expected `{ log_uniform = [a, b] }` or `{ uniform = [a, b] }`",
+        )?;
+        Ok(match d {
+            ParamDist::Uniform(min, max) => LambdaRange {
+                min,
+                max,
+                sampling: SamplingName::Uniform,
+            },
+            ParamDist::LogUniform(min, max) => LambdaRange {
+                min,
+                max,
+                sampling: SamplingName::LogUniform,
+            },
+            // dist_table yields only the forms of RANGE_KEYS.
+            ParamDist::Const(_) | ParamDist::Choice(_) => {
+                return Err(de::Error::custom(
+                    "expected `{ log_uniform = [a, b] }` or `{ uniform = [a, b] }`",
+                ))
+            }
+        })
+    }
+}
+
+impl<'de> Deserialize<'de> for LambdaRange {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(LambdaRangeVisitor)
     }
 }
 
@@ -149,6 +216,16 @@ fn pair_schema(what: &str) -> serde_json::Value {
     })
 }
 
+fn uniform_schema() -> serde_json::Value {
+    serde_json::json!({ "type": "object", "additionalProperties": false, "required": ["uniform"],
+                        "properties": { "uniform": pair_schema("Uniform on [a, b], a < b.") } })
+}
+
+fn log_uniform_schema() -> serde_json::Value {
+    serde_json::json!({ "type": "object", "additionalProperties": false, "required": ["log_uniform"],
+                        "properties": { "log_uniform": pair_schema("Log-uniform on [a, b], 0 < a < b.") } })
+}
+
 impl JsonSchema for ParamDist {
     fn schema_name() -> Cow<'static, str> {
         "ParamDist".into()
@@ -158,10 +235,8 @@ impl JsonSchema for ParamDist {
             "description": "A constant, or a distribution: `{ uniform = [a, b] }`, `{ log_uniform = [a, b] }` (0 < a), `{ choice = [..] }`.",
             "oneOf": [
                 { "type": "number", "description": "A constant." },
-                { "type": "object", "additionalProperties": false, "required": ["uniform"],
-                  "properties": { "uniform": pair_schema("Uniform on [a, b], a < b.") } },
-                { "type": "object", "additionalProperties": false, "required": ["log_uniform"],
-                  "properties": { "log_uniform": pair_schema("Log-uniform on [a, b], 0 < a < b.") } },
+                uniform_schema(),
+                log_uniform_schema(),
                 { "type": "object", "additionalProperties": false, "required": ["choice"],
                   "properties": { "choice": { "type": "array", "items": { "type": "number" }, "minItems": 1,
                                               "description": "Uniform over these values." } } }
@@ -183,20 +258,30 @@ impl JsonSchema for TaskParam {
     }
 }
 
+impl JsonSchema for LambdaRange {
+    fn schema_name() -> Cow<'static, str> {
+        "LambdaRange".into()
+    }
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        json_schema!({
+            "description": "The λ range, written like a task distribution: `{ log_uniform = [a, b] }` or `{ uniform = [a, b] }`, 0 < a < b.",
+            "oneOf": [ log_uniform_schema(), uniform_schema() ]
+        })
+    }
+}
+
+/// The table form of a spaced grid, `{ count = 13 }`.
 #[derive(Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
-struct LogSpaceForm {
-    log_space: LogSpace,
+struct CountForm {
+    count: usize,
 }
 
 impl Serialize for LambdaGrid {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         match self {
+            LambdaGrid::Count(count) => CountForm { count: *count }.serialize(s),
             LambdaGrid::List(v) => v.serialize(s),
-            LambdaGrid::LogSpace(l) => LogSpaceForm {
-                log_space: l.clone(),
-            }
-            .serialize(s),
         }
     }
 }
@@ -206,7 +291,7 @@ struct LambdaGridVisitor;
 impl<'de> Visitor<'de> for LambdaGridVisitor {
     type Value = LambdaGrid;
     fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str("a list of numbers or `{ log_space = { min = .., max = .., count = .. } }`")
+        f.write_str("`{ count = n }` or a list of numbers")
     }
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<LambdaGrid, A::Error> {
         let mut out = Vec::new();
@@ -216,8 +301,8 @@ impl<'de> Visitor<'de> for LambdaGridVisitor {
         Ok(LambdaGrid::List(out))
     }
     fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<LambdaGrid, A::Error> {
-        let form = LogSpaceForm::deserialize(de::value::MapAccessDeserializer::new(map))?;
-        Ok(LambdaGrid::LogSpace(form.log_space))
+        let form = CountForm::deserialize(de::value::MapAccessDeserializer::new(map))?;
+        Ok(LambdaGrid::Count(form.count))
     }
 }
 
@@ -231,14 +316,14 @@ impl JsonSchema for LambdaGrid {
     fn schema_name() -> Cow<'static, str> {
         "LambdaGrid".into()
     }
-    fn json_schema(generator: &mut SchemaGenerator) -> Schema {
-        let ls = generator.subschema_for::<LogSpace>();
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
         json_schema!({
-            "description": "The meta-action grid Λ: explicit values, or `{ log_space = { min, max, count } }`.",
+            "description": "The meta-action grid Λ: `{ count = n }`, n values spaced over the λ range as it is sampled (log-spaced for log_uniform, evenly for uniform; both ends exact), or explicit values within the range.",
             "anyOf": [
-                { "type": "array", "items": { "type": "number" }, "minItems": 1 },
-                { "type": "object", "additionalProperties": false, "required": ["log_space"],
-                  "properties": { "log_space": ls } }
+                { "type": "object", "additionalProperties": false, "required": ["count"],
+                  "properties": { "count": { "type": "integer", "minimum": 2,
+                                             "description": "Number of values, both ends of the λ range included." } } },
+                { "type": "array", "items": { "type": "number" }, "minItems": 1 }
             ]
         })
     }

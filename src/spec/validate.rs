@@ -361,92 +361,73 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
 
     // [meta]
     let meta = &spec.meta;
-    let lo_ok = c.finite(p(&["meta", "lambda_min"]), meta.lambda_min);
-    let hi_ok = c.finite(p(&["meta", "lambda_max"]), meta.lambda_max);
-    let range_ok = if lo_ok && hi_ok {
-        if meta.lambda_min <= 0.0 {
-            c.err(
-                p(&["meta", "lambda_min"]),
-                format!("must be > 0, found {}", meta.lambda_min),
-                "a positive KL bound",
-            );
-            false
-        } else if meta.lambda_min >= meta.lambda_max {
-            c.err(
-                p(&["meta", "lambda_max"]),
-                format!(
-                    "lambda_max must be > lambda_min, found lambda_min = {} ≥ lambda_max = {}",
-                    meta.lambda_min, meta.lambda_max
-                ),
-                "lambda_min < lambda_max",
-            );
-            false
-        } else {
-            true
-        }
-    } else {
+    let range = meta.lambda;
+    let which = match range.sampling {
+        SamplingName::Uniform => "uniform",
+        SamplingName::LogUniform => "log_uniform",
+    };
+    let at = p(&["meta", "lambda", which]);
+    let range_ok = if !(range.min.is_finite() && range.max.is_finite()) {
+        c.err(
+            at,
+            format!(
+                "bounds must be finite, found [{}, {}]",
+                range.min, range.max
+            ),
+            "finite bounds",
+        );
         false
+    } else if range.min <= 0.0 {
+        c.err(
+            at,
+            format!(
+                "λ is a KL bound: min must be > 0, found [{}, {}]",
+                range.min, range.max
+            ),
+            "0 < min < max",
+        );
+        false
+    } else if range.min >= range.max {
+        c.err(
+            at,
+            format!("min must be < max, found [{}, {}]", range.min, range.max),
+            "`[min, max]` with min < max",
+        );
+        false
+    } else {
+        true
     };
     match &meta.grid {
         LambdaGrid::List(vs) => {
             c.lambda_list(p(&["meta", "grid"]), vs, "λ grid");
             if range_ok {
                 for (i, v) in vs.iter().enumerate() {
-                    if v.is_finite() && (*v < meta.lambda_min || *v > meta.lambda_max) {
+                    if v.is_finite() && (*v < range.min || *v > range.max) {
                         c.err(
                             p(&["meta", "grid", &i.to_string()]),
                             format!(
                                 "λ = {v} lies outside the λ range [{}, {}]",
-                                meta.lambda_min, meta.lambda_max
+                                range.min, range.max
                             ),
-                            "grid values within [lambda_min, lambda_max]",
+                            "grid values within the λ range `meta.lambda`",
                         );
                     }
                 }
             }
         }
-        LambdaGrid::LogSpace(ls) => {
-            let at = p(&["meta", "grid", "log_space"]);
-            if ls.count < 2 {
+        LambdaGrid::Count(count) => {
+            if *count < 2 {
                 c.err(
-                    with(&at, "count"),
-                    format!("must be at least 2, found {}", ls.count),
+                    p(&["meta", "grid", "count"]),
+                    format!("must be at least 2 (both ends of the λ range), found {count}"),
                     "count ≥ 2",
                 );
-            }
-            let ok_min = c.finite(with(&at, "min"), ls.min);
-            let ok_max = c.finite(with(&at, "max"), ls.max);
-            if ok_min && ok_max {
-                if ls.min <= 0.0 {
-                    c.err(
-                        with(&at, "min"),
-                        format!("must be > 0, found {}", ls.min),
-                        "a positive value",
-                    );
-                } else if ls.min >= ls.max {
-                    c.err(
-                        with(&at, "max"),
-                        format!(
-                            "max must be > min, found min = {} ≥ max = {}",
-                            ls.min, ls.max
-                        ),
-                        "min < max",
-                    );
-                } else if range_ok && (ls.min < meta.lambda_min || ls.max > meta.lambda_max) {
-                    let key = if ls.min < meta.lambda_min {
-                        "min"
-                    } else {
-                        "max"
-                    };
-                    c.err(
-                        with(&at, key),
-                        format!(
-                            "λ grid [{}, {}] lies outside the λ range [{}, {}]",
-                            ls.min, ls.max, meta.lambda_min, meta.lambda_max
-                        ),
-                        "grid values within [lambda_min, lambda_max]",
-                    );
-                }
+            } else if *count > MAX_SIZE {
+                c.err(
+                    p(&["meta", "grid", "count"]),
+                    format!("must be at most {MAX_SIZE}, found {count}"),
+                    "a size a plan can hold",
+                );
             }
         }
     }

@@ -9,7 +9,7 @@ use crate::fqi::Transition;
 use crate::rng::Rng;
 use crate::seed;
 use crate::session::{self, SessionLog, Uniform};
-use crate::spec::{SamplingName, Spec};
+use crate::spec::Spec;
 
 use super::{draw_task, init_policy, session_config, stream, TaskValues};
 
@@ -50,9 +50,9 @@ pub fn session(spec: &Spec, index: usize) -> Result<CollectRecord, String> {
     let arch = &archs[a.min(archs.len() - 1)];
     let policy = init_policy(spec, &env, arch, stream(base, "policy"));
     let mut chooser = Uniform {
-        min: spec.meta.lambda_min,
-        max: spec.meta.lambda_max,
-        log: spec.meta.sampling == SamplingName::LogUniform,
+        min: spec.meta.lambda_min(),
+        max: spec.meta.lambda_max(),
+        log: spec.meta.log_sampling(),
         rng: Rng::new(stream(base, "lambda")),
     };
     let cfg = session_config(spec, spec.dataset.steps, true);

@@ -9,7 +9,7 @@ use crate::fqi::FqiModel;
 use crate::plan::{self, Method};
 use crate::rng::Rng;
 use crate::session::{self, Chooser, Fixed, Meta, Schedule, SessionLog, Uniform};
-use crate::spec::{SamplingName, Spec};
+use crate::spec::Spec;
 
 use super::{draw_task, init_policy, session_config, stream, TaskValues};
 
@@ -71,9 +71,9 @@ pub fn session(
         }
         Method::Random => {
             random = Uniform {
-                min: spec.meta.lambda_min,
-                max: spec.meta.lambda_max,
-                log: spec.meta.sampling == SamplingName::LogUniform,
+                min: spec.meta.lambda_min(),
+                max: spec.meta.lambda_max(),
+                log: spec.meta.log_sampling(),
                 rng: Rng::new(method_seed),
             };
             &mut random

@@ -10,15 +10,13 @@ use crate::spec::defaults;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MetaSpec {
-    /// Smallest trust region λ (KL bound) sampled in the meta-dataset (> 0).
-    pub lambda_min: f64,
-    /// Largest trust region λ sampled in the meta-dataset (> lambda_min).
-    pub lambda_max: f64,
-    /// How λ_t is drawn in the meta-dataset: `uniform` or `log_uniform` on [min, max].
-    pub sampling: SamplingName,
-    /// The discrete meta-action grid Λ of the argmax: an explicit list `[0.01, 0.1, 1]` or
-    /// `{ log_space = { min = 0.01, max = 1, count = 13 } }`. Every value must lie in
-    /// [lambda_min, lambda_max].
+    /// The λ range: how the trust region λ_t (a KL bound) of the meta-dataset and of the
+    /// random-λ baseline is drawn, written like a task distribution:
+    /// `{ log_uniform = [1e-2, 1.0] }` or `{ uniform = [a, b] }`, 0 < a < b.
+    pub lambda: LambdaRange,
+    /// The discrete meta-action grid Λ of the argmax: `{ count = n }`, n values spaced over
+    /// the λ range as it is sampled (log-spaced for `log_uniform`, evenly for `uniform`; both
+    /// ends exact), or an explicit list `[0.01, 0.1, 1]` of values within the range.
     pub grid: LambdaGrid,
     /// k of the k-nearest-neighbour entropy and divergence estimators.
     pub knn_k: usize,
@@ -27,6 +25,17 @@ pub struct MetaSpec {
     /// Meta-discount γ̃ of FQI, in (0, 1] (the paper: 1).
     #[serde(default = "defaults::one")]
     pub discount: f64,
+}
+
+/// The λ range: `[min, max]` and how λ_t is drawn on it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LambdaRange {
+    /// Smallest λ (> 0).
+    pub min: f64,
+    /// Largest λ (> min).
+    pub max: f64,
+    /// Uniform or log-uniform on [min, max].
+    pub sampling: SamplingName,
 }
 
 /// How λ_t is drawn.
@@ -40,16 +49,65 @@ pub enum SamplingName {
 }
 
 impl MetaSpec {
-    /// The meta-action grid Λ, ascending as written (log-space endpoints exact).
+    /// Smallest λ of the range.
+    pub fn lambda_min(&self) -> f64 {
+        self.lambda.min
+    }
+
+    /// Largest λ of the range.
+    pub fn lambda_max(&self) -> f64 {
+        self.lambda.max
+    }
+
+    /// How λ_t is drawn on the range.
+    pub fn sampling(&self) -> SamplingName {
+        self.lambda.sampling
+    }
+
+    /// Whether λ_t is drawn log-uniformly.
+    pub fn log_sampling(&self) -> bool {
+        self.lambda.sampling == SamplingName::LogUniform
+    }
+
+    /// The meta-action grid Λ, ascending as written (spaced grids: endpoints exact).
     pub fn lambda_grid(&self) -> Vec<f64> {
-        self.grid.values()
+        match &self.grid {
+            LambdaGrid::List(v) => v.clone(),
+            LambdaGrid::Count(count) => self.lambda.spaced(*count),
+        }
     }
 
     /// One draw of λ_t for the meta-dataset.
     pub fn sample_lambda(&self, rng: &mut Rng) -> f64 {
+        match self.lambda.sampling {
+            SamplingName::Uniform => rng.uniform(self.lambda.min, self.lambda.max),
+            SamplingName::LogUniform => rng.log_uniform(self.lambda.min, self.lambda.max),
+        }
+    }
+}
+
+impl LambdaRange {
+    /// `count` values over the range, spaced as λ is sampled: log-spaced ([`LogSpace`]) for
+    /// log-uniform sampling, evenly for uniform; both ends exact.
+    pub fn spaced(&self, count: usize) -> Vec<f64> {
         match self.sampling {
-            SamplingName::Uniform => rng.uniform(self.lambda_min, self.lambda_max),
-            SamplingName::LogUniform => rng.log_uniform(self.lambda_min, self.lambda_max),
+            SamplingName::LogUniform => LogSpace {
+                min: self.min,
+                max: self.max,
+                count,
+            }
+            .values(),
+            SamplingName::Uniform => (0..count)
+                .map(|i| {
+                    if i == 0 {
+                        self.min
+                    } else if i == count - 1 {
+                        self.max
+                    } else {
+                        self.min + (self.max - self.min) * (i as f64) / ((count - 1) as f64)
+                    }
+                })
+                .collect(),
         }
     }
 }
@@ -57,15 +115,14 @@ impl MetaSpec {
 /// The meta-action grid Λ.
 #[derive(Clone, Debug, PartialEq)]
 pub enum LambdaGrid {
+    /// `{ count = n }`: n values spaced over the λ range ([`LambdaRange::spaced`]).
+    Count(usize),
     /// Explicit values.
     List(Vec<f64>),
-    /// `count` values log-spaced from `min` to `max` inclusive.
-    LogSpace(LogSpace),
 }
 
 /// `count` log-spaced values from `min` to `max`, both included.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct LogSpace {
     /// First value (> 0).
     pub min: f64,
@@ -97,15 +154,5 @@ impl LogSpace {
                 }
             })
             .collect()
-    }
-}
-
-impl LambdaGrid {
-    /// The grid's values.
-    pub fn values(&self) -> Vec<f64> {
-        match self {
-            LambdaGrid::List(v) => v.clone(),
-            LambdaGrid::LogSpace(l) => l.values(),
-        }
     }
 }
