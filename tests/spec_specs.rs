@@ -337,3 +337,137 @@ fn counted_grid_over_a_uniform_range_is_evenly_spaced_with_exact_endpoints() {
         assert!((v - want).abs() < 1e-15, "{g:?}");
     }
 }
+
+/// The `| key | default | source |` rows of a table in the book page, as (key, cell).
+fn book_rows(page: &str, columns: usize) -> Vec<Vec<String>> {
+    page.lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| ---"))
+        .map(|l| {
+            let cells: Vec<String> = l
+                .trim_matches('|')
+                .split(" | ")
+                .map(|c| c.trim().to_string())
+                .collect();
+            cells
+        })
+        .filter(|cells| cells.len() == columns && cells[0].starts_with('`'))
+        .collect()
+}
+
+fn book_page() -> String {
+    std::fs::read_to_string(root().join("book/src/spec-defaults.md")).expect("book page")
+}
+
+#[test]
+fn book_lists_every_schema_default_with_its_value_and_nothing_else() {
+    let schema: serde_json::Value = serde_json::from_str(&spec::json_schema()).expect("json");
+    // Where each table's fields live in a spec file.
+    let prefix = |def: &str| match def {
+        "EnvSpec" => Some("env."),
+        "PolicySpec" => Some("policy."),
+        "WeightedArchitecture" => Some("policy.train[]."),
+        "ArchitectureSpec" => Some("policy.test[]."),
+        "InnerSpec" => Some("inner."),
+        "MetaSpec" => Some("meta."),
+        "DatasetSpec" => Some("dataset."),
+        "FqiSpec" => Some("fqi."),
+        "ValidationSpec" => Some("validation."),
+        "TestSpec" => Some("test."),
+        "ClaimSpec" => Some("claims[]."),
+        "ScheduleSpec" => Some("test.schedule[]."),
+        _ => None,
+    };
+    let mut defaults: Vec<(String, serde_json::Value)> = Vec::new();
+    let mut tables = vec![(String::new(), &schema)];
+    for (name, def) in schema["definitions"].as_object().expect("definitions") {
+        if let Some(p) = prefix(name) {
+            tables.push((p.to_string(), def));
+        }
+    }
+    for (p, table) in tables {
+        for (key, field) in table["properties"].as_object().into_iter().flatten() {
+            // A whole table's default (`fqi`) is its fields' defaults, listed one by one.
+            let def = field["allOf"][0]["$ref"].as_str().unwrap_or("");
+            let is_table = prefix(def.trim_start_matches("#/definitions/")).is_some();
+            if let (Some(d), false) = (field.get("default"), is_table) {
+                defaults.push((format!("{p}{key}"), d.clone()));
+            }
+        }
+    }
+    let rows = book_rows(&book_page(), 3);
+    let listed: Vec<(String, serde_json::Value)> = rows
+        .iter()
+        .map(|r| {
+            let key = r[0].trim_matches('`').to_string();
+            let cell = r[1].trim_matches('`');
+            let v: toml::Value = toml::from_str::<toml::Table>(&format!("v = {cell}"))
+                .unwrap_or_else(|e| panic!("{key}: {cell}: {e}"))["v"]
+                .clone();
+            (key, serde_json::to_value(v).expect("json"))
+        })
+        .collect();
+    let same = |a: &serde_json::Value, b: &serde_json::Value| match (a.as_f64(), b.as_f64()) {
+        (Some(x), Some(y)) => x == y,
+        _ => a == b || a.to_string() == b.to_string(),
+    };
+    for (key, d) in &defaults {
+        let row = listed.iter().find(|(k, _)| k == key);
+        let Some((_, v)) = row else {
+            panic!("book/src/spec-defaults.md does not list `{key}` (default {d})")
+        };
+        let agree = match (d, v) {
+            (serde_json::Value::Array(a), serde_json::Value::Array(b)) => {
+                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| same(x, y))
+            }
+            _ => same(d, v),
+        };
+        assert!(agree, "`{key}`: schema default {d}, book {v}");
+    }
+    for (key, _) in &listed {
+        assert!(
+            defaults.iter().any(|(k, _)| k == key),
+            "the book lists `{key}`, which has no default"
+        );
+    }
+}
+
+#[test]
+fn book_lists_every_task_parameter_with_its_default_and_rule() {
+    let page = book_page();
+    for kind in trmeta::env::EnvKind::ALL {
+        for p in kind.params() {
+            let allowed = p.allowed_text().replace('|', "\\|");
+            let row = format!(
+                "| {} | `{}` | {} | {} |",
+                kind.name(),
+                p.name,
+                p.default,
+                allowed
+            );
+            assert!(page.contains(&row), "book lacks the row\n{row}");
+        }
+    }
+}
+
+#[test]
+fn standard_settings_left_out_resolve_to_their_defaults() {
+    // base.toml.in writes the standard inner settings and criterion out; without them (and
+    // with no [fqi] beyond its sizes) the spec must resolve to the same values.
+    let full = parse_str(&base(), "base", None, &[]).expect("valid");
+    let mut text = base();
+    for line in [
+        "algorithm = \"xtrpo\"\n",
+        "cg_iterations = 10\n",
+        "cg_damping = 0.1\n",
+        "line_search_steps = 10\n",
+        "gae_lambda = 1.0\n",
+        "baseline = \"linear\"\n",
+        "knn_k = 4\n",
+        "criterion = \"mean_return\"\n",
+    ] {
+        assert_eq!(text.matches(line).count(), 1, "{line}");
+        text = text.replace(line, "");
+    }
+    let lean = parse_str(&text, "lean", None, &[]).expect("valid without the defaults");
+    assert_eq!(lean, full);
+}

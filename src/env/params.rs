@@ -135,14 +135,19 @@ impl Param {
         }
     }
 
-    /// `friction must be > 0 (it divides the ball's travel)`.
-    pub fn rule(&self) -> String {
+    /// The allowed values and why: `> 0 (it divides the ball's travel)`.
+    pub fn allowed_text(&self) -> String {
         let allowed: Vec<String> = self.allowed.iter().map(|i| i.to_string()).collect();
-        let mut s = format!("{} must be {}", self.name, allowed.join(" or "));
+        let mut s = allowed.join(" or ");
         if !self.why.is_empty() {
             s.push_str(&format!(" ({})", self.why));
         }
         s
+    }
+
+    /// `friction must be > 0 (it divides the ball's travel)`.
+    pub fn rule(&self) -> String {
+        format!("{} must be {}", self.name, self.allowed_text())
     }
 
     /// `Ok` when the value is allowed, else the error naming the environment and the rule.

@@ -35,7 +35,7 @@ cases = {
     "unknown_value_env_kind": [('kind = "minigolf"', 'kind = "minigolff"')],
     "unknown_value_activation": [("{ hidden = [16] }]\ntest", '{ hidden = [16], activation = "sigmoid" }]\ntest')],
     "unknown_value_claim_architectures": [('architectures = "all"', 'architectures = "everything"')],
-    "missing_key_cg_damping": [("cg_damping = 0.1\n", "")],
+    "missing_key_trajectories": [("trajectories = 8\n", "")],
     # ranges and sizes
     "empty_lambda_grid": [("grid = [0.01, 0.1, 1.0]", "grid = []")],
     "empty_fqi_horizon_grid": [("horizon = [1, 3]", "horizon = []")],

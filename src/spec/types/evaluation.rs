@@ -16,7 +16,9 @@ pub struct ValidationSpec {
     pub runs: usize,
     /// xTRPO updates per validation session.
     pub steps: usize,
-    /// Score of a model: `mean_return` (mean over the learning curve) or `final_return`.
+    /// Score of a model: `mean_return` (mean over the learning curve, the default) or
+    /// `final_return`.
+    #[serde(default = "defaults::metric")]
     pub criterion: CriterionName,
 }
 

@@ -3,6 +3,8 @@
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+use crate::spec::defaults;
+
 /// Meta-dataset collection: `sessions × steps` tuples.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -24,16 +26,32 @@ impl DatasetSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FqiSpec {
-    /// Grid of FQI horizons H (iterations), each ≥ 1.
+    /// Grid of FQI horizons H (iterations), each ≥ 1. Default the prototype's [1, 3, 5].
+    #[serde(default = "defaults::fqi_horizon")]
     pub horizon: Vec<usize>,
-    /// Grid of Extra Trees minimum split sizes ψ, as a fraction of the samples in (0, 1).
+    /// Grid of Extra Trees minimum split sizes ψ, as a fraction of the samples in (0, 1].
+    /// Default the prototype's [5e-5, 1e-3, 1e-2, 5e-2].
+    #[serde(default = "defaults::fqi_min_split")]
     pub min_split: Vec<f64>,
-    /// Trees per Extra Trees ensemble.
+    /// Trees per Extra Trees ensemble. Default 50 (Ernst et al. 2005).
+    #[serde(default = "defaults::trees")]
     pub trees: usize,
-    /// Features tried per split: `"all"` (scikit-learn's regression default), `"sqrt"`, or
-    /// a count.
+    /// Features tried per split: `"all"` (the default: Geurts et al. 2006 for regression,
+    /// and scikit-learn's), `"sqrt"`, or a count.
     #[serde(default)]
     pub max_features: MaxFeatures,
+}
+
+impl Default for FqiSpec {
+    /// The prototype's grid and forest ([`defaults`]), so that `[fqi]` may be left out.
+    fn default() -> Self {
+        FqiSpec {
+            horizon: defaults::fqi_horizon(),
+            min_split: defaults::fqi_min_split(),
+            trees: defaults::trees(),
+            max_features: MaxFeatures::default(),
+        }
+    }
 }
 
 impl FqiSpec {

@@ -10,22 +10,33 @@ use crate::spec::defaults;
 #[serde(deny_unknown_fields)]
 pub struct InnerSpec {
     /// `xtrpo` (the paper's update rule: the line search only enforces KL ≤ λ) or `trpo`
-    /// (it also requires the surrogate to improve).
+    /// (it also requires the surrogate to improve). Default `xtrpo` (§3.1).
+    #[serde(default = "defaults::algorithm")]
     pub algorithm: AlgorithmName,
     /// Trajectories per batch N (the paper: 8 for Elikoeidis, 64 otherwise).
     pub trajectories: usize,
-    /// Conjugate-gradient iterations for the natural-gradient direction.
+    /// Conjugate-gradient iterations for the natural-gradient direction. Default 10
+    /// (Spinning Up).
+    #[serde(default = "defaults::cg_iterations")]
     pub cg_iterations: usize,
-    /// Damping added to the Fisher-vector product (F + δI) v.
+    /// Damping added to the Fisher-vector product (F + δI) v. Default 0.1 (Spinning Up).
+    #[serde(default = "defaults::cg_damping")]
     pub cg_damping: f64,
-    /// CG stops early when the squared residual falls below this.
+    /// CG stops early when the squared residual falls below this. Default 1e-10 (OpenAI
+    /// Baselines).
     #[serde(default = "defaults::cg_tolerance")]
     pub cg_tolerance: f64,
-    /// Maximum backtracking halvings of the step in the line search.
+    /// Maximum backtracking halvings of the step in the line search. Default 10 (Spinning
+    /// Up).
+    #[serde(default = "defaults::line_search_steps")]
     pub line_search_steps: usize,
-    /// λ of generalised advantage estimation (1 = Monte-Carlo returns), in [0, 1].
+    /// λ of generalised advantage estimation (1 = Monte-Carlo returns), in [0, 1]. Default 1
+    /// (the prototype; Spinning Up uses 0.97).
+    #[serde(default = "defaults::gae_lambda")]
     pub gae_lambda: f64,
-    /// Value baseline subtracted in the advantages: `none` or `linear`.
+    /// Value baseline subtracted in the advantages: `none` or `linear`. Default `linear`
+    /// (the prototype).
+    #[serde(default = "defaults::baseline")]
     pub baseline: BaselineName,
 }
 

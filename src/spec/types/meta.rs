@@ -16,11 +16,16 @@ pub struct MetaSpec {
     pub lambda: LambdaRange,
     /// The discrete meta-action grid Λ of the argmax: `{ count = n }`, n values spaced over
     /// the λ range as it is sampled (log-spaced for `log_uniform`, evenly for `uniform`; both
-    /// ends exact), or an explicit list `[0.01, 0.1, 1]` of values within the range.
+    /// ends exact), or an explicit list `[0.01, 0.1, 1]` of values within the range. Default
+    /// `{ count = 13 }` (the prototype).
+    #[serde(default = "defaults::lambda_grid")]
     pub grid: LambdaGrid,
-    /// k of the k-nearest-neighbour entropy and divergence estimators.
+    /// k of the k-nearest-neighbour entropy and divergence estimators. Default 4.
+    #[serde(default = "defaults::knn_k")]
     pub knn_k: usize,
     /// At most this many samples enter each metafeature estimate (subsampled beyond).
+    /// Default 1000.
+    #[serde(default = "defaults::sample_cap")]
     pub sample_cap: usize,
     /// Meta-discount γ̃ of FQI, in (0, 1] (the paper: 1).
     #[serde(default = "defaults::one")]

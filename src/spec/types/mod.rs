@@ -50,6 +50,8 @@ pub struct Spec {
     /// Meta-dataset collection: learning sessions with λ_t drawn from the λ range.
     pub dataset: DatasetSpec,
     /// Fitted-Q Iteration over the meta-dataset: the (H, ψ) grid and the Extra Trees.
+    /// Defaults to the prototype's grid and forest.
+    #[serde(default)]
     pub fqi: FqiSpec,
     /// Meta-validation: how each FQI model is scored to choose (H, ψ).
     pub validation: ValidationSpec,
