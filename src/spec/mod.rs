@@ -1,8 +1,12 @@
 //! The spec language: a TOML file describing a whole experiment of the paper's §5.
 //!
-//! This room owns the types (serde + schemars, in [`types`]), reading a file, the profile
-//! merge, `--set` overrides, validation, and errors with `file:line:col`. It knows nothing
-//! of running experiments.
+//! This room owns the types (serde + schemars: the data model in [`types`], one file per
+//! top-level table; the values with several TOML forms in `forms`; the documented defaults
+//! of the standard settings in `defaults`), reading a file, the located value tree and the
+//! profile merge (`tree`), `--set` overrides (`set`), the deserializer that locates type
+//! errors (`de`), validation (`validate`, which checks task distributions against the
+//! environments' own parameter rules), and errors with `file:line:col` (`error`). It knows
+//! nothing of running experiments.
 //!
 //! Resolution order: parse the file → deep-merge `[profiles.NAME]` (when `--profile NAME`)
 //! → apply each `--set path=value` in order (the value replaces what is there) →

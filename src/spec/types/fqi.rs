@@ -43,7 +43,7 @@ pub struct FqiSpec {
 }
 
 impl Default for FqiSpec {
-    /// The prototype's grid and forest ([`defaults`]), so that `[fqi]` may be left out.
+    /// The prototype's grid and forest (`spec/defaults.rs`), so that `[fqi]` may be left out.
     fn default() -> Self {
         FqiSpec {
             horizon: defaults::fqi_horizon(),

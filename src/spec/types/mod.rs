@@ -4,7 +4,7 @@
 //! Every field's doc comment is its description in the JSON Schema (`trmeta schema`).
 //! Values that have more than one TOML form (a task parameter that is a constant or a
 //! distribution, the λ grid as a count or a list, …) have hand-written
-//! `Deserialize`/`Serialize`/`JsonSchema` impls in [`super::forms`], so that errors stay
+//! `Deserialize`/`Serialize`/`JsonSchema` impls in `spec/forms.rs`, so that errors stay
 //! precise.
 
 mod env;

@@ -1,12 +1,12 @@
 //! Checks a deserialized spec beyond types: sizes, ranges, grids, task parameter names and
 //! claims. Each problem carries the key path of the value at fault, so the caller can point
-//! at the text that supplied it.
+//! at the text that supplied it. The task distributions' checks, against the environments'
+//! own parameter rules, are in [`task`].
 
-use std::collections::BTreeMap;
+mod task;
 
 use super::error::unknown_name_notes;
 use super::types::*;
-use crate::env::params::Param;
 
 /// One semantic problem.
 pub(crate) struct Problem {
@@ -84,137 +84,6 @@ impl Checker {
                 format!("must be in (0, 1], found {v}"),
                 "a number in (0, 1]",
             );
-        }
-    }
-
-    /// A task parameter's distribution: well-formed (finite, min < max, 0 < min for
-    /// log_uniform, a non-empty choice), and its whole support allowed by the environment's
-    /// [`Param`] (one definition, the one the environment checks a built task with).
-    fn dist(&mut self, path: Vec<String>, d: &ParamDist, kind: EnvKindName, param: &Param) {
-        let env = kind.as_str();
-        let outside = format!("a distribution whose every value {env} allows");
-        match d {
-            ParamDist::Const(v) => {
-                if self.finite(path.clone(), *v) && !param.allows(*v) {
-                    let expected = format!("a value {env} allows");
-                    self.err(path, format!("{}, found {v}", param.rule()), &expected);
-                }
-            }
-            ParamDist::Uniform(a, b) | ParamDist::LogUniform(a, b) => {
-                let which = if matches!(d, ParamDist::Uniform(..)) {
-                    "uniform"
-                } else {
-                    "log_uniform"
-                };
-                let at = with(&path, which);
-                if !(a.is_finite() && b.is_finite()) {
-                    self.err(
-                        at,
-                        format!("bounds must be finite, found [{a}, {b}]"),
-                        "finite bounds",
-                    );
-                } else if a >= b {
-                    self.err(
-                        at,
-                        format!("min must be < max, found [{a}, {b}]"),
-                        "`[min, max]` with min < max",
-                    );
-                } else if which == "log_uniform" && *a <= 0.0 {
-                    self.err(
-                        at,
-                        format!("log_uniform needs 0 < min, found [{a}, {b}]"),
-                        "positive bounds",
-                    );
-                } else if let Some(bad) = param.first_disallowed(*a, *b) {
-                    let message = format!("{}, but {which} [{a}, {b}] reaches {bad}", param.rule());
-                    self.err(at, message, &outside);
-                }
-            }
-            ParamDist::Choice(vs) => {
-                let at = with(&path, "choice");
-                if vs.is_empty() {
-                    self.err(at, "empty choice", "at least one value");
-                    return;
-                }
-                for (i, v) in vs.iter().enumerate() {
-                    if self.finite(with(&at, i), *v) && !param.allows(*v) {
-                        let message = format!("{}, but the choice holds {v}", param.rule());
-                        self.err(with(&at, i), message, &outside);
-                    }
-                }
-            }
-        }
-    }
-
-    fn task(&mut self, kind: EnvKindName, table_name: &str, task: &BTreeMap<String, TaskParam>) {
-        let env_kind = kind.to_env_kind();
-        let scalars = kind.task_parameter_names();
-        let vectors = kind.task_vector_names();
-        let mut all: Vec<&str> = scalars.to_vec();
-        all.extend(vectors.iter().map(|(v, _)| *v));
-        let mut given: BTreeMap<String, String> = BTreeMap::new();
-        for (name, param) in task {
-            let path = p(&["env", table_name, name]);
-            let vector = vectors.iter().find(|(v, _)| *v == name.as_str());
-            if vector.is_none() && !scalars.contains(&name.as_str()) {
-                let notes = unknown_name_notes(name, &all);
-                self.problems.push(Problem {
-                    path,
-                    at_key: true,
-                    message: format!("unknown task parameter `{name}` for `{}`", kind.as_str()),
-                    notes,
-                });
-                continue;
-            }
-            match (param, vector) {
-                (TaskParam::Scalar(d), None) => {
-                    if let Some(param) = env_kind.param(name) {
-                        self.dist(path.clone(), d, kind, param);
-                    }
-                    if let Some(prev) = given.insert(name.clone(), name.clone()) {
-                        self.err(
-                            path,
-                            format!("`{name}` is given twice (also by `{prev}`)"),
-                            "each parameter once",
-                        );
-                    }
-                }
-                (TaskParam::Vector(ds), Some((vname, flat))) => {
-                    if ds.len() != flat.len() {
-                        self.err(
-                            path.clone(),
-                            format!("`{vname}` needs {} entries, found {}", flat.len(), ds.len()),
-                            &format!("{} entries ({})", flat.len(), flat.join(", ")),
-                        );
-                    }
-                    for (i, (d, f)) in ds.iter().zip(flat.iter()).enumerate() {
-                        if let Some(param) = env_kind.param(f) {
-                            self.dist(with(&path, i), d, kind, param);
-                        }
-                        if let Some(prev) = given.insert(f.to_string(), name.clone()) {
-                            self.err(
-                                path.clone(),
-                                format!("`{f}` is given twice (also by `{prev}`)"),
-                                "each parameter once",
-                            );
-                        }
-                    }
-                }
-                (TaskParam::Vector(_), None) => {
-                    self.err(
-                        path,
-                        format!("`{name}` is a scalar parameter, found a list"),
-                        "a number or a distribution table",
-                    );
-                }
-                (TaskParam::Scalar(_), Some((vname, flat))) => {
-                    self.err(
-                        path,
-                        format!("`{vname}` is a vector parameter, found a single value"),
-                        &format!("a list of {} entries ({})", flat.len(), flat.join(", ")),
-                    );
-                }
-            }
         }
     }
 
