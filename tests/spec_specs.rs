@@ -408,7 +408,7 @@ fn book_lists_every_schema_default_with_its_value_and_nothing_else() {
         .collect();
     let same = |a: &serde_json::Value, b: &serde_json::Value| match (a.as_f64(), b.as_f64()) {
         (Some(x), Some(y)) => x == y,
-        _ => a == b || a.to_string() == b.to_string(),
+        _ => a == b,
     };
     for (key, d) in &defaults {
         let row = listed.iter().find(|(k, _)| k == key);
