@@ -78,6 +78,14 @@ impl Architecture {
             }
         }
     }
+
+    /// Whether `other` is the same network: the same hidden widths and, when there is a
+    /// hidden layer, the same activation (a linear policy has none). "Seen in training" means
+    /// this for some training architecture.
+    pub fn same_network(&self, other: &Architecture) -> bool {
+        self.hidden == other.hidden
+            && (self.hidden.is_empty() || self.activation == other.activation)
+    }
 }
 
 /// A Gaussian policy π(a|s) = N(MLP(s / obs_scale), diag(exp(log_std))²).

@@ -4,6 +4,7 @@
 use crate::env::{ParamDist, TaskDist};
 use crate::metafeatures::MetafeatureConfig;
 use crate::spec::{self, Spec};
+use crate::trpo::{Algorithm, Baseline};
 
 use super::*;
 
@@ -37,7 +38,7 @@ pub fn lower(spec: &Spec) -> Experiment {
             trajectories: spec.inner.trajectories,
             horizon: spec.env.horizon,
             gamma: spec.env.gamma,
-            trpo: spec.inner.to_trpo_config(),
+            trpo: trpo_config(&spec.inner),
             metafeatures: MetafeatureConfig {
                 k: spec.meta.knn_k,
                 sample_cap: spec.meta.sample_cap,
@@ -69,14 +70,14 @@ pub fn lower(spec: &Spec) -> Experiment {
                 .iter()
                 .map(|a| TestArchitecture {
                     architecture: a.to_architecture(),
-                    seen_in_training: spec.policy.spec_seen_in_training(a),
+                    seen_in_training: spec.policy.seen_in_training(a),
                 })
                 .collect(),
         },
         lambda: LambdaRange {
-            min: spec.meta.lambda_min,
-            max: spec.meta.lambda_max,
-            log: spec.meta.sampling == spec::SamplingName::LogUniform,
+            min: spec.meta.lambda_min(),
+            max: spec.meta.lambda_max(),
+            log: spec.meta.log_sampling(),
         },
         grid: spec.meta.lambda_grid(),
         dataset: DatasetSettings {
@@ -111,6 +112,24 @@ pub fn lower(spec: &Spec) -> Experiment {
             ci_level: spec.test.ci_level,
         },
         claims: spec.claims.iter().map(claim).collect(),
+    }
+}
+
+fn trpo_config(inner: &spec::InnerSpec) -> TrpoConfig {
+    TrpoConfig {
+        algorithm: match inner.algorithm {
+            spec::AlgorithmName::Trpo => Algorithm::Trpo,
+            spec::AlgorithmName::Xtrpo => Algorithm::Xtrpo,
+        },
+        cg_iterations: inner.cg_iterations,
+        cg_damping: inner.cg_damping,
+        cg_tolerance: inner.cg_tolerance,
+        line_search_steps: inner.line_search_steps,
+        gae_lambda: inner.gae_lambda,
+        baseline: match inner.baseline {
+            spec::BaselineName::None => Baseline::None,
+            spec::BaselineName::Linear => Baseline::Linear,
+        },
     }
 }
 

@@ -1,8 +1,9 @@
 //! Checks a deserialized spec beyond types: sizes, ranges, grids, task parameter names and
 //! claims. Each problem carries the key path of the value at fault, so the caller can point
-//! at the text that supplied it.
+//! at the text that supplied it. The task distributions' checks, against the environments'
+//! own parameter rules, are in [`task`].
 
-use std::collections::BTreeMap;
+mod task;
 
 use super::error::unknown_name_notes;
 use super::types::*;
@@ -82,156 +83,6 @@ impl Checker {
                 path,
                 format!("must be in (0, 1], found {v}"),
                 "a number in (0, 1]",
-            );
-        }
-    }
-
-    fn dist(&mut self, path: Vec<String>, d: &ParamDist, must_be_positive: bool) {
-        match d {
-            ParamDist::Const(v) => {
-                if self.finite(path.clone(), *v) && must_be_positive && *v <= 0.0 {
-                    self.err(path, format!("must be > 0, found {v}"), "a positive value");
-                }
-            }
-            ParamDist::Uniform(a, b) | ParamDist::LogUniform(a, b) => {
-                let which = if matches!(d, ParamDist::Uniform(..)) {
-                    "uniform"
-                } else {
-                    "log_uniform"
-                };
-                let at = with(&path, which);
-                if !(a.is_finite() && b.is_finite()) {
-                    self.err(
-                        at,
-                        format!("bounds must be finite, found [{a}, {b}]"),
-                        "finite bounds",
-                    );
-                } else if a >= b {
-                    self.err(
-                        at,
-                        format!("min must be < max, found [{a}, {b}]"),
-                        "`[min, max]` with min < max",
-                    );
-                } else if which == "log_uniform" && *a <= 0.0 {
-                    self.err(
-                        at,
-                        format!("log_uniform needs 0 < min, found [{a}, {b}]"),
-                        "positive bounds",
-                    );
-                } else if must_be_positive && *a <= 0.0 {
-                    self.err(
-                        at,
-                        format!("must be > 0, found lower bound {a}"),
-                        "positive bounds",
-                    );
-                }
-            }
-            ParamDist::Choice(vs) => {
-                let at = with(&path, "choice");
-                if vs.is_empty() {
-                    self.err(at, "empty choice", "at least one value");
-                    return;
-                }
-                for (i, v) in vs.iter().enumerate() {
-                    if self.finite(with(&at, i), *v) && must_be_positive && *v <= 0.0 {
-                        self.err(
-                            with(&at, i),
-                            format!("must be > 0, found {v}"),
-                            "positive values",
-                        );
-                    }
-                }
-            }
-        }
-    }
-
-    fn task(&mut self, kind: EnvKindName, table_name: &str, task: &BTreeMap<String, TaskParam>) {
-        let scalars = kind.task_parameter_names();
-        let vectors = kind.task_vector_names();
-        let mut all: Vec<&str> = scalars.to_vec();
-        all.extend(vectors.iter().map(|(v, _)| *v));
-        let mut given: BTreeMap<String, String> = BTreeMap::new();
-        for (name, param) in task {
-            let path = p(&["env", table_name, name]);
-            let vector = vectors.iter().find(|(v, _)| *v == name.as_str());
-            if vector.is_none() && !scalars.contains(&name.as_str()) {
-                let notes = unknown_name_notes(name, &all);
-                self.problems.push(Problem {
-                    path,
-                    at_key: true,
-                    message: format!("unknown task parameter `{name}` for `{}`", kind.as_str()),
-                    notes,
-                });
-                continue;
-            }
-            // Elikoeidis' c2 is an exponent 1 + 1/c2 and c4 a standard deviation; the physical
-            // parameters (masses, lengths, friction, …) must be positive.
-            let positive = |flat: &str| !matches!(flat, "c1" | "c3" | "c4");
-            match (param, vector) {
-                (TaskParam::Scalar(d), None) => {
-                    self.dist(path.clone(), d, positive(name));
-                    if name == "c4" {
-                        self.non_negative_dist(path.clone(), d);
-                    }
-                    if let Some(prev) = given.insert(name.clone(), name.clone()) {
-                        self.err(
-                            path,
-                            format!("`{name}` is given twice (also by `{prev}`)"),
-                            "each parameter once",
-                        );
-                    }
-                }
-                (TaskParam::Vector(ds), Some((vname, flat))) => {
-                    if ds.len() != flat.len() {
-                        self.err(
-                            path.clone(),
-                            format!("`{vname}` needs {} entries, found {}", flat.len(), ds.len()),
-                            &format!("{} entries ({})", flat.len(), flat.join(", ")),
-                        );
-                    }
-                    for (i, (d, f)) in ds.iter().zip(flat.iter()).enumerate() {
-                        self.dist(with(&path, i), d, positive(f));
-                        if *f == "c4" {
-                            self.non_negative_dist(with(&path, i), d);
-                        }
-                        if let Some(prev) = given.insert(f.to_string(), name.clone()) {
-                            self.err(
-                                path.clone(),
-                                format!("`{f}` is given twice (also by `{prev}`)"),
-                                "each parameter once",
-                            );
-                        }
-                    }
-                }
-                (TaskParam::Vector(_), None) => {
-                    self.err(
-                        path,
-                        format!("`{name}` is a scalar parameter, found a list"),
-                        "a number or a distribution table",
-                    );
-                }
-                (TaskParam::Scalar(_), Some((vname, flat))) => {
-                    self.err(
-                        path,
-                        format!("`{vname}` is a vector parameter, found a single value"),
-                        &format!("a list of {} entries ({})", flat.len(), flat.join(", ")),
-                    );
-                }
-            }
-        }
-    }
-
-    fn non_negative_dist(&mut self, path: Vec<String>, d: &ParamDist) {
-        let low = match d {
-            ParamDist::Const(v) => *v,
-            ParamDist::Uniform(a, _) | ParamDist::LogUniform(a, _) => *a,
-            ParamDist::Choice(vs) => vs.iter().cloned().fold(f64::INFINITY, f64::min),
-        };
-        if low < 0.0 {
-            self.err(
-                path,
-                format!("a standard deviation must be ≥ 0, found {low}"),
-                "a non-negative value",
             );
         }
     }
@@ -379,92 +230,73 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
 
     // [meta]
     let meta = &spec.meta;
-    let lo_ok = c.finite(p(&["meta", "lambda_min"]), meta.lambda_min);
-    let hi_ok = c.finite(p(&["meta", "lambda_max"]), meta.lambda_max);
-    let range_ok = if lo_ok && hi_ok {
-        if meta.lambda_min <= 0.0 {
-            c.err(
-                p(&["meta", "lambda_min"]),
-                format!("must be > 0, found {}", meta.lambda_min),
-                "a positive KL bound",
-            );
-            false
-        } else if meta.lambda_min >= meta.lambda_max {
-            c.err(
-                p(&["meta", "lambda_max"]),
-                format!(
-                    "lambda_max must be > lambda_min, found lambda_min = {} ≥ lambda_max = {}",
-                    meta.lambda_min, meta.lambda_max
-                ),
-                "lambda_min < lambda_max",
-            );
-            false
-        } else {
-            true
-        }
-    } else {
+    let range = meta.lambda;
+    let which = match range.sampling {
+        SamplingName::Uniform => "uniform",
+        SamplingName::LogUniform => "log_uniform",
+    };
+    let at = p(&["meta", "lambda", which]);
+    let range_ok = if !(range.min.is_finite() && range.max.is_finite()) {
+        c.err(
+            at,
+            format!(
+                "bounds must be finite, found [{}, {}]",
+                range.min, range.max
+            ),
+            "finite bounds",
+        );
         false
+    } else if range.min <= 0.0 {
+        c.err(
+            at,
+            format!(
+                "λ is a KL bound: min must be > 0, found [{}, {}]",
+                range.min, range.max
+            ),
+            "0 < min < max",
+        );
+        false
+    } else if range.min >= range.max {
+        c.err(
+            at,
+            format!("min must be < max, found [{}, {}]", range.min, range.max),
+            "`[min, max]` with min < max",
+        );
+        false
+    } else {
+        true
     };
     match &meta.grid {
         LambdaGrid::List(vs) => {
             c.lambda_list(p(&["meta", "grid"]), vs, "λ grid");
             if range_ok {
                 for (i, v) in vs.iter().enumerate() {
-                    if v.is_finite() && (*v < meta.lambda_min || *v > meta.lambda_max) {
+                    if v.is_finite() && (*v < range.min || *v > range.max) {
                         c.err(
                             p(&["meta", "grid", &i.to_string()]),
                             format!(
                                 "λ = {v} lies outside the λ range [{}, {}]",
-                                meta.lambda_min, meta.lambda_max
+                                range.min, range.max
                             ),
-                            "grid values within [lambda_min, lambda_max]",
+                            "grid values within the λ range `meta.lambda`",
                         );
                     }
                 }
             }
         }
-        LambdaGrid::LogSpace(ls) => {
-            let at = p(&["meta", "grid", "log_space"]);
-            if ls.count < 2 {
+        LambdaGrid::Count(count) => {
+            if *count < 2 {
                 c.err(
-                    with(&at, "count"),
-                    format!("must be at least 2, found {}", ls.count),
+                    p(&["meta", "grid", "count"]),
+                    format!("must be at least 2 (both ends of the λ range), found {count}"),
                     "count ≥ 2",
                 );
-            }
-            let ok_min = c.finite(with(&at, "min"), ls.min);
-            let ok_max = c.finite(with(&at, "max"), ls.max);
-            if ok_min && ok_max {
-                if ls.min <= 0.0 {
-                    c.err(
-                        with(&at, "min"),
-                        format!("must be > 0, found {}", ls.min),
-                        "a positive value",
-                    );
-                } else if ls.min >= ls.max {
-                    c.err(
-                        with(&at, "max"),
-                        format!(
-                            "max must be > min, found min = {} ≥ max = {}",
-                            ls.min, ls.max
-                        ),
-                        "min < max",
-                    );
-                } else if range_ok && (ls.min < meta.lambda_min || ls.max > meta.lambda_max) {
-                    let key = if ls.min < meta.lambda_min {
-                        "min"
-                    } else {
-                        "max"
-                    };
-                    c.err(
-                        with(&at, key),
-                        format!(
-                            "λ grid [{}, {}] lies outside the λ range [{}, {}]",
-                            ls.min, ls.max, meta.lambda_min, meta.lambda_max
-                        ),
-                        "grid values within [lambda_min, lambda_max]",
-                    );
-                }
+            } else if *count > MAX_SIZE {
+                c.err(
+                    p(&["meta", "grid", "count"]),
+                    format!("must be at most {MAX_SIZE}, found {count}"),
+                    "a size a plan can hold",
+                );
             }
         }
     }
