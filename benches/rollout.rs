@@ -1,51 +1,26 @@
-//! Rollout throughput (issue 3): 64 Cartpole episodes × up to 200 steps with an MLP(3,64) tanh
-//! policy, stepped in lockstep so the policy mean is one batched forward pass per step.
-//! Target ≤ 25 ms.
+//! Rollout throughput: 64 Cartpole episodes × up to 200 steps with an MLP(3,64) tanh policy,
+//! stepped in lockstep so the policy mean is one batched forward pass per step. Target
+//! (issue 10): ≤ 15 ms for the full episodes.
+//!
+//! `cargo bench --bench rollout` (one thread: a step's forward pass is one chunk)
 //!
 //! Two cases: the initial policy as a session sees it (episodes end when the pole falls), and
 //! the worst case where every episode runs all 200 steps (12 800 samples): there the MLP mean
 //! is still computed for every alive row, plus a linear balancing term that keeps the pole up.
 //! A third case without the MLP isolates the rollout's own cost (sampling, stepping, storing).
 //!
-//! Wall-clock medians are inflated on a shared, oversubscribed machine, so before criterion
-//! runs the bench also prints the process CPU time per rollout (from /proc/self/stat, Linux).
+//! Before criterion runs, the bench prints the result's digest from every compiled copy of
+//! the kernels (they must agree), and the median wall-clock and mean process CPU time per
+//! rollout: wall-clock medians are inflated on a shared, oversubscribed machine.
 
+mod common;
+
+use common::{digest, median_wall_and_cpu_ms, on_every_copy};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use trmeta::env::{Env, EnvKind};
 use trmeta::policy::{Activation, Architecture, Policy};
 use trmeta::rng::Rng;
 use trmeta::rollout::{rollout, rollout_with_mean};
-
-/// Process CPU time (user + system) in seconds, from /proc/self/stat; `None` off Linux.
-/// Assumes the usual 100 clock ticks per second (`getconf CLK_TCK`).
-fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
-    let rest = &stat[stat.rfind(')')? + 2..];
-    let fields: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0)
-}
-
-/// Mean CPU milliseconds of `reps` calls of `f`.
-fn cpu_ms_per_call(reps: usize, mut f: impl FnMut() -> usize) -> Option<f64> {
-    let start = cpu_seconds()?;
-    for _ in 0..reps {
-        black_box(f());
-    }
-    Some((cpu_seconds()? - start) * 1e3 / reps as f64)
-}
-
-/// FNV-1a over the bits of `values`: a short fingerprint of a result.
-fn digest(values: &[f64]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for v in values {
-        for byte in v.to_bits().to_le_bytes() {
-            h = (h ^ byte as u64).wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    h
-}
 
 /// A linear balancing controller (no network): a = x + 2ẋ + 20θ + 4θ̇.
 fn balance(o: &[f64]) -> f64 {
@@ -88,33 +63,64 @@ fn bench_rollout(c: &mut Criterion) {
     )
     .len();
     eprintln!("samples per rollout: initial policy {initial}, full episodes {full}");
-    // The same on every CPU (compare a native run with one under `qemu-x86_64 -cpu Nehalem`).
-    let batch = rollout(&env, &policy, 64, 200, 0.99, &mut Rng::new(7));
-    eprintln!(
-        "result digest (initial policy): {:016x}",
-        digest(&[&batch.obs[..], &batch.actions, &batch.rewards].concat())
+    // The same on every CPU and kernel copy (compare with a run under
+    // `qemu-x86_64 -cpu Nehalem`).
+    let digests = on_every_copy(1, || {
+        let batch = rollout(&env, &policy, 64, 200, 0.99, &mut Rng::new(7));
+        let mut mlp_out = vec![0.0; 64];
+        let full = rollout_with_mean(
+            &env,
+            balancing_mean(&policy, &mut mlp_out),
+            &[-3.0],
+            64,
+            200,
+            0.99,
+            &mut Rng::new(7),
+        );
+        (
+            digest(&[&batch.obs[..], &batch.actions, &batch.rewards].concat()),
+            digest(&[&full.obs[..], &full.actions, &full.rewards].concat()),
+        )
+    });
+    for (simd, (initial, full)) in &digests {
+        eprintln!(
+            "result digest ({}): initial policy {initial:016x}, full episodes {full:016x}",
+            simd.name()
+        );
+    }
+    assert!(
+        digests.windows(2).all(|w| w[0].1 == w[1].1),
+        "the kernel copies disagree"
     );
     let linear_mean = |obs: &[f64], out: &mut [f64]| {
         for (j, a) in out.iter_mut().enumerate() {
             *a = balance(&obs[j * 4..(j + 1) * 4]);
         }
     };
-    let cpu = [
-        cpu_ms_per_call(100, || {
-            rollout(&env, &policy, 64, 200, 0.99, &mut Rng::new(7)).len()
+    let cases = [
+        median_wall_and_cpu_ms(101, || {
+            black_box(rollout(&env, &policy, 64, 200, 0.99, &mut Rng::new(7)).len());
         }),
-        cpu_ms_per_call(30, || {
+        median_wall_and_cpu_ms(31, || {
             let mean = balancing_mean(&policy, &mut mlp_out);
-            rollout_with_mean(&env, mean, &[-3.0], 64, 200, 0.99, &mut Rng::new(7)).len()
+            let b = rollout_with_mean(&env, mean, &[-3.0], 64, 200, 0.99, &mut Rng::new(7));
+            black_box(b.len());
         }),
-        cpu_ms_per_call(100, || {
-            rollout_with_mean(&env, linear_mean, &[-3.0], 64, 200, 0.99, &mut Rng::new(7)).len()
+        median_wall_and_cpu_ms(101, || {
+            let b =
+                rollout_with_mean(&env, linear_mean, &[-3.0], 64, 200, 0.99, &mut Rng::new(7));
+            black_box(b.len());
         }),
     ];
-    eprintln!(
-        "CPU ms per rollout: initial policy {:?}, full episodes {:?}, full episodes without MLP {:?}",
-        cpu[0], cpu[1], cpu[2]
-    );
+    for (name, (wall, cpu)) in ["initial policy", "full episodes", "full episodes without MLP"]
+        .iter()
+        .zip(cases)
+    {
+        eprintln!(
+            "per rollout, {name}, 1 thread: median wall {wall:.2} ms, mean CPU {} ms",
+            cpu.map_or("?".to_string(), |c| format!("{c:.1}"))
+        );
+    }
 
     // As the sessions call it: the initial MLP(3,64) policy, episodes end when the pole falls.
     c.bench_function("rollout cartpole 64x200 mlp(3,64) initial policy", |b| {

@@ -1,13 +1,18 @@
 //! One TRPO update: MLP(3,64) policy, 10 000 samples of a cartpole-shaped batch (obs 4,
 //! action 1; 50 trajectories × 200 steps), 10 conjugate-gradient iterations, linear baseline.
-//! Target (issue 3): ≤ 450 ms, the numpy + OpenBLAS time of the same update.
+//! Targets (issue 10): ≤ 250 ms on one thread, ≤ 135 ms on two.
 //!
-//! `cargo bench --bench trpo`
+//! `RAYON_NUM_THREADS=1 cargo bench --bench trpo` (and `=2`)
 //!
-//! Wall-clock medians are inflated on a shared, oversubscribed machine, so before criterion
-//! runs the bench also prints the process CPU time per update (from /proc/self/stat, Linux;
-//! with `RAYON_NUM_THREADS=1` it is the single-thread time).
+//! Before criterion runs, the bench prints the thread count, the result's digest from every
+//! compiled copy of the kernels (baseline, AVX2, AVX-512: they must agree, and agree with a
+//! run under `qemu-x86_64 -cpu Nehalem`), and the median wall-clock and mean process CPU time
+//! per update (CPU time from /proc/self/stat, Linux): wall-clock medians are inflated on a
+//! shared, oversubscribed machine.
 
+mod common;
+
+use common::{digest, median_wall_and_cpu_ms, on_every_copy};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use trmeta::batch::Batch;
 use trmeta::policy::{Activation, Architecture, Policy};
@@ -47,28 +52,6 @@ fn synthetic_batch(policy: &Policy, trajectories: usize, horizon: usize) -> Batc
     }
 }
 
-/// Process CPU time (user + system) in seconds, from /proc/self/stat; `None` off Linux.
-/// Assumes the usual 100 clock ticks per second (`getconf CLK_TCK`).
-fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
-    let rest = &stat[stat.rfind(')')? + 2..];
-    let fields: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0)
-}
-
-/// FNV-1a over the bits of `values`: a short fingerprint of a result.
-fn digest(values: &[f64]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for v in values {
-        for byte in v.to_bits().to_le_bytes() {
-            h = (h ^ byte as u64).wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    h
-}
-
 fn trpo_update(c: &mut Criterion) {
     let arch = Architecture {
         hidden: vec![64, 64, 64],
@@ -86,28 +69,30 @@ fn trpo_update(c: &mut Criterion) {
         gae_lambda: 0.97,
         baseline: Baseline::Linear,
     };
-    let (updated, report) = step(&policy, &batch, 0.01, &cfg);
+    let (_, report) = step(&policy, &batch, 0.01, &cfg);
     assert!(report.accepted, "{report:?}");
-    // The same on every CPU and thread count (compare a native run with one under
-    // `qemu-x86_64 -cpu Nehalem`).
-    eprintln!(
-        "result digest: {:016x} (kl {:e})",
-        digest(updated.params()),
-        report.kl
-    );
-    let reps = 5;
-    if let Some(start) = cpu_seconds() {
-        for _ in 0..reps {
-            black_box(step(&policy, &batch, 0.01, &cfg));
-        }
-        if let Some(end) = cpu_seconds() {
-            eprintln!(
-                "CPU ms per update (all threads): {:.0} (halvings {})",
-                (end - start) * 1e3 / reps as f64,
-                report.halvings
-            );
-        }
+    let threads = rayon::current_num_threads();
+    eprintln!("threads: {threads} (RAYON_NUM_THREADS)");
+    // The same on every CPU, kernel copy and thread count.
+    let digests = on_every_copy(threads, || {
+        let (updated, report) = step(&policy, &batch, 0.01, &cfg);
+        (digest(updated.params()), report.kl)
+    });
+    for (simd, (digest, kl)) in &digests {
+        eprintln!("result digest ({}): {digest:016x} (kl {kl:e})", simd.name());
     }
+    assert!(
+        digests.windows(2).all(|w| w[0].1 == w[1].1),
+        "the kernel copies disagree"
+    );
+    let (wall, cpu) = median_wall_and_cpu_ms(9, || {
+        black_box(step(&policy, &batch, 0.01, &cfg));
+    });
+    eprintln!(
+        "per update, {threads} thread(s): median wall {wall:.0} ms, mean CPU {} ms (halvings {})",
+        cpu.map_or("?".to_string(), |c| format!("{c:.0}")),
+        report.halvings
+    );
     let mut group = c.benchmark_group("trpo");
     group.sample_size(10);
     group.bench_function("update_mlp3x64_10k_samples_10cg", |b| {

@@ -1,0 +1,227 @@
+//! The two matrix products of a dense layer's forward and backward passes, each written once
+//! over [`Lanes`] and register-tiled: `y += x·w` (forward, and the Jacobian-vector product)
+//! and `c += aᵀ·b` (the weight gradient). Every output keeps its own accumulator and adds its
+//! terms in the reference order of the naive loop onto its old value; vector lanes and tile
+//! entries hold different outputs, so neither the lane width nor the tile shape (which
+//! differ per instruction set) can change a bit.
+
+use super::lanes::Lanes;
+
+/// Samples per pass of [`matmul_t_acc_body`] over its output tiles: a block of a and b
+/// (32 samples × 64 columns × 2 operands × 8 bytes = 32 KiB for the policies' 64-wide layers)
+/// stays in the L1 cache while every tile runs over it; with 256 the tiles ran at about 65%
+/// of the no-FMA peak instead of about 78% (AVX-512, `cargo bench --bench kernels`). Each
+/// tile's partial sums go back to c between blocks and are reloaded for the next (an exact
+/// round trip), so blocking keeps every sum in sample order.
+const SAMPLE_BLOCK: usize = 32;
+
+/// y += x·w for x (m × k), w (k × n), y (m × n), all row-major: every y_sj adds its k terms
+/// x_si·w_ij in i order onto its old value. Tiles of R rows × V vectors of columns, then
+/// single vectors, then single columns; the last m mod R rows one at a time.
+///
+/// # Safety
+///
+/// `L`'s instruction set must be enabled in the caller (see [`Lanes`]).
+#[inline(always)]
+pub(super) unsafe fn matmul_acc_body<L: Lanes, const R: usize, const V: usize>(
+    x: &[f64],
+    w: &[f64],
+    y: &mut [f64],
+    m: usize,
+    k: usize,
+    n: usize,
+) {
+    assert!(
+        x.len() >= m * k && w.len() >= k * n && y.len() >= m * n,
+        "matmul_acc: a slice is shorter than its shape"
+    );
+    let p = Operands {
+        a: x.as_ptr(),
+        b: w.as_ptr(),
+        out: y.as_mut_ptr(),
+        k,
+        n,
+    };
+    let mut s0 = 0;
+    while s0 + R <= m {
+        forward_rows::<L, R, V>(&p, s0);
+        s0 += R;
+    }
+    while s0 < m {
+        forward_rows::<L, 1, V>(&p, s0);
+        s0 += 1;
+    }
+}
+
+/// c += aᵀ·b for a (m × k), b (m × n), c (k × n): every c_ij adds a_si·b_sj in sample order
+/// s onto its old value. Per block of [`SAMPLE_BLOCK`] samples, tiles of R values of i × V
+/// vectors of columns (then single vectors, single columns; the last k mod R values of i one
+/// at a time).
+///
+/// # Safety
+///
+/// `L`'s instruction set must be enabled in the caller (see [`Lanes`]).
+#[inline(always)]
+pub(super) unsafe fn matmul_t_acc_body<L: Lanes, const R: usize, const V: usize>(
+    a: &[f64],
+    b: &[f64],
+    c: &mut [f64],
+    m: usize,
+    k: usize,
+    n: usize,
+) {
+    assert!(
+        a.len() >= m * k && b.len() >= m * n && c.len() >= k * n,
+        "matmul_t_acc: a slice is shorter than its shape"
+    );
+    let mut s_begin = 0;
+    while s_begin < m {
+        let s_end = m.min(s_begin + SAMPLE_BLOCK);
+        let p = Operands {
+            a: a[s_begin * k..].as_ptr(),
+            b: b[s_begin * n..].as_ptr(),
+            out: c.as_mut_ptr(),
+            k,
+            n,
+        };
+        let samples = s_end - s_begin;
+        let mut i0 = 0;
+        while i0 + R <= k {
+            gradient_rows::<L, R, V>(&p, i0, samples);
+            i0 += R;
+        }
+        while i0 < k {
+            gradient_rows::<L, 1, V>(&p, i0, samples);
+            i0 += 1;
+        }
+        s_begin = s_end;
+    }
+}
+
+/// Raw views of one product's operands (`a`, `b` the inputs, `out` the accumulated output)
+/// and its inner sizes; the bodies checked the slice lengths before making one.
+struct Operands {
+    a: *const f64,
+    b: *const f64,
+    out: *mut f64,
+    k: usize,
+    n: usize,
+}
+
+/// The column panels of an output row block: `Wide` (V vectors), then `Vector` (one), then
+/// `Column` (one column, one lane) for what no vector covers.
+#[derive(Clone, Copy)]
+enum Panel {
+    Wide,
+    Vector,
+    Column,
+}
+
+/// (first column, kind) of each panel over n columns, for vectors of `width` lanes.
+#[inline(always)]
+fn panels(n: usize, width: usize, vectors: usize) -> impl Iterator<Item = (usize, Panel)> {
+    let wide_end = n - n % (width * vectors);
+    let vector_end = n - n % width;
+    let wide = (0..wide_end).step_by(width * vectors).map(|j| (j, Panel::Wide));
+    let vector = (wide_end..vector_end).step_by(width).map(|j| (j, Panel::Vector));
+    wide.chain(vector).chain((vector_end..n).map(|j| (j, Panel::Column)))
+}
+
+/// Every forward tile of rows s0..s0 + R.
+#[inline(always)]
+unsafe fn forward_rows<L: Lanes, const R: usize, const V: usize>(p: &Operands, s0: usize) {
+    for (j0, panel) in panels(p.n, L::WIDTH, V) {
+        match panel {
+            Panel::Wide => forward_tile::<L, R, V>(p, s0, j0),
+            Panel::Vector => forward_tile::<L, R, 1>(p, s0, j0),
+            Panel::Column => forward_tile::<f64, R, 1>(p, s0, j0),
+        }
+    }
+}
+
+/// Every gradient tile of rows i0..i0 + R of c, over one block of samples.
+#[inline(always)]
+unsafe fn gradient_rows<L: Lanes, const R: usize, const V: usize>(
+    p: &Operands,
+    i0: usize,
+    samples: usize,
+) {
+    for (j0, panel) in panels(p.n, L::WIDTH, V) {
+        match panel {
+            Panel::Wide => gradient_tile::<L, R, V>(p, i0, j0, samples),
+            Panel::Vector => gradient_tile::<L, R, 1>(p, i0, j0, samples),
+            Panel::Column => gradient_tile::<f64, R, 1>(p, i0, j0, samples),
+        }
+    }
+}
+
+/// y[s0 + r, j0 + v·W + lane] += Σ_i x[s0 + r, i]·w[i, j0 + v·W + lane], i in order, the
+/// R × V accumulators kept in registers across the whole i loop.
+#[inline(always)]
+unsafe fn forward_tile<L: Lanes, const R: usize, const V: usize>(
+    p: &Operands,
+    s0: usize,
+    j0: usize,
+) {
+    let (x, w, y, k, n) = (p.a, p.b, p.out, p.k, p.n);
+    let mut acc = [[L::splat(0.0); V]; R];
+    for (r, acc_r) in acc.iter_mut().enumerate() {
+        for (v, acc_rv) in acc_r.iter_mut().enumerate() {
+            *acc_rv = L::load(y.add((s0 + r) * n + j0 + v * L::WIDTH));
+        }
+    }
+    for i in 0..k {
+        let w_i = w.add(i * n + j0);
+        let mut w_iv = [L::splat(0.0); V];
+        for (v, w_v) in w_iv.iter_mut().enumerate() {
+            *w_v = L::load(w_i.add(v * L::WIDTH));
+        }
+        for (r, acc_r) in acc.iter_mut().enumerate() {
+            let x_ri = L::splat(*x.add((s0 + r) * k + i));
+            for (acc_rv, &w_v) in acc_r.iter_mut().zip(&w_iv) {
+                *acc_rv = acc_rv.add(x_ri.mul(w_v));
+            }
+        }
+    }
+    for (r, acc_r) in acc.iter().enumerate() {
+        for (v, acc_rv) in acc_r.iter().enumerate() {
+            acc_rv.store(y.add((s0 + r) * n + j0 + v * L::WIDTH));
+        }
+    }
+}
+
+/// c[i0 + r, j0 + v·W + lane] += Σ_s a[s, i0 + r]·b[s, j0 + v·W + lane] over the block's
+/// samples in order, the R × V accumulators kept in registers across the sample loop.
+#[inline(always)]
+unsafe fn gradient_tile<L: Lanes, const R: usize, const V: usize>(
+    p: &Operands,
+    i0: usize,
+    j0: usize,
+    samples: usize,
+) {
+    let (a, b, c, k, n) = (p.a, p.b, p.out, p.k, p.n);
+    let mut acc = [[L::splat(0.0); V]; R];
+    for (r, acc_r) in acc.iter_mut().enumerate() {
+        for (v, acc_rv) in acc_r.iter_mut().enumerate() {
+            *acc_rv = L::load(c.add((i0 + r) * n + j0 + v * L::WIDTH));
+        }
+    }
+    for s in 0..samples {
+        let b_s = b.add(s * n + j0);
+        let mut b_sv = [L::splat(0.0); V];
+        for (v, b_v) in b_sv.iter_mut().enumerate() {
+            *b_v = L::load(b_s.add(v * L::WIDTH));
+        }
+        for (r, acc_r) in acc.iter_mut().enumerate() {
+            let a_sr = L::splat(*a.add(s * k + i0 + r));
+            for (acc_rv, &b_v) in acc_r.iter_mut().zip(&b_sv) {
+                *acc_rv = acc_rv.add(a_sr.mul(b_v));
+            }
+        }
+    }
+    for (r, acc_r) in acc.iter().enumerate() {
+        for (v, acc_rv) in acc_r.iter().enumerate() {
+            acc_rv.store(c.add((i0 + r) * n + j0 + v * L::WIDTH));
+        }
+    }
+}

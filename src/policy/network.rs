@@ -1,0 +1,146 @@
+//! The mean network's passes over one chunk of samples: forward (the activations every other
+//! pass reads), reverse mode (Σ_s g_sᵀ ∂μ(s)/∂θ) and forward mode (J·v), each a sequence of
+//! [`crate::numeric`] matrix products in a fixed order.
+
+use super::{Activation, Policy};
+use crate::numeric::{matmul_acc, matmul_t_acc, tanh_in_place, times_tanh_derivative, Simd};
+
+impl Policy {
+    /// Number of weight layers L (1 for the linear policy).
+    pub(super) fn layers(&self) -> usize {
+        self.sizes.len() - 1
+    }
+
+    /// Offsets (weights, bias) of layer `l` in `params`.
+    pub(super) fn layer_offsets(&self, l: usize) -> (usize, usize) {
+        let mut off = 0;
+        for k in 0..l {
+            off += (self.sizes[k] + 1) * self.sizes[k + 1];
+        }
+        (off, off + self.sizes[l] * self.sizes[l + 1])
+    }
+
+    /// The forward pass of m samples: `acts[0]` the scaled observations, `acts[ℓ]` the
+    /// post-activation outputs of hidden layer ℓ, `acts[L]` the means (each m × width).
+    pub(super) fn forward(&self, obs: &[f64], m: usize) -> Vec<Vec<f64>> {
+        let d_s = self.obs_dim();
+        let mut x = vec![0.0; m * d_s];
+        for s in 0..m {
+            for i in 0..d_s {
+                x[s * d_s + i] = obs[s * d_s + i] / self.obs_scale[i];
+            }
+        }
+        let mut acts = Vec::with_capacity(self.layers() + 1);
+        acts.push(x);
+        for l in 0..self.layers() {
+            let mut y = self.affine(l, &acts[l], m);
+            if l + 1 < self.layers() {
+                self.activate(&mut y);
+            }
+            acts.push(y);
+        }
+        acts
+    }
+
+    /// (W_ℓ, b_ℓ) of layer ℓ as slices of `params`.
+    pub(super) fn layer(&self, l: usize) -> (&[f64], &[f64]) {
+        let (w_off, b_off) = self.layer_offsets(l);
+        (
+            &self.params[w_off..b_off],
+            &self.params[b_off..b_off + self.sizes[l + 1]],
+        )
+    }
+
+    /// y = x·W_ℓ + b_ℓ for m rows (each sum starts at b_j and adds inputs in index order).
+    pub(super) fn affine(&self, l: usize, x: &[f64], m: usize) -> Vec<f64> {
+        let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
+        let (w, b) = self.layer(l);
+        let mut y = Vec::with_capacity(m * fan_out);
+        for _ in 0..m {
+            y.extend_from_slice(b);
+        }
+        matmul_acc(Simd::current(), x, w, &mut y, m, fan_in, fan_out);
+        y
+    }
+
+    /// Applies the hidden nonlinearity in place.
+    pub(super) fn activate(&self, z: &mut [f64]) {
+        match self.activation {
+            Activation::Tanh => tanh_in_place(Simd::current(), z),
+            Activation::Relu => z.iter_mut().for_each(|v| *v = v.max(0.0)),
+        }
+    }
+
+    /// Multiplies `g` in place by the activation's derivative, read off its output h
+    /// (tanh' = 1 − h², relu' = [h > 0]).
+    pub(super) fn times_activation_derivative(&self, g: &mut [f64], h: &[f64]) {
+        match self.activation {
+            Activation::Tanh => times_tanh_derivative(Simd::current(), g, h),
+            Activation::Relu => {
+                for (g_k, &h_k) in g.iter_mut().zip(h) {
+                    if h_k <= 0.0 {
+                        *g_k = 0.0;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Reverse mode through the mean network for one chunk: adds Σ_s g_sᵀ ∂μ(s)/∂θ to the
+    /// weight and bias entries of `grad` (`g` is m × act_dim, consumed).
+    pub(super) fn backward(&self, acts: &[Vec<f64>], m: usize, mut g: Vec<f64>, grad: &mut [f64]) {
+        for l in (0..self.layers()).rev() {
+            let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
+            let (w_off, b_off) = self.layer_offsets(l);
+            let (grad_w, grad_rest) = grad[w_off..].split_at_mut(b_off - w_off);
+            // ∂/∂W_ij = Σ_s x_si g_sj and ∂/∂b_j = Σ_s g_sj, samples in order.
+            matmul_t_acc(Simd::current(), &acts[l], &g, grad_w, m, fan_in, fan_out);
+            for g_row in g.chunks_exact(fan_out) {
+                for (b_j, &g_j) in grad_rest[..fan_out].iter_mut().zip(g_row) {
+                    *b_j += g_j;
+                }
+            }
+            if l == 0 {
+                break;
+            }
+            // g ← (g·W_ℓᵀ) ⊙ act'(h_ℓ), with Wᵀ copied so the product runs on rows.
+            let (w, _) = self.layer(l);
+            let mut w_t = vec![0.0; fan_in * fan_out];
+            for i in 0..fan_in {
+                for j in 0..fan_out {
+                    w_t[j * fan_in + i] = w[i * fan_out + j];
+                }
+            }
+            let mut g_prev = vec![0.0; m * fan_in];
+            matmul_acc(Simd::current(), &g, &w_t, &mut g_prev, m, fan_out, fan_in);
+            self.times_activation_derivative(&mut g_prev, &acts[l]);
+            g = g_prev;
+        }
+    }
+
+    /// Forward mode through the mean network for one chunk: J·v, the directional derivative
+    /// of the means (m × act_dim) along the weight and bias entries of `v`.
+    pub(super) fn jvp(&self, acts: &[Vec<f64>], m: usize, v: &[f64]) -> Vec<f64> {
+        let mut t: Vec<f64> = Vec::new(); // tangent of the layer input (none for the input)
+        for l in 0..self.layers() {
+            let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
+            let (w_off, b_off) = self.layer_offsets(l);
+            let (w, _) = self.layer(l);
+            let (dw, db) = (&v[w_off..b_off], &v[b_off..b_off + fan_out]);
+            // ẏ = db + x·dW + ẋ·W (ẋ = 0 for the observations).
+            let mut y = Vec::with_capacity(m * fan_out);
+            for _ in 0..m {
+                y.extend_from_slice(db);
+            }
+            matmul_acc(Simd::current(), &acts[l], dw, &mut y, m, fan_in, fan_out);
+            if l > 0 {
+                matmul_acc(Simd::current(), &t, w, &mut y, m, fan_in, fan_out);
+            }
+            if l + 1 < self.layers() {
+                self.times_activation_derivative(&mut y, &acts[l + 1]);
+            }
+            t = y;
+        }
+        t
+    }
+}
