@@ -10,6 +10,8 @@ pub struct ForwardCache<'a> {
     n: usize,
     /// Per chunk, the activations of [`Policy::forward`].
     chunks: Vec<Vec<Vec<f64>>>,
+    /// [`Policy::transposed_weights`], shared by every backward pass at this θ.
+    weights_t: Vec<Vec<f64>>,
 }
 
 impl<'a> ForwardCache<'a> {
@@ -23,7 +25,12 @@ impl<'a> ForwardCache<'a> {
             let m = CHUNK.min(n - start);
             policy.forward(&obs[start * d_s..(start + m) * d_s], m)
         });
-        ForwardCache { policy, n, chunks }
+        ForwardCache {
+            policy,
+            n,
+            chunks,
+            weights_t: policy.transposed_weights(),
+        }
     }
 }
 
@@ -76,7 +83,7 @@ impl ForwardCache<'_> {
                 }
             }
             let mut grad = vec![0.0; p.num_params()];
-            p.backward(acts, m, g, &mut grad);
+            p.backward(acts, &self.weights_t, m, g, &mut grad);
             (grad, grad_log_std)
         });
         self.reduce(partials)
@@ -105,7 +112,7 @@ impl ForwardCache<'_> {
                 }
             }
             let mut grad = vec![0.0; k];
-            p.backward(acts, m, jv, &mut grad);
+            p.backward(acts, &self.weights_t, m, jv, &mut grad);
             (grad, Vec::new())
         });
         let mut fv = self.reduce(partials);

@@ -86,9 +86,39 @@ impl Policy {
         }
     }
 
+    /// W_ℓᵀ (fan_out × fan_in, row-major) for every layer ℓ ≥ 1 (empty for ℓ = 0, which
+    /// [`Policy::backward`] never propagates through): the backward product g·W_ℓᵀ then runs
+    /// on rows like every other product. Built once per [`super::ForwardCache`], not per chunk.
+    pub(super) fn transposed_weights(&self) -> Vec<Vec<f64>> {
+        (0..self.layers())
+            .map(|l| {
+                if l == 0 {
+                    return Vec::new();
+                }
+                let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
+                let (w, _) = self.layer(l);
+                let mut w_t = vec![0.0; fan_in * fan_out];
+                for i in 0..fan_in {
+                    for j in 0..fan_out {
+                        w_t[j * fan_in + i] = w[i * fan_out + j];
+                    }
+                }
+                w_t
+            })
+            .collect()
+    }
+
     /// Reverse mode through the mean network for one chunk: adds Σ_s g_sᵀ ∂μ(s)/∂θ to the
-    /// weight and bias entries of `grad` (`g` is m × act_dim, consumed).
-    pub(super) fn backward(&self, acts: &[Vec<f64>], m: usize, mut g: Vec<f64>, grad: &mut [f64]) {
+    /// weight and bias entries of `grad` (`g` is m × act_dim, consumed; `weights_t` from
+    /// [`Policy::transposed_weights`]).
+    pub(super) fn backward(
+        &self,
+        acts: &[Vec<f64>],
+        weights_t: &[Vec<f64>],
+        m: usize,
+        mut g: Vec<f64>,
+        grad: &mut [f64],
+    ) {
         for l in (0..self.layers()).rev() {
             let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
             let (w_off, b_off) = self.layer_offsets(l);
@@ -103,16 +133,9 @@ impl Policy {
             if l == 0 {
                 break;
             }
-            // g ← (g·W_ℓᵀ) ⊙ act'(h_ℓ), with Wᵀ copied so the product runs on rows.
-            let (w, _) = self.layer(l);
-            let mut w_t = vec![0.0; fan_in * fan_out];
-            for i in 0..fan_in {
-                for j in 0..fan_out {
-                    w_t[j * fan_in + i] = w[i * fan_out + j];
-                }
-            }
+            // g ← (g·W_ℓᵀ) ⊙ act'(h_ℓ).
             let mut g_prev = vec![0.0; m * fan_in];
-            matmul_acc(Simd::current(), &g, &w_t, &mut g_prev, m, fan_out, fan_in);
+            matmul_acc(Simd::current(), &g, &weights_t[l], &mut g_prev, m, fan_out, fan_in);
             self.times_activation_derivative(&mut g_prev, &acts[l]);
             g = g_prev;
         }
