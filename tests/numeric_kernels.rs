@@ -3,7 +3,8 @@
 //! hidden layers' tanh is accurate, odd, monotone and exact at its special values.
 
 use trmeta::numeric::{
-    matmul_acc, matmul_t_acc, pin_thread, tanh, tanh_in_place, times_tanh_derivative, Simd,
+    affine, matmul_acc, matmul_t_acc, pin_thread, tanh, tanh_in_place, times_tanh_derivative,
+    Simd,
 };
 use trmeta::rng::Rng;
 
@@ -156,6 +157,27 @@ fn every_copy_of_the_products_gives_the_naive_loops_bits_on_awkward_shapes() {
                 let expected = naive_matmul_t_acc(&x, &b, &c0, m, k, n);
                 assert_eq!(bits(&c), bits(&expected), "{simd:?} c += aᵀ·b, {m}×{k}×{n}");
             }
+        }
+    }
+}
+
+#[test]
+fn affine_gives_the_bits_of_filling_the_bias_then_accumulating_and_ignores_old_values() {
+    for simd in Simd::supported() {
+        for (c, &(m, k, n)) in SHAPES.iter().enumerate() {
+            let seed = 2000 + 10 * c as u64;
+            let x = wild_values(m * k, -540, 500, seed);
+            let w = wild_values(k * n, -540, 500, seed + 1);
+            let b = normals(n, seed + 2);
+            let filled: Vec<f64> = (0..m).flat_map(|_| b.iter().copied()).collect();
+            let mut y = vec![f64::NAN; m * n];
+            affine(simd, &x, &w, Some(&b), &mut y, m, k, n);
+            let expected = naive_matmul_acc(&x, &w, &filled, m, k, n);
+            assert_eq!(bits(&y), bits(&expected), "{simd:?} y = b + x·w, {m}×{k}×{n}");
+            let mut y = vec![f64::NAN; m * n];
+            affine(simd, &x, &w, None, &mut y, m, k, n);
+            let expected = naive_matmul_acc(&x, &w, &vec![0.0; m * n], m, k, n);
+            assert_eq!(bits(&y), bits(&expected), "{simd:?} y = x·w, {m}×{k}×{n}");
         }
     }
 }

@@ -15,9 +15,19 @@ use super::lanes::Lanes;
 /// round trip), so blocking keeps every sum in sample order.
 const SAMPLE_BLOCK: usize = 32;
 
-/// y += x·w for x (m × k), w (k × n), y (m × n), all row-major: every y_sj adds its k terms
-/// x_si·w_ij in i order onto its old value. Tiles of R rows × V vectors of columns, then
-/// single vectors, then single columns; the last m mod R rows one at a time.
+/// Where each output of [`matmul_body`] starts its sum.
+#[derive(Clone, Copy)]
+pub(super) enum Start<'a> {
+    /// Its old value in y: y += x·w.
+    Output,
+    /// b_j, one row shared by every sample: y = b + x·w (y's old values are never read).
+    Row(&'a [f64]),
+    /// 0: y = x·w (y's old values are never read). The same bits as zeroing y first and
+    /// then accumulating, without the pass over y.
+    Zero,
+}
+
+/// y += x·w for x (m × k), w (k × n), y (m × n), all row-major ([`matmul_body`]).
 ///
 /// # Safety
 ///
@@ -31,16 +41,64 @@ pub(super) unsafe fn matmul_acc_body<L: Lanes, const R: usize, const V: usize>(
     k: usize,
     n: usize,
 ) {
+    matmul_body::<L, R, V>(x, w, Start::Output, y, m, k, n)
+}
+
+/// y = b + x·w (b one row of n, or zeros when `None`): [`matmul_body`] from a fresh start.
+///
+/// # Safety
+///
+/// `L`'s instruction set must be enabled in the caller (see [`Lanes`]).
+#[inline(always)]
+pub(super) unsafe fn affine_body<L: Lanes, const R: usize, const V: usize>(
+    x: &[f64],
+    w: &[f64],
+    b: Option<&[f64]>,
+    y: &mut [f64],
+    m: usize,
+    k: usize,
+    n: usize,
+) {
+    matmul_body::<L, R, V>(x, w, b.map_or(Start::Zero, Start::Row), y, m, k, n)
+}
+
+/// Every y_sj (x m × k, w k × n, y m × n, row-major) starts at `start` and adds its k terms
+/// x_si·w_ij in i order. Tiles of R rows × V vectors of columns, then single vectors, then
+/// single columns; the last m mod R rows one at a time.
+///
+/// # Safety
+///
+/// `L`'s instruction set must be enabled in the caller (see [`Lanes`]).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn matmul_body<L: Lanes, const R: usize, const V: usize>(
+    x: &[f64],
+    w: &[f64],
+    start: Start<'_>,
+    y: &mut [f64],
+    m: usize,
+    k: usize,
+    n: usize,
+) {
     assert!(
         x.len() >= m * k && w.len() >= k * n && y.len() >= m * n,
-        "matmul_acc: a slice is shorter than its shape"
+        "matmul: a slice is shorter than its shape"
     );
+    let start = match start {
+        Start::Output => TileStart::Output,
+        Start::Row(b) => {
+            assert!(b.len() >= n, "matmul: the bias row is shorter than n");
+            TileStart::Row(b.as_ptr())
+        }
+        Start::Zero => TileStart::Zero,
+    };
     let p = Operands {
         a: x.as_ptr(),
         b: w.as_ptr(),
         out: y.as_mut_ptr(),
         k,
         n,
+        start,
     };
     let mut s0 = 0;
     while s0 + R <= m {
@@ -83,6 +141,7 @@ pub(super) unsafe fn matmul_t_acc_body<L: Lanes, const R: usize, const V: usize>
             out: c.as_mut_ptr(),
             k,
             n,
+            start: TileStart::Output,
         };
         let samples = s_end - s_begin;
         let mut i0 = 0;
@@ -98,14 +157,23 @@ pub(super) unsafe fn matmul_t_acc_body<L: Lanes, const R: usize, const V: usize>
     }
 }
 
-/// Raw views of one product's operands (`a`, `b` the inputs, `out` the accumulated output)
-/// and its inner sizes; the bodies checked the slice lengths before making one.
+/// Raw views of one product's operands (`a`, `b` the inputs, `out` the output), its inner
+/// sizes and where its sums start; the bodies checked the slice lengths before making one.
 struct Operands {
     a: *const f64,
     b: *const f64,
     out: *mut f64,
     k: usize,
     n: usize,
+    start: TileStart,
+}
+
+/// [`Start`] as a tile reads it.
+#[derive(Clone, Copy)]
+enum TileStart {
+    Output,
+    Row(*const f64),
+    Zero,
 }
 
 /// The column panels of an output row block: `Wide` (V vectors), then `Vector` (one), then
@@ -155,8 +223,8 @@ unsafe fn gradient_rows<L: Lanes, const R: usize, const V: usize>(
     }
 }
 
-/// y[s0 + r, j0 + v·W + lane] += Σ_i x[s0 + r, i]·w[i, j0 + v·W + lane], i in order, the
-/// R × V accumulators kept in registers across the whole i loop.
+/// y[s0 + r, j0 + v·W + lane] = start + Σ_i x[s0 + r, i]·w[i, j0 + v·W + lane], i in order,
+/// the R × V accumulators kept in registers across the whole i loop.
 #[inline(always)]
 unsafe fn forward_tile<L: Lanes, const R: usize, const V: usize>(
     p: &Operands,
@@ -167,7 +235,12 @@ unsafe fn forward_tile<L: Lanes, const R: usize, const V: usize>(
     let mut acc = [[L::splat(0.0); V]; R];
     for (r, acc_r) in acc.iter_mut().enumerate() {
         for (v, acc_rv) in acc_r.iter_mut().enumerate() {
-            *acc_rv = L::load(y.add((s0 + r) * n + j0 + v * L::WIDTH));
+            let j = j0 + v * L::WIDTH;
+            *acc_rv = match p.start {
+                TileStart::Output => L::load(y.add((s0 + r) * n + j)),
+                TileStart::Row(b) => L::load(b.add(j)),
+                TileStart::Zero => L::splat(0.0),
+            };
         }
     }
     for i in 0..k {

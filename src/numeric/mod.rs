@@ -187,6 +187,17 @@ simd_kernel! {
 }
 
 simd_kernel! {
+    /// y = b + x·w for x (m × k), w (k × n), y (m × n), b one row of n added to every row
+    /// (zeros when `None`): every y_sj starts at b_j (or 0) and adds its k terms x_si·w_ij in
+    /// i order; y's old values are never read. The same bits as filling y with the rows of b
+    /// and then [`matmul_acc`], without that pass. Tiles as in [`matmul_acc`].
+    pub fn affine(x: &[f64], w: &[f64], b: Option<&[f64]>, y: &mut [f64], m: usize, k: usize, n: usize)
+        = kernels::affine_body {
+            baseline: [BaselineLanes, 2, 4], avx2: [Avx2, 4, 2], avx512: [Avx512, 6, 4]
+        }
+}
+
+simd_kernel! {
     /// c += aᵀ·b for a (m × k), b (m × n), c (k × n): every c_ij adds a_si·b_sj in sample
     /// order s onto its old value, in every copy. Register tiles (values of i × vectors):
     /// 2 × 4 baseline, 6 × 2 AVX2, 8 × 3 AVX-512.

@@ -2,6 +2,7 @@
 //! samples, and what TRPO computes from it at that θ: the weighted ∇θ log π and the exact
 //! Fisher-vector product, each reduced over chunks in chunk order.
 
+use super::network::{recycle, zeros};
 use super::{map_chunks, Policy, CHUNK};
 
 /// The forward pass of a policy over a fixed set of observations, in chunks of [`CHUNK`].
@@ -82,7 +83,7 @@ impl ForwardCache<'_> {
                     grad_log_std[j] += w_s * (z * z - 1.0);
                 }
             }
-            let mut grad = vec![0.0; p.num_params()];
+            let mut grad = zeros(p.num_params());
             p.backward(acts, &self.weights_t, m, g, &mut grad);
             (grad, grad_log_std)
         });
@@ -111,7 +112,7 @@ impl ForwardCache<'_> {
                     *u_j *= prec_j;
                 }
             }
-            let mut grad = vec![0.0; k];
+            let mut grad = zeros(k);
             p.backward(acts, &self.weights_t, m, jv, &mut grad);
             (grad, Vec::new())
         });
@@ -132,6 +133,7 @@ impl ForwardCache<'_> {
             for (t, g) in total.iter_mut().zip(&grad) {
                 *t += g;
             }
+            recycle(grad);
             for (t, g) in total[k - d_a..].iter_mut().zip(&grad_log_std) {
                 *t += g;
             }

@@ -222,6 +222,7 @@ impl Policy {
             // One chunk (the rollout's per-step call): no trip through the thread pool.
             let acts = self.forward(&obs[..n * d_s], n);
             out[..n * d_a].copy_from_slice(&acts[self.layers()]);
+            acts.into_iter().for_each(network::recycle);
             return;
         }
         out[..n * d_a]
@@ -232,6 +233,7 @@ impl Policy {
                 let m = out_chunk.len() / d_a;
                 let acts = self.forward(&obs[start * d_s..(start + m) * d_s], m);
                 out_chunk.copy_from_slice(&acts[self.layers()]);
+                acts.into_iter().for_each(network::recycle);
             });
     }
 

@@ -3,7 +3,66 @@
 //! [`crate::numeric`] matrix products in a fixed order.
 
 use super::{Activation, Policy};
-use crate::numeric::{matmul_acc, matmul_t_acc, tanh_in_place, times_tanh_derivative, Simd};
+use crate::numeric::{
+    self, matmul_acc, matmul_t_acc, tanh_in_place, times_tanh_derivative, Simd,
+};
+use std::cell::RefCell;
+
+/// Most buffers one thread keeps for reuse.
+const SPARES_PER_THREAD: usize = 16;
+
+thread_local! {
+    /// This thread's finished chunk buffers, handed out again by [`zeros`] and [`overwritten`].
+    /// A chunk's hidden-layer buffer (256 × 64 f64 = 128 KiB) sits exactly at glibc's mmap
+    /// threshold: allocated fresh, each cost page faults and an unmap on every chunk (about
+    /// 7% of a TRPO update). Nothing carries over: a buffer is zeroed or entirely overwritten.
+    static SPARES: RefCell<Vec<Vec<f64>>> = const { RefCell::new(Vec::new()) };
+}
+
+/// A buffer with room for `len` values: a spare one of this thread that has the room (the
+/// smallest such), or a new one. Its contents are whatever it last held.
+fn spare(len: usize) -> Vec<f64> {
+    let reused = SPARES.with(|s| {
+        let mut spares = s.borrow_mut();
+        let fit = (0..spares.len())
+            .filter(|&i| spares[i].capacity() >= len)
+            .min_by_key(|&i| spares[i].capacity())?;
+        Some(spares.swap_remove(fit))
+    });
+    reused.unwrap_or_else(|| Vec::with_capacity(len))
+}
+
+/// `len` zeros.
+pub(super) fn zeros(len: usize) -> Vec<f64> {
+    let mut v = spare(len);
+    v.clear();
+    v.resize(len, 0.0);
+    v
+}
+
+/// `len` values for an output that [`numeric::affine`] overwrites entirely: only what was
+/// never written before is zeroed.
+fn overwritten(len: usize) -> Vec<f64> {
+    let mut v = spare(len);
+    v.truncate(len);
+    v.resize(len, 0.0);
+    v
+}
+
+/// Gives a finished buffer back for reuse on this thread; when the thread already keeps
+/// [`SPARES_PER_THREAD`], the smallest of them and `v` makes way.
+pub(super) fn recycle(v: Vec<f64>) {
+    SPARES.with(|s| {
+        let mut spares = s.borrow_mut();
+        if spares.len() < SPARES_PER_THREAD {
+            spares.push(v);
+        } else if let Some(smallest) = (0..spares.len()).min_by_key(|&i| spares[i].capacity()) {
+            if spares[smallest].capacity() < v.capacity() {
+                spares[smallest] = v;
+            }
+        }
+    });
+}
 
 impl Policy {
     /// Number of weight layers L (1 for the linear policy).
@@ -24,7 +83,7 @@ impl Policy {
     /// post-activation outputs of hidden layer ℓ, `acts[L]` the means (each m × width).
     pub(super) fn forward(&self, obs: &[f64], m: usize) -> Vec<Vec<f64>> {
         let d_s = self.obs_dim();
-        let mut x = vec![0.0; m * d_s];
+        let mut x = zeros(m * d_s);
         for s in 0..m {
             for i in 0..d_s {
                 x[s * d_s + i] = obs[s * d_s + i] / self.obs_scale[i];
@@ -55,11 +114,8 @@ impl Policy {
     pub(super) fn affine(&self, l: usize, x: &[f64], m: usize) -> Vec<f64> {
         let (fan_in, fan_out) = (self.sizes[l], self.sizes[l + 1]);
         let (w, b) = self.layer(l);
-        let mut y = Vec::with_capacity(m * fan_out);
-        for _ in 0..m {
-            y.extend_from_slice(b);
-        }
-        matmul_acc(Simd::current(), x, w, &mut y, m, fan_in, fan_out);
+        let mut y = overwritten(m * fan_out);
+        numeric::affine(Simd::current(), x, w, Some(b), &mut y, m, fan_in, fan_out);
         y
     }
 
@@ -134,11 +190,13 @@ impl Policy {
                 break;
             }
             // g ← (g·W_ℓᵀ) ⊙ act'(h_ℓ).
-            let mut g_prev = vec![0.0; m * fan_in];
-            matmul_acc(Simd::current(), &g, &weights_t[l], &mut g_prev, m, fan_out, fan_in);
+            let mut g_prev = overwritten(m * fan_in);
+            let w_t = &weights_t[l];
+            numeric::affine(Simd::current(), &g, w_t, None, &mut g_prev, m, fan_out, fan_in);
             self.times_activation_derivative(&mut g_prev, &acts[l]);
-            g = g_prev;
+            recycle(std::mem::replace(&mut g, g_prev));
         }
+        recycle(g);
     }
 
     /// Forward mode through the mean network for one chunk: J·v, the directional derivative
@@ -151,18 +209,15 @@ impl Policy {
             let (w, _) = self.layer(l);
             let (dw, db) = (&v[w_off..b_off], &v[b_off..b_off + fan_out]);
             // ẏ = db + x·dW + ẋ·W (ẋ = 0 for the observations).
-            let mut y = Vec::with_capacity(m * fan_out);
-            for _ in 0..m {
-                y.extend_from_slice(db);
-            }
-            matmul_acc(Simd::current(), &acts[l], dw, &mut y, m, fan_in, fan_out);
+            let mut y = overwritten(m * fan_out);
+            numeric::affine(Simd::current(), &acts[l], dw, Some(db), &mut y, m, fan_in, fan_out);
             if l > 0 {
                 matmul_acc(Simd::current(), &t, w, &mut y, m, fan_in, fan_out);
             }
             if l + 1 < self.layers() {
                 self.times_activation_derivative(&mut y, &acts[l + 1]);
             }
-            t = y;
+            recycle(std::mem::replace(&mut t, y));
         }
         t
     }
