@@ -56,12 +56,29 @@ fn peak_loop(simd: Simd, iters: usize) -> (f64, f64) {
             }};
         }
         #[target_feature(enable = "avx512f")]
+        // Stable since Rust 1.89, above the crate's declared rust-version (see
+        // src/numeric/lanes.rs).
+        #[allow(clippy::incompatible_msrv)]
         unsafe fn avx512(iters: usize) -> (f64, f64) {
-            chains!(iters, _mm512_set1_pd, _mm512_mul_pd, _mm512_add_pd, 8, __m512d)
+            chains!(
+                iters,
+                _mm512_set1_pd,
+                _mm512_mul_pd,
+                _mm512_add_pd,
+                8,
+                __m512d
+            )
         }
         #[target_feature(enable = "avx2")]
         unsafe fn avx2(iters: usize) -> (f64, f64) {
-            chains!(iters, _mm256_set1_pd, _mm256_mul_pd, _mm256_add_pd, 4, __m256d)
+            chains!(
+                iters,
+                _mm256_set1_pd,
+                _mm256_mul_pd,
+                _mm256_add_pd,
+                4,
+                __m256d
+            )
         }
         unsafe fn sse2(iters: usize) -> (f64, f64) {
             chains!(iters, _mm_set1_pd, _mm_mul_pd, _mm_add_pd, 2, __m128d)

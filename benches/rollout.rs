@@ -107,14 +107,17 @@ fn bench_rollout(c: &mut Criterion) {
             black_box(b.len());
         }),
         median_wall_and_cpu_ms(101, || {
-            let b =
-                rollout_with_mean(&env, linear_mean, &[-3.0], 64, 200, 0.99, &mut Rng::new(7));
+            let b = rollout_with_mean(&env, linear_mean, &[-3.0], 64, 200, 0.99, &mut Rng::new(7));
             black_box(b.len());
         }),
     ];
-    for (name, (wall, cpu)) in ["initial policy", "full episodes", "full episodes without MLP"]
-        .iter()
-        .zip(cases)
+    for (name, (wall, cpu)) in [
+        "initial policy",
+        "full episodes",
+        "full episodes without MLP",
+    ]
+    .iter()
+    .zip(cases)
     {
         eprintln!(
             "per rollout, {name}, 1 thread: median wall {wall:.2} ms, mean CPU {} ms",

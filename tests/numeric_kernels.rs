@@ -3,8 +3,7 @@
 //! hidden layers' tanh is accurate, odd, monotone and exact at its special values.
 
 use trmeta::numeric::{
-    affine, matmul_acc, matmul_t_acc, pin_thread, tanh, tanh_in_place, times_tanh_derivative,
-    Simd,
+    affine, matmul_acc, matmul_t_acc, pin_thread, tanh, tanh_in_place, times_tanh_derivative, Simd,
 };
 use trmeta::rng::Rng;
 
@@ -173,7 +172,11 @@ fn affine_gives_the_bits_of_filling_the_bias_then_accumulating_and_ignores_old_v
             let mut y = vec![f64::NAN; m * n];
             affine(simd, &x, &w, Some(&b), &mut y, m, k, n);
             let expected = naive_matmul_acc(&x, &w, &filled, m, k, n);
-            assert_eq!(bits(&y), bits(&expected), "{simd:?} y = b + x·w, {m}×{k}×{n}");
+            assert_eq!(
+                bits(&y),
+                bits(&expected),
+                "{simd:?} y = b + x·w, {m}×{k}×{n}"
+            );
             let mut y = vec![f64::NAN; m * n];
             affine(simd, &x, &w, None, &mut y, m, k, n);
             let expected = naive_matmul_acc(&x, &w, &vec![0.0; m * n], m, k, n);
@@ -214,7 +217,12 @@ fn every_copy_of_the_elementwise_kernels_gives_the_scalar_bits() {
         let mut g = z.clone();
         times_tanh_derivative(simd, &mut g, &h);
         for i in 0..z.len() {
-            assert_eq!(t[i].to_bits(), tanh(z[i]).to_bits(), "{simd:?} tanh({})", z[i]);
+            assert_eq!(
+                t[i].to_bits(),
+                tanh(z[i]).to_bits(),
+                "{simd:?} tanh({})",
+                z[i]
+            );
             let expected = z[i] * (1.0 - h[i] * h[i]);
             assert_eq!(g[i].to_bits(), expected.to_bits(), "{simd:?}");
         }

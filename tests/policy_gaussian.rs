@@ -252,8 +252,7 @@ fn analytic_kl_matches_monte_carlo() {
         let a: Vec<f64> = (0..2)
             .map(|j| mu_p[j] + libm::exp(ls_p[j]) * rng.normal())
             .collect();
-        sum +=
-            diag_gaussian_log_prob(&a, &mu_p, &ls_p) - diag_gaussian_log_prob(&a, &mu_q, &ls_q);
+        sum += diag_gaussian_log_prob(&a, &mu_p, &ls_p) - diag_gaussian_log_prob(&a, &mu_q, &ls_q);
     }
     let mc = sum / m as f64;
     assert!((kl - mc).abs() < 0.01, "analytic {kl} vs Monte Carlo {mc}");
@@ -289,7 +288,6 @@ fn chunked_means_equal_per_sample_means() {
         assert_eq!(&all[s * 2..(s + 1) * 2], &one[..]);
     }
 }
-
 
 fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()

@@ -190,9 +190,14 @@ enum Panel {
 fn panels(n: usize, width: usize, vectors: usize) -> impl Iterator<Item = (usize, Panel)> {
     let wide_end = n - n % (width * vectors);
     let vector_end = n - n % width;
-    let wide = (0..wide_end).step_by(width * vectors).map(|j| (j, Panel::Wide));
-    let vector = (wide_end..vector_end).step_by(width).map(|j| (j, Panel::Vector));
-    wide.chain(vector).chain((vector_end..n).map(|j| (j, Panel::Column)))
+    let wide = (0..wide_end)
+        .step_by(width * vectors)
+        .map(|j| (j, Panel::Wide));
+    let vector = (wide_end..vector_end)
+        .step_by(width)
+        .map(|j| (j, Panel::Vector));
+    wide.chain(vector)
+        .chain((vector_end..n).map(|j| (j, Panel::Column)))
 }
 
 /// Every forward tile of rows s0..s0 + R.

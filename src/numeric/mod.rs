@@ -81,7 +81,9 @@ impl Simd {
     /// The copy the kernels run on this thread: [`Simd::detected`], capped by [`pin_thread`].
     pub fn current() -> Simd {
         let detected = Simd::detected();
-        PINNED.with(|p| p.get()).map_or(detected, |pin| pin.min(detected))
+        PINNED
+            .with(|p| p.get())
+            .map_or(detected, |pin| pin.min(detected))
     }
 
     /// Every copy this CPU runs, narrowest first.

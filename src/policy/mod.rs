@@ -301,7 +301,6 @@ impl Policy {
     fn rows(&self, obs: &[f64]) -> usize {
         obs.len().checked_div(self.obs_dim()).unwrap_or(0)
     }
-
 }
 
 /// `f(0), f(1), …, f(chunks − 1)` in order: on the thread pool when there is more than one

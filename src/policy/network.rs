@@ -3,9 +3,7 @@
 //! [`crate::numeric`] matrix products in a fixed order.
 
 use super::{Activation, Policy};
-use crate::numeric::{
-    self, matmul_acc, matmul_t_acc, tanh_in_place, times_tanh_derivative, Simd,
-};
+use crate::numeric::{self, matmul_acc, matmul_t_acc, tanh_in_place, times_tanh_derivative, Simd};
 use std::cell::RefCell;
 
 /// Most buffers one thread keeps for reuse.
@@ -192,7 +190,16 @@ impl Policy {
             // g ← (g·W_ℓᵀ) ⊙ act'(h_ℓ).
             let mut g_prev = overwritten(m * fan_in);
             let w_t = &weights_t[l];
-            numeric::affine(Simd::current(), &g, w_t, None, &mut g_prev, m, fan_out, fan_in);
+            numeric::affine(
+                Simd::current(),
+                &g,
+                w_t,
+                None,
+                &mut g_prev,
+                m,
+                fan_out,
+                fan_in,
+            );
             self.times_activation_derivative(&mut g_prev, &acts[l]);
             recycle(std::mem::replace(&mut g, g_prev));
         }
@@ -210,7 +217,16 @@ impl Policy {
             let (dw, db) = (&v[w_off..b_off], &v[b_off..b_off + fan_out]);
             // ẏ = db + x·dW + ẋ·W (ẋ = 0 for the observations).
             let mut y = overwritten(m * fan_out);
-            numeric::affine(Simd::current(), &acts[l], dw, Some(db), &mut y, m, fan_in, fan_out);
+            numeric::affine(
+                Simd::current(),
+                &acts[l],
+                dw,
+                Some(db),
+                &mut y,
+                m,
+                fan_in,
+                fan_out,
+            );
             if l > 0 {
                 matmul_acc(Simd::current(), &t, w, &mut y, m, fan_in, fan_out);
             }
