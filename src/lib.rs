@@ -2,7 +2,7 @@
 //! *Trust Region Meta Learning for Policy Optimization*.
 //!
 //! See `ARCHITECTURE.md` for the rooms, their invariants and the one flow. Lower rooms
-//! (`rng`, `batch`, `numeric`, `env`, `policy`, `rollout`, `trpo`, `metafeatures`, `fqi`) know nothing of
+//! (`rng`, `batch`, `env`, `policy`, `rollout`, `trpo`, `metafeatures`, `fqi`) know nothing of
 //! specs, stages or files.
 
 pub mod app;
