@@ -14,6 +14,7 @@ pub mod fqi;
 pub mod golden;
 pub mod json_f64;
 pub mod metafeatures;
+pub mod numeric;
 pub mod outcome;
 pub mod plan;
 pub mod policy;
