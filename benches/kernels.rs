@@ -56,9 +56,6 @@ fn peak_loop(simd: Simd, iters: usize) -> (f64, f64) {
             }};
         }
         #[target_feature(enable = "avx512f")]
-        // Stable since Rust 1.89, above the crate's declared rust-version (see
-        // src/numeric/lanes.rs).
-        #[allow(clippy::incompatible_msrv)]
         unsafe fn avx512(iters: usize) -> (f64, f64) {
             chains!(
                 iters,

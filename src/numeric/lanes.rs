@@ -65,10 +65,6 @@ macro_rules! x86_lanes {
         pub(super) struct $name($vec);
 
         #[cfg(target_arch = "x86_64")]
-        // The AVX-512 intrinsics are stable since Rust 1.89, above the crate's declared
-        // rust-version (1.80): raising it is the lead's call, since it turns on newer lints
-        // in other rooms.
-        #[allow(clippy::incompatible_msrv)]
         impl Lanes for $name {
             const WIDTH: usize = $width;
             #[inline(always)]

@@ -205,7 +205,7 @@ impl ExtraTrees {
     pub fn predict(&self, rows: &[f64]) -> Vec<f64> {
         let d = self.n_features;
         assert!(
-            rows.len() % d == 0,
+            d > 0 && rows.len().is_multiple_of(d),
             "ExtraTrees::predict: {} values are not whole rows of {} features",
             rows.len(),
             d
@@ -219,7 +219,8 @@ impl ExtraTrees {
 
     /// [`ExtraTrees::predict`] with the row width and finiteness of `rows` checked.
     pub fn try_predict(&self, rows: &[f64]) -> Result<Vec<f64>, FitError> {
-        if rows.len() % self.n_features != 0 {
+        // A forest of no features has no whole rows (and is refused here, not divided by).
+        if self.n_features == 0 || !rows.len().is_multiple_of(self.n_features) {
             return Err(FitError::Shape(format!(
                 "extra trees: {} values are not whole rows of {} features",
                 rows.len(),
