@@ -29,10 +29,14 @@
 //! reported (as [`Lookup::Corrupt`] and in [`Store::take_corruptions`]) and treated as missing,
 //! so the caller recomputes and [`Store::put`] replaces it. It is never trusted.
 //!
-//! **Writes are atomic**: the bytes go to a temporary file in the destination directory,
-//! are fsynced, and the file is renamed into place (then the directory is fsynced). A killed
-//! process or a full disk leaves either the old file or the new one, never a torn one, and the
-//! temporary file is removed on failure.
+//! **Writes are atomic**: the bytes go to a temporary file in the destination directory and
+//! the file is renamed into place. A killed process or a full disk leaves either the old file
+//! or the new one, never a torn one, and the temporary file is removed on failure. Artifacts
+//! are not fsynced ([`Durability::Verified`]): only a crash of the whole machine can leave one
+//! torn, and its length and checksum then make it corrupt, so it is recomputed. The two fsyncs
+//! of each of the two files a job writes (artifact and index entry) cost 13 of the 76 s wall
+//! of Minigolf's paper run (3,420 validation jobs of ~35 ms). Result tables and golden files,
+//! which nothing verifies, are fsynced ([`write_atomic`]).
 //!
 //! **JSON and non-finite floats**: [`Store::put_json`] uses `serde_json` (with
 //! `float_roundtrip`, so finite `f64` values, `-0.0` included, come back with the same bits).
@@ -297,7 +301,7 @@ impl Store {
         file.extend_from_slice(&(payload.len() as u64).to_le_bytes());
         file.extend_from_slice(&checksum(key, payload));
         file.extend_from_slice(payload);
-        write_atomic(&self.path_of(key), &file)
+        write_atomic_with(&self.path_of(key), &file, Durability::Verified)
     }
 
     /// Looks `key` up and verifies it. I/O errors other than "not found" are errors; a file
@@ -445,10 +449,30 @@ fn verify(key: &Key, bytes: &[u8]) -> Result<(), String> {
     Ok(())
 }
 
-/// Writes `bytes` to `path` atomically, creating parent directories: temporary file in the
-/// same directory, fsync, rename into place, fsync of the directory. On any failure the
-/// previous content of `path` (if any) is intact and the temporary file is removed.
+/// How a write reaches the disk.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Durability {
+    /// Fsync the file before the rename and the directory after it: for files nothing else
+    /// verifies (result tables, golden files, scripts).
+    Synced,
+    /// No fsync: for store artifacts, whose length and checksum catch a torn file after a
+    /// machine crash (it is then recomputed).
+    Verified,
+}
+
+/// Writes `bytes` to `path` atomically and durably ([`Durability::Synced`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), StoreError> {
+    write_atomic_with(path, bytes, Durability::Synced)
+}
+
+/// Writes `bytes` to `path` atomically, creating parent directories: temporary file in the
+/// same directory, rename into place (with fsyncs as `durability` says). On any failure the
+/// previous content of `path` (if any) is intact and the temporary file is removed.
+pub fn write_atomic_with(
+    path: &Path,
+    bytes: &[u8],
+    durability: Durability,
+) -> Result<(), StoreError> {
     let parent = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
@@ -467,12 +491,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), StoreError> {
         .tempfile_in(parent)
         .map_err(io_err("create a temporary file in", parent))?;
     tmp.write_all(bytes).map_err(io_err("write", path))?;
-    tmp.as_file().sync_all().map_err(io_err("sync", path))?;
+    let synced = durability == Durability::Synced;
+    if synced {
+        tmp.as_file().sync_all().map_err(io_err("sync", path))?;
+    }
     tmp.persist(path)
         .map_err(|e| io_err("rename temporary file onto", path)(e.error))?;
     // Durability of the rename itself; not all platforms can open a directory, so best effort.
-    if let Ok(dir) = fs::File::open(parent) {
-        let _ = dir.sync_all();
+    if synced {
+        if let Ok(dir) = fs::File::open(parent) {
+            let _ = dir.sync_all();
+        }
     }
     Ok(())
 }
