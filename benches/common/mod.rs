@@ -1,4 +1,4 @@
-//! What the trpo and rollout benches share: a result's fingerprint, CPU and wall-clock
+//! What the benches share: a result's fingerprint, CPU and wall-clock
 //! timing, and running a closure on every compiled copy of the numeric kernels.
 
 use std::time::Instant;
