@@ -6,7 +6,8 @@
 //!   batch (10 CG iterations), without metafeatures — a fixed-λ test step of Fig. 3;
 //! - the same step with the metafeatures φ_t the meta-model reads (sample cap 1000);
 //! - one whole Minigolf session of 15 steps with an MLP(1,16), 64 trajectories × 20 putts,
-//!   with metafeatures at every step — a meta session of Fig. 2, less the FQI argmax.
+//!   with metafeatures at every step — a meta session of Fig. 2, less the FQI argmax — and
+//!   the same session without them, as a fixed-λ baseline runs it.
 //!
 //! `RAYON_NUM_THREADS=1 cargo bench --bench session` (and `=2`). Before criterion runs, the
 //! bench prints the thread count, a digest of each result (the same on every CPU, kernel copy
@@ -22,7 +23,7 @@ use trmeta::metafeatures::{self, MetafeatureConfig};
 use trmeta::policy::{Activation, Architecture, Policy};
 use trmeta::rng::Rng;
 use trmeta::rollout::rollout_with_mean;
-use trmeta::session::{self, Greedy, SessionConfig};
+use trmeta::session::{self, Fixed, Greedy, SessionConfig};
 use trmeta::trpo::{self, Algorithm, Baseline, TrpoConfig};
 
 fn trpo_config() -> TrpoConfig {
@@ -120,6 +121,15 @@ fn bench_sessions(c: &mut Criterion) {
         || step(true),
     );
 
+    // φ alone on the full-episode batch (the joint of p(s'|s,a) is 9-dimensional here).
+    let batch = balanced_batch(&cartpole, &policy, 8);
+    report(
+        "cartpole metafeatures 64x200 at sample cap 1000",
+        threads,
+        5,
+        || digest(&metafeatures::compute(&batch, Some(&first), &phi_cfg)),
+    );
+
     // Minigolf, MLP(1,16), a whole 15-step session that reads φ at every step.
     let minigolf = Env::new(
         EnvKind::Minigolf,
@@ -163,6 +173,23 @@ fn bench_sessions(c: &mut Criterion) {
         5,
         session,
     );
+    // The same session as a fixed-λ baseline runs it: no metafeatures at all.
+    let fixed_session = || {
+        let log = session::run(
+            &minigolf,
+            golfer.clone(),
+            &session_cfg,
+            &mut Fixed(0.01),
+            11,
+        );
+        digest(&log.curve())
+    };
+    report(
+        "minigolf session mlp(1,16) 15 steps 64x20 without metafeatures",
+        threads,
+        5,
+        fixed_session,
+    );
 
     let mut group = c.benchmark_group("session");
     group.sample_size(10);
@@ -174,6 +201,9 @@ fn bench_sessions(c: &mut Criterion) {
     });
     group.bench_function("minigolf_session_mlp1x16_15_steps_with_phi", |b| {
         b.iter(session)
+    });
+    group.bench_function("minigolf_session_mlp1x16_15_steps_without_phi", |b| {
+        b.iter(fixed_session)
     });
     group.finish();
 }

@@ -118,6 +118,9 @@ struct PlanArgs {
     /// Per stage, how many jobs are cached and why the others are not.
     #[arg(long)]
     explain: bool,
+    /// Cores the time estimate assumes (default: this machine's).
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
 }
 
 /// What `check` and `bless` share: the spec, how to run it, and where its golden files live.
@@ -295,7 +298,15 @@ fn dispatch(command: Command) -> Result<(), Failure> {
         Command::Plan(a) => {
             let x = a.spec.load()?;
             let plan = trmeta::plan::build(&x);
-            print!("{}", trmeta::plan::render(&plan, a.jobs, a.json));
+            print!(
+                "{}",
+                trmeta::plan::render(
+                    &plan,
+                    a.jobs,
+                    a.json,
+                    a.threads.unwrap_or_else(app::machine_threads)
+                )
+            );
             if a.explain {
                 let store = trmeta::store::Store::open(Path::new(STORE_DIR))
                     .map_err(|e| Failure::Other(format!("store: {e}")))?;

@@ -158,18 +158,18 @@ fn seeds_are_derived_from_named_coordinates() {
 #[test]
 fn render_lists_stages_and_jobs_as_text_and_json() {
     let p = common::tiny_plan(&[]);
-    let text = plan::render(&p, false, false);
+    let text = plan::render(&p, false, false, 2);
     assert!(text.contains("collect"), "{text}");
     assert!(
         text.lines()
             .any(|l| l.starts_with("test") && l.contains(" 20 ")),
         "{text}"
     );
-    let with_jobs = plan::render(&p, true, false);
+    let with_jobs = plan::render(&p, true, false, 2);
     let k = p.train.jobs[0].id.key.to_string();
     assert!(with_jobs.contains(&k));
     let json: serde_json::Value =
-        serde_json::from_str(&plan::render(&p, true, true)).expect("valid JSON");
+        serde_json::from_str(&plan::render(&p, true, true, 2)).expect("valid JSON");
     assert_eq!(json["stages"][3]["job_count"], 20);
     assert_eq!(
         json["stages"][1]["jobs"][0]["key"],
@@ -269,7 +269,7 @@ fn every_spec_and_profile_plans_with_consistent_counts() {
                 "{} --profile {}\n{}",
                 path.display(),
                 profile.as_deref().unwrap_or("(none)"),
-                plan::render(&p, false, false)
+                plan::render(&p, false, false, 2)
             );
         }
     }

@@ -144,8 +144,13 @@ pub fn gather_facts(profile: Option<&str>, threads: Option<usize>) -> RunFacts {
     facts.git_commit = command_line_output("git", &["rev-parse", "HEAD"]);
     facts.rustc = command_line_output("rustc", &["--version"]);
     facts.cpu_features = cpu_features();
-    facts.threads = threads.or_else(|| std::thread::available_parallelism().ok().map(|n| n.get()));
+    facts.threads = threads.or_else(|| Some(machine_threads()));
     facts
+}
+
+/// The cores this machine offers (1 when unknown): the default of `--threads`.
+pub fn machine_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 /// The trimmed first line of a command's stdout when it exits 0.

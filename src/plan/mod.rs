@@ -32,6 +32,7 @@
 //! exactly the fragment of the experiment the job reads, and the identities of its inputs; its
 //! cache key is the identity under this trmeta version.
 
+pub mod estimate;
 mod keys;
 mod render;
 

@@ -2,6 +2,7 @@
 
 use serde::Serialize;
 
+use super::estimate::stage_times;
 use super::{Estimate, Plan, Stage, VERSION};
 
 #[derive(Serialize)]
@@ -20,6 +21,9 @@ struct StageJson {
     env_steps: u64,
     trpo_updates: u64,
     forests: u64,
+    /// Estimated CPU and wall seconds (see `plan/estimate.rs`).
+    estimated_cpu_s: f64,
+    estimated_wall_s: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     jobs: Option<serde_json::Value>,
 }
@@ -66,12 +70,26 @@ fn row(out: &mut String, name: &str, jobs: usize, e: &Estimate) {
     ));
 }
 
-/// The `trmeta plan` output: stages, job counts and estimates; with `jobs`, every job's key,
-/// seed and coordinates; with `json`, the same as pretty JSON (a trailing newline either way).
-pub fn render(plan: &Plan, jobs: bool, json: bool) -> String {
+/// `1 h 05 min`, `3.2 min`, `42 s`.
+fn duration(s: f64) -> String {
+    if s >= 3600.0 {
+        let m = (s / 60.0).round() as u64;
+        format!("{} h {:02} min", m / 60, m % 60)
+    } else if s >= 120.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{:.0} s", s.max(0.0))
+    }
+}
+
+/// The `trmeta plan` output: stages, job counts and estimates (work, then the estimated time
+/// on `threads` cores of this machine class); with `jobs`, every job's key, seed and
+/// coordinates; with `json`, the same as pretty JSON (a trailing newline either way).
+pub fn render(plan: &Plan, jobs: bool, json: bool, threads: usize) -> String {
     let x = &plan.experiment;
     let total = plan.total();
     if json {
+        let times = stage_times(plan, threads);
         let doc = PlanJson {
             name: &x.name,
             seed: x.seed,
@@ -79,8 +97,11 @@ pub fn render(plan: &Plan, jobs: bool, json: bool) -> String {
             stages: plan
                 .stages()
                 .iter()
-                .map(|s| StageJson {
+                .zip(&times)
+                .map(|(s, t)| StageJson {
                     stage: s.stage,
+                    estimated_cpu_s: t.cpu_s,
+                    estimated_wall_s: t.wall_s,
                     job_count: s.jobs.len(),
                     env_steps: s.estimate.env_steps,
                     trpo_updates: s.estimate.trpo_updates,
@@ -111,6 +132,27 @@ pub fn render(plan: &Plan, jobs: bool, json: bool) -> String {
         row(&mut out, s.stage.name(), s.jobs.len(), &s.estimate);
     }
     row(&mut out, "total", plan.job_count(), &total);
+    let times = stage_times(plan, threads);
+    let cpu: f64 = times.iter().map(|t| t.cpu_s).sum();
+    let wall: f64 = times.iter().map(|t| t.wall_s).sum();
+    out.push_str(&format!(
+        "\nestimated time on {threads} core(s) of this machine class (an estimate from \
+         per-unit costs measured on it; see plan/estimate.rs):\n"
+    ));
+    for (s, t) in plan.stages().iter().zip(&times) {
+        out.push_str(&format!(
+            "{:<10} {:>12} wall {:>12} CPU\n",
+            s.stage.name(),
+            duration(t.wall_s),
+            duration(t.cpu_s)
+        ));
+    }
+    out.push_str(&format!(
+        "{:<10} {:>12} wall {:>12} CPU\n",
+        "total",
+        duration(wall),
+        duration(cpu)
+    ));
     if jobs {
         for s in plan.stages() {
             out.push_str(&format!("\n[{}]\n", s.stage.name()));

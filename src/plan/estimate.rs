@@ -1,0 +1,156 @@
+//! An *estimate* of each stage's CPU and wall time on this machine class, from per-unit costs
+//! measured on it (one thread, 2-core AVX-512 machine, December 2026):
+//!
+//! | unit | cost | measured by |
+//! | --- | --- | --- |
+//! | one sample × one policy parameter, rollout + xTRPO update (10 CG iterations) | [`SAMPLE_PARAM_S`] | `cargo bench --bench session`: Cartpole step, MLP(3,64) (8 706 parameters), 12 800 samples, 184 ms CPU |
+//! | one sample, whatever the policy (environment step, returns, GAE, baseline fit), per environment | [`UnitCosts::sample_s`] | Minigolf: the session bench without φ (MLP(1,16), 15 steps × 1 280 samples, ≈ 10 ms CPU); Cartpole: the paper run's collect stage (1 000 sessions, 509 s CPU) less its φ and parameter terms |
+//! | one metafeature vector φ_t at a sample cap of 1 000, per environment | [`UnitCosts::phi_s`] | the session bench: Minigolf 1.6 ms (with φ 34 ms, without ≈ 10 ms), Cartpole 11.5 ms |
+//! | one tree × row × log₂(rows) of an Extra Trees fit | [`TREE_ROW_S`] | `cargo bench --bench extra_trees`: 15 000 × 21, 50 trees, 418 ms |
+//!
+//! Sessions are costed at the plan's bound of full episodes (every trajectory runs to the
+//! horizon); the per-sample costs are *effective* costs at that bound (Cartpole's were fitted
+//! on its paper run, whose early episodes end well before the horizon). Wall time assumes the
+//! stage's jobs spread over `threads` cores without loss. It is an estimate: the book's
+//! paper-scale chapter compares it with measured runs.
+
+use crate::env::EnvKind;
+use crate::experiment::{Experiment, Method};
+use crate::policy::Architecture;
+
+use super::Plan;
+
+/// CPU seconds per sample and policy parameter of one session step (rollout + update).
+pub const SAMPLE_PARAM_S: f64 = 1.65e-9;
+
+/// The per-environment unit costs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UnitCosts {
+    /// CPU seconds per sample of one session step at the full-episode bound, independent of
+    /// the policy.
+    pub sample_s: f64,
+    /// CPU seconds of one metafeature vector at a sample cap of 1 000 (scaled by cap·log₂ cap
+    /// for other caps).
+    pub phi_s: f64,
+}
+
+/// The unit costs of `kind` (see the module doc for where each comes from).
+pub fn unit_costs(kind: EnvKind) -> UnitCosts {
+    match kind {
+        // One-step episodes of 8 samples: Minigolf's per-sample cost, φ on a handful of points.
+        EnvKind::Elikoeidis => UnitCosts {
+            sample_s: 4.5e-7,
+            phi_s: 1.0e-4,
+        },
+        EnvKind::Minigolf => UnitCosts {
+            sample_s: 4.5e-7,
+            phi_s: 1.6e-3,
+        },
+        EnvKind::Cartpole => UnitCosts {
+            sample_s: 9.0e-7,
+            phi_s: 1.15e-2,
+        },
+    }
+}
+/// CPU seconds per tree, row and log₂(rows) of an Extra Trees fit.
+pub const TREE_ROW_S: f64 = 4.0e-8;
+
+/// The estimate of one stage.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTime {
+    /// Estimated CPU seconds.
+    pub cpu_s: f64,
+    /// Estimated wall seconds on `threads` cores.
+    pub wall_s: f64,
+}
+
+/// Parameters of a Gaussian MLP policy of `arch`: every layer's weights and biases, plus one
+/// log standard deviation per action dimension.
+pub fn policy_params(arch: &Architecture, obs_dim: usize, act_dim: usize) -> usize {
+    let mut n = 0;
+    let mut inputs = obs_dim;
+    for &width in arch.hidden.iter().chain(std::iter::once(&act_dim)) {
+        n += inputs * width + width;
+        inputs = width;
+    }
+    n + act_dim
+}
+
+/// CPU seconds of one session of `steps` updates with a policy of `params` parameters,
+/// computing φ at every step when `phi`.
+fn session_s(x: &Experiment, params: usize, steps: usize, phi: bool) -> f64 {
+    let unit = unit_costs(x.env);
+    let samples = (x.session.trajectories * x.session.horizon) as f64;
+    let step = samples * (unit.sample_s + SAMPLE_PARAM_S * params as f64);
+    let cap = x
+        .session
+        .metafeatures
+        .sample_cap
+        .min(samples as usize)
+        .max(2) as f64;
+    let phi_step = if phi {
+        unit.phi_s * (cap * cap.log2()) / (1000.0 * 1000f64.log2())
+    } else {
+        0.0
+    };
+    steps as f64 * (step + phi_step) + samples * unit.sample_s
+}
+
+/// The estimated CPU and wall time of each stage of `plan` (collect, train, validate, test).
+pub fn stage_times(plan: &Plan, threads: usize) -> [StageTime; 4] {
+    let x = &plan.experiment;
+    let (obs, act) = (env_dims(x.env).0, env_dims(x.env).1);
+    let params = |a: &Architecture| policy_params(a, obs, act);
+    // q's expected policy size.
+    let total_w: f64 = x.architectures.train.iter().map(|w| w.weight).sum();
+    let mean_params: f64 = x
+        .architectures
+        .train
+        .iter()
+        .map(|w| w.weight / total_w * params(&w.architecture) as f64)
+        .sum();
+    let collect = x.dataset.sessions as f64
+        * session_s(x, mean_params.round() as usize, x.dataset.steps, true);
+    let rows = (x.dataset.sessions * x.dataset.steps).max(2) as f64;
+    let train: f64 = x
+        .fqi
+        .candidates
+        .iter()
+        .map(|c| c.horizon as f64 * x.fqi.trees as f64 * rows * rows.log2() * TREE_ROW_S)
+        .sum();
+    let per_arch_validation: f64 = x
+        .architectures
+        .validation
+        .iter()
+        .map(|a| {
+            let models =
+                x.fqi.candidates.len() as f64 * session_s(x, params(a), x.validation.steps, true);
+            let fixed =
+                x.test.fixed.len() as f64 * session_s(x, params(a), x.validation.steps, false);
+            models + fixed
+        })
+        .sum();
+    let validate = (x.validation.tasks * x.validation.runs) as f64 * per_arch_validation;
+    let test: f64 = x
+        .architectures
+        .test
+        .iter()
+        .map(|a| {
+            x.test
+                .methods
+                .iter()
+                .map(|m| session_s(x, params(&a.architecture), x.test.steps, *m == Method::Meta))
+                .sum::<f64>()
+                * x.test.runs as f64
+        })
+        .sum();
+    let threads = threads.max(1) as f64;
+    [collect, train, validate, test].map(|cpu_s| StageTime {
+        cpu_s,
+        wall_s: cpu_s / threads,
+    })
+}
+
+fn env_dims(kind: EnvKind) -> (usize, usize) {
+    (kind.obs_dim(), kind.act_dim())
+}
