@@ -1,13 +1,15 @@
 //! The one flow: collect → train → validate → (choice of the model) → test → [`Outcome`].
 //! Each stage starts only when every job of the stage before it has an artifact.
 
+use std::collections::btree_map::Entry;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use crate::experiment::{Candidate, Method};
 use crate::fqi::{FqiModel, Transition};
 use crate::outcome::{
-    queries, ChosenModel, Outcome, TestArchitecture, TestMethod, TestRecord, ValidationRecord,
+    queries, ChosenModel, CollectRecord, Outcome, TestArchitecture, TestMethod, TestRecord,
+    ValidationRecord, ValidationSummary,
 };
 use crate::plan::{self, Job, Plan, Stage, Train};
 use crate::stages::{collect, test, train, validate};
@@ -54,24 +56,66 @@ impl Models<'_> {
     }
 }
 
-/// Runs every stage of `plan` that can run; the outcome when all are complete.
+/// Runs every stage of `plan` that can run; the outcome when all are complete (and the run
+/// was not told to stop after an earlier stage).
 pub(super) fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outcome>, EngineError> {
-    let x = &plan.experiment;
     let last = e.opts.last_stage;
-    let stop_after = |s: Stage| last == Some(s);
-
-    // 1. collect
-    let Some(dataset) = e.stage(Stage::Collect, &plan.collect.jobs, |job| {
-        collect::session(x, job)
-    })?
-    else {
+    let go_on = |s: Stage| last != Some(s);
+    let Some(dataset) = collect_stage(e, plan)? else {
         return Ok(None);
     };
-    if stop_after(Stage::Collect) {
+    if !go_on(Stage::Collect) {
         return Ok(None);
     }
+    let data = train::dataset(&dataset);
+    let Some(mut models) = train_stage(e, plan, &data)? else {
+        return Ok(None);
+    };
+    if !go_on(Stage::Train) {
+        return Ok(None);
+    }
+    let Some((validation_runs, summary)) = validate_stage(e, plan, &data, &mut models)? else {
+        return Ok(None);
+    };
+    let chosen = ChosenModel {
+        index: summary.chosen_model,
+        candidate: plan.experiment.fqi.candidates[summary.chosen_model],
+    };
+    if !go_on(Stage::Validate) {
+        return Ok(None);
+    }
+    let Some(test) = test_stage(e, plan, &data, &mut models, chosen.index)? else {
+        return Ok(None);
+    };
+    Ok(Some(outcome(
+        plan,
+        dataset,
+        validation_runs,
+        summary,
+        chosen,
+        test,
+    )))
+}
 
-    // 2. train: artifacts are checked, not decoded, unless a later job needs the model.
+/// Stage 1: the meta-dataset sessions.
+fn collect_stage(
+    e: &mut Engine<'_>,
+    plan: &Plan,
+) -> Result<Option<Vec<CollectRecord>>, EngineError> {
+    let x = &plan.experiment;
+    e.stage(Stage::Collect, &plan.collect.jobs, |job| {
+        collect::session(x, job)
+    })
+}
+
+/// Stage 2: one FQI fit per (H, ψ). Artifacts are checked, not decoded, unless a later job
+/// needs the model; the models computed here stay in memory.
+fn train_stage<'p>(
+    e: &mut Engine<'_>,
+    plan: &'p Plan,
+    data: &[Transition],
+) -> Result<Option<Models<'p>>, EngineError> {
+    let x = &plan.experiment;
     let train_jobs = &plan.train.jobs;
     e.begin(Stage::Train, train_jobs.len());
     let mut present = e.lookup_with(Stage::Train, train_jobs, |store, key| {
@@ -81,10 +125,9 @@ pub(super) fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outco
             Lookup::Corrupt(c) => Lookup::Corrupt(c),
         })
     })?;
-    let data = train::dataset(&dataset);
     let todo = e.todo(train_jobs, &present);
     let fitted = e.compute(Stage::Train, train_jobs, &todo, |job| {
-        train::fit(x, job, &data)
+        train::fit(x, job, data)
     })?;
     let mut models = Models {
         jobs: train_jobs,
@@ -95,27 +138,32 @@ pub(super) fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outco
         models.loaded[m] = Some(Arc::new(model));
     }
     // Completed meanwhile by another shard?
-    if !e.complete_with(
+    let complete = e.complete_with(
         Stage::Train,
         train_jobs,
         &mut present,
         |store, key: &Key| Ok(store.contains(key)?.then_some(())),
-    )? {
-        return Ok(None);
-    }
-    if stop_after(Stage::Train) {
-        return Ok(None);
-    }
+    )?;
+    Ok(complete.then_some(models))
+}
 
-    // 3. validate
+/// Stage 3: every candidate's validation sessions, then the choice of the model and of the
+/// best fixed λ.
+fn validate_stage(
+    e: &mut Engine<'_>,
+    plan: &Plan,
+    data: &[Transition],
+    models: &mut Models<'_>,
+) -> Result<Option<(Vec<ValidationRecord>, ValidationSummary)>, EngineError> {
+    let x = &plan.experiment;
     let validate_jobs = &plan.validate.jobs;
     e.begin(Stage::Validate, validate_jobs.len());
     let mut vslots = e.lookup::<ValidationRecord, _>(Stage::Validate, validate_jobs)?;
     let mut loaded: BTreeMap<usize, Arc<FqiModel>> = BTreeMap::new();
     for i in e.todo(validate_jobs, &vslots) {
         if let Candidate::Model { index, .. } = validate_jobs[i].work.candidate {
-            if let std::collections::btree_map::Entry::Vacant(slot) = loaded.entry(index) {
-                slot.insert(models.get(e, plan, &data, index)?);
+            if let Entry::Vacant(slot) = loaded.entry(index) {
+                slot.insert(models.get(e, plan, data, index)?);
             }
         }
     }
@@ -131,27 +179,31 @@ pub(super) fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outco
     })? {
         return Ok(None);
     }
-    let validation_runs = have_all(vslots);
+    let records = have_all(vslots);
     let summary = queries::summarize(
         x.validation.criterion,
         &x.fqi.candidates,
         &x.test.fixed,
-        &validation_runs,
+        &records,
     )
     .map_err(|message| EngineError::Job {
         stage: Stage::Validate,
         job: "choice of the model".into(),
         message,
     })?;
-    let chosen = ChosenModel {
-        index: summary.chosen_model,
-        candidate: x.fqi.candidates[summary.chosen_model],
-    };
-    if stop_after(Stage::Validate) {
-        return Ok(None);
-    }
+    Ok(Some((records, summary)))
+}
 
-    // 4. test
+/// Stage 4: every method's test sessions, grouped by architecture and method (plan order:
+/// architecture, run, method).
+fn test_stage(
+    e: &mut Engine<'_>,
+    plan: &Plan,
+    data: &[Transition],
+    models: &mut Models<'_>,
+    chosen: usize,
+) -> Result<Option<Vec<TestArchitecture>>, EngineError> {
+    let x = &plan.experiment;
     let test_jobs = &plan.test.jobs;
     e.begin(Stage::Test, test_jobs.len());
     let mut tslots = e.lookup::<TestRecord, _>(Stage::Test, test_jobs)?;
@@ -160,7 +212,7 @@ pub(super) fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outco
         .iter()
         .any(|&i| test_jobs[i].work.method == Method::Meta);
     let chosen_model = if meta_needed {
-        Some(models.get(e, plan, &data, chosen.index)?)
+        Some(models.get(e, plan, data, chosen)?)
     } else {
         None
     };
@@ -172,9 +224,6 @@ pub(super) fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outco
     })? {
         return Ok(None);
     }
-
-    // Group the test records by architecture and method (plan order: architecture, run,
-    // method).
     let mut test: Vec<TestArchitecture> = x
         .architectures
         .test
@@ -199,8 +248,20 @@ pub(super) fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outco
             }),
         }
     }
+    Ok(Some(test))
+}
 
-    Ok(Some(Outcome {
+/// The outcome of a complete run.
+fn outcome(
+    plan: &Plan,
+    dataset: Vec<CollectRecord>,
+    validation_runs: Vec<ValidationRecord>,
+    validation: ValidationSummary,
+    chosen_model: ChosenModel,
+    test: Vec<TestArchitecture>,
+) -> Outcome {
+    let x = &plan.experiment;
+    Outcome {
         name: x.name.clone(),
         seed: x.seed,
         version: plan::VERSION.to_string(),
@@ -218,8 +279,8 @@ pub(super) fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outco
         claims: x.claims.clone(),
         dataset,
         validation_runs,
-        validation: summary,
-        chosen_model: chosen,
+        validation,
+        chosen_model,
         test,
-    }))
+    }
 }
