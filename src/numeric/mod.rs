@@ -3,8 +3,8 @@
 //! kernels; plus the one runtime CPU-feature dispatch of the crate.
 //!
 //! **Wider vectors, same bits.** Each kernel is written once, as an `#[inline(always)]` body
-//! generic over its vector type ([`lanes`]) and register tile, and compiled three times by
-//! [`simd_kernel!`]: for the baseline target (x86-64: SSE2, 2 lanes), inside
+//! generic over its vector type (`lanes.rs`) and register tile, and compiled three times by
+//! `simd_kernel!`: for the baseline target (x86-64: SSE2, 2 lanes), inside
 //! `#[target_feature(enable = "avx2")]` (4 lanes) and inside
 //! `#[target_feature(enable = "avx512f")]` (8 lanes). The widest copy the CPU has
 //! (`is_x86_feature_detected!`) runs: AVX-512 > AVX2 > baseline. This cannot change a bit:

@@ -267,7 +267,7 @@ impl Policy {
     }
 
     /// (1/n) Σ_s w_s ∇θ log π(a_s|s_s): with w = advantages this is the policy gradient of
-    /// the surrogate at θ (ratio = 1), with n = 1 and w = [1] it is ∇θ log π of one sample.
+    /// the surrogate at θ (ratio = 1), with n = 1 and w = `[1]` it is ∇θ log π of one sample.
     pub fn grad_log_prob(&self, obs: &[f64], actions: &[f64], weights: &[f64]) -> Vec<f64> {
         self.forward_cache(obs).grad_log_prob(actions, weights)
     }
