@@ -15,32 +15,12 @@
 
 mod common;
 
-use common::{digest, median_wall_and_cpu_ms, on_every_copy};
+use common::{balance, balancing_mean, digest, median_wall_and_cpu_ms, on_every_copy};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use trmeta::env::{Env, EnvKind};
 use trmeta::policy::{Activation, Architecture, Policy};
 use trmeta::rng::Rng;
 use trmeta::rollout::{rollout, rollout_with_mean};
-
-/// A linear balancing controller (no network): a = x + 2ẋ + 20θ + 4θ̇.
-fn balance(o: &[f64]) -> f64 {
-    o[0] + 2.0 * o[1] + 20.0 * o[2] + 4.0 * o[3]
-}
-
-/// The worst-case mean: the MLP output plus a linear balancing controller.
-fn balancing_mean<'a>(
-    policy: &'a Policy,
-    mlp_out: &'a mut [f64],
-) -> impl FnMut(&[f64], &mut [f64]) + 'a {
-    move |obs: &[f64], out: &mut [f64]| {
-        let k = out.len();
-        policy.mean(obs, &mut mlp_out[..k]);
-        for (j, a) in out.iter_mut().enumerate() {
-            let o = &obs[j * 4..(j + 1) * 4];
-            *a = mlp_out[j] + balance(o);
-        }
-    }
-}
 
 fn bench_rollout(c: &mut Criterion) {
     let env = Env::default_task(EnvKind::Cartpole);

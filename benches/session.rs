@@ -15,7 +15,7 @@
 
 mod common;
 
-use common::{digest, median_wall_and_cpu_ms, on_every_copy};
+use common::{balancing_mean, digest, median_wall_and_cpu_ms, on_every_copy};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use trmeta::batch::Batch;
 use trmeta::env::{Env, EnvKind};
@@ -38,17 +38,10 @@ fn trpo_config() -> TrpoConfig {
     }
 }
 
-/// A linear balancing controller added to the policy mean: a = x + 2ẋ + 20θ + 4θ̇.
+/// 64 full 200-step episodes: the policy mean plus the rollout bench's balancing controller.
 fn balanced_batch(env: &Env, policy: &Policy, seed: u64) -> Batch {
     let mut mlp_out = vec![0.0; 64];
-    let mean = |obs: &[f64], out: &mut [f64]| {
-        let k = out.len();
-        policy.mean(obs, &mut mlp_out[..k]);
-        for (j, a) in out.iter_mut().enumerate() {
-            let o = &obs[j * 4..(j + 1) * 4];
-            *a = mlp_out[j] + o[0] + 2.0 * o[1] + 20.0 * o[2] + 4.0 * o[3];
-        }
-    };
+    let mean = balancing_mean(policy, &mut mlp_out);
     rollout_with_mean(env, mean, &[-3.0], 64, 200, 0.99, &mut Rng::new(seed))
 }
 

@@ -134,14 +134,7 @@ fn a_linear_policy_is_seen_whatever_its_activation_and_an_mlp_only_with_the_same
 
 #[test]
 fn every_spec_and_profile_lowers_to_its_task_distributions() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("specs");
-    let mut paths: Vec<_> = std::fs::read_dir(dir)
-        .expect("specs/")
-        .map(|e| e.expect("entry").path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    paths.sort();
-    for path in paths {
+    for path in common::spec_files() {
         for (profile, spec) in trmeta::spec::load_all_profiles(&path).expect("readable") {
             let spec = spec.unwrap_or_else(|e| panic!("{}: {}", path.display(), e.message()));
             let x = experiment::lower(&spec);

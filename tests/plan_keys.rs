@@ -235,14 +235,7 @@ fn slurm_script_chains_one_array_per_stage_with_afterok() {
 
 #[test]
 fn every_spec_and_profile_plans_with_consistent_counts() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("specs");
-    let mut paths: Vec<_> = std::fs::read_dir(dir)
-        .expect("specs/")
-        .map(|e| e.expect("entry").path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    paths.sort();
-    for path in paths {
+    for path in common::spec_files() {
         let all = trmeta::spec::load_all_profiles(&path).expect("readable");
         for (profile, spec) in all {
             let spec = spec.unwrap_or_else(|e| panic!("{}: {}", path.display(), e.message()));

@@ -3,6 +3,7 @@
 
 use std::time::Instant;
 use trmeta::numeric::{pin_thread, Simd};
+use trmeta::policy::Policy;
 
 /// FNV-1a over the bits of `values`: a short fingerprint of a result.
 pub fn digest(values: &[f64]) -> u64 {
@@ -57,4 +58,27 @@ pub fn on_every_copy<T: Send>(threads: usize, f: impl Fn() -> T + Sync) -> Vec<(
             (simd, pool.install(&f))
         })
         .collect()
+}
+
+/// A linear balancing controller (no network): a = x + 2ẋ + 20θ + 4θ̇.
+// Each bench compiles this module and uses part of it (trpo and kernels need no rollouts).
+#[allow(dead_code)]
+pub fn balance(o: &[f64]) -> f64 {
+    o[0] + 2.0 * o[1] + 20.0 * o[2] + 4.0 * o[3]
+}
+
+/// The worst-case mean: the MLP output plus a linear balancing controller.
+#[allow(dead_code)]
+pub fn balancing_mean<'a>(
+    policy: &'a Policy,
+    mlp_out: &'a mut [f64],
+) -> impl FnMut(&[f64], &mut [f64]) + 'a {
+    move |obs: &[f64], out: &mut [f64]| {
+        let k = out.len();
+        policy.mean(obs, &mut mlp_out[..k]);
+        for (j, a) in out.iter_mut().enumerate() {
+            let o = &obs[j * 4..(j + 1) * 4];
+            *a = mlp_out[j] + balance(o);
+        }
+    }
 }

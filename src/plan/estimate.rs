@@ -99,7 +99,7 @@ fn session_s(x: &Experiment, params: usize, steps: usize, phi: bool) -> f64 {
 /// The estimated CPU and wall time of each stage of `plan` (collect, train, validate, test).
 pub fn stage_times(plan: &Plan, threads: usize) -> [StageTime; 4] {
     let x = &plan.experiment;
-    let (obs, act) = (env_dims(x.env).0, env_dims(x.env).1);
+    let (obs, act) = (x.env.obs_dim(), x.env.act_dim());
     let params = |a: &Architecture| policy_params(a, obs, act);
     // q's expected policy size.
     let total_w: f64 = x.architectures.train.iter().map(|w| w.weight).sum();
@@ -149,8 +149,4 @@ pub fn stage_times(plan: &Plan, threads: usize) -> [StageTime; 4] {
         cpu_s,
         wall_s: cpu_s / threads,
     })
-}
-
-fn env_dims(kind: EnvKind) -> (usize, usize) {
-    (kind.obs_dim(), kind.act_dim())
 }

@@ -73,3 +73,15 @@ pub fn tiny_experiment(sets: &[&str]) -> Experiment {
 pub fn tiny_plan(sets: &[&str]) -> trmeta::plan::Plan {
     trmeta::plan::build(&tiny_experiment(sets))
 }
+
+/// Every spec file of `specs/`, sorted.
+pub fn spec_files() -> Vec<std::path::PathBuf> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("specs");
+    let mut paths: Vec<_> = std::fs::read_dir(dir)
+        .expect("specs/")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    paths.sort();
+    paths
+}
