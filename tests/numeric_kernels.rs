@@ -82,8 +82,13 @@ fn normals(n: usize, seed: u64) -> Vec<f64> {
 /// Shapes (m, k, n) around every tile and remainder path of every copy: 1 × 1, sizes that
 /// are not multiples of any vector width, the policies' 64-wide layers and their first and
 /// last layers, a sample count just past the gradient's sample block, wide and tall.
-const SHAPES: [(usize, usize, usize); 16] = [
+const SHAPES: [(usize, usize, usize); 21] = [
     (1, 1, 1),
+    (61, 33, 3),
+    (200, 64, 2),
+    (77, 16, 1),
+    (40, 40, 5),
+    (9, 8, 1),
     (7, 5, 11),
     (64, 64, 64),
     (256, 64, 64),

@@ -100,6 +100,14 @@ unsafe fn matmul_body<L: Lanes, const R: usize, const V: usize>(
         n,
         start,
     };
+    if n < L::WIDTH {
+        match n {
+            1 => return forward_narrow_all::<L, 1>(&p, m),
+            2 => return forward_narrow_all::<L, 2>(&p, m),
+            3 => return forward_narrow_all::<L, 3>(&p, m),
+            _ => {}
+        }
+    }
     let mut s0 = 0;
     while s0 + R <= m {
         forward_rows::<L, R, V>(&p, s0);
@@ -108,6 +116,66 @@ unsafe fn matmul_body<L: Lanes, const R: usize, const V: usize>(
     while s0 < m {
         forward_rows::<L, 1, V>(&p, s0);
         s0 += 1;
+    }
+}
+
+/// Row vectors per narrow tile ([`forward_narrow`], [`gradient_narrow`]): enough independent
+/// sums to cover the add latency, few enough registers for three columns.
+const NARROW_BLOCKS: usize = 4;
+
+/// Every row of a product with J < `L::WIDTH` output columns, lanes over rows
+/// ([`forward_narrow`]); the last m mod `WIDTH` rows one at a time as before.
+#[inline(always)]
+unsafe fn forward_narrow_all<L: Lanes, const J: usize>(p: &Operands, m: usize) {
+    let mut s0 = 0;
+    while s0 + NARROW_BLOCKS * L::WIDTH <= m {
+        forward_narrow::<L, NARROW_BLOCKS, J>(p, s0);
+        s0 += NARROW_BLOCKS * L::WIDTH;
+    }
+    while s0 + L::WIDTH <= m {
+        forward_narrow::<L, 1, J>(p, s0);
+        s0 += L::WIDTH;
+    }
+    while s0 < m {
+        forward_rows::<L, 1, 1>(p, s0);
+        s0 += 1;
+    }
+}
+
+/// y[s0 + b·W + lane, j] = start + Σ_i x[s0 + b·W + lane, i]·w[i, j], i in order, for the
+/// n = J columns: with fewer columns than lanes, the lanes hold B·W consecutive rows (x's
+/// column i gathered) instead of columns, so the width is not wasted; each lane is still
+/// one output's own sum in the reference order.
+#[inline(always)]
+unsafe fn forward_narrow<L: Lanes, const B: usize, const J: usize>(p: &Operands, s0: usize) {
+    let (x, w, y, k, n) = (p.a, p.b, p.out, p.k, p.n);
+    let mut acc = [[L::splat(0.0); J]; B];
+    for (b, acc_b) in acc.iter_mut().enumerate() {
+        let row = s0 + b * L::WIDTH;
+        for (j, acc_bj) in acc_b.iter_mut().enumerate() {
+            *acc_bj = match p.start {
+                TileStart::Output => L::gather(y.add(row * n + j), n),
+                TileStart::Row(bias) => L::splat(*bias.add(j)),
+                TileStart::Zero => L::splat(0.0),
+            };
+        }
+    }
+    for i in 0..k {
+        let mut w_i = [L::splat(0.0); J];
+        for (j, w_ij) in w_i.iter_mut().enumerate() {
+            *w_ij = L::splat(*w.add(i * n + j));
+        }
+        for (b, acc_b) in acc.iter_mut().enumerate() {
+            let x_bi = L::gather(x.add((s0 + b * L::WIDTH) * k + i), k);
+            for (acc_bj, &w_ij) in acc_b.iter_mut().zip(&w_i) {
+                *acc_bj = acc_bj.add(x_bi.mul(w_ij));
+            }
+        }
+    }
+    for (b, acc_b) in acc.iter().enumerate() {
+        for (j, acc_bj) in acc_b.iter().enumerate() {
+            acc_bj.scatter(y.add((s0 + b * L::WIDTH) * n + j), n);
+        }
     }
 }
 
@@ -145,6 +213,14 @@ pub(super) unsafe fn matmul_t_acc_body<L: Lanes, const R: usize, const V: usize>
         };
         let samples = s_end - s_begin;
         let mut i0 = 0;
+        if n < L::WIDTH {
+            match n {
+                1 => i0 = gradient_narrow_all::<L, 1>(&p, k, samples),
+                2 => i0 = gradient_narrow_all::<L, 2>(&p, k, samples),
+                3 => i0 = gradient_narrow_all::<L, 3>(&p, k, samples),
+                _ => {}
+            }
+        }
         while i0 + R <= k {
             gradient_rows::<L, R, V>(&p, i0, samples);
             i0 += R;
@@ -154,6 +230,62 @@ pub(super) unsafe fn matmul_t_acc_body<L: Lanes, const R: usize, const V: usize>
             i0 += 1;
         }
         s_begin = s_end;
+    }
+}
+
+/// The narrow tiles ([`gradient_narrow`]) of a product with J < `L::WIDTH` columns over one
+/// block of samples, for every whole vector of values of i; returns the first i left to the
+/// one-at-a-time tiles.
+#[inline(always)]
+unsafe fn gradient_narrow_all<L: Lanes, const J: usize>(
+    p: &Operands,
+    k: usize,
+    samples: usize,
+) -> usize {
+    let mut i0 = 0;
+    while i0 + NARROW_BLOCKS * L::WIDTH <= k {
+        gradient_narrow::<L, NARROW_BLOCKS, J>(p, i0, samples);
+        i0 += NARROW_BLOCKS * L::WIDTH;
+    }
+    while i0 + L::WIDTH <= k {
+        gradient_narrow::<L, 1, J>(p, i0, samples);
+        i0 += L::WIDTH;
+    }
+    i0
+}
+
+/// c[i0 + b·W + lane, j] += Σ_s a[s, i0 + b·W + lane]·b[s, j] over the block's samples in
+/// order, for the n = J columns: the lanes hold B·W consecutive values of i (a row of a is
+/// contiguous in i), each lane one output's own sum in sample order.
+#[inline(always)]
+unsafe fn gradient_narrow<L: Lanes, const B: usize, const J: usize>(
+    p: &Operands,
+    i0: usize,
+    samples: usize,
+) {
+    let (a, bm, c, k, n) = (p.a, p.b, p.out, p.k, p.n);
+    let mut acc = [[L::splat(0.0); J]; B];
+    for (b, acc_b) in acc.iter_mut().enumerate() {
+        for (j, acc_bj) in acc_b.iter_mut().enumerate() {
+            *acc_bj = L::gather(c.add((i0 + b * L::WIDTH) * n + j), n);
+        }
+    }
+    for s in 0..samples {
+        let mut b_s = [L::splat(0.0); J];
+        for (j, b_sj) in b_s.iter_mut().enumerate() {
+            *b_sj = L::splat(*bm.add(s * n + j));
+        }
+        for (b, acc_b) in acc.iter_mut().enumerate() {
+            let a_sb = L::load(a.add(s * k + i0 + b * L::WIDTH));
+            for (acc_bj, &b_sj) in acc_b.iter_mut().zip(&b_s) {
+                *acc_bj = acc_bj.add(a_sb.mul(b_sj));
+            }
+        }
+    }
+    for (b, acc_b) in acc.iter().enumerate() {
+        for (j, acc_bj) in acc_b.iter().enumerate() {
+            acc_bj.scatter(c.add((i0 + b * L::WIDTH) * n + j), n);
+        }
     }
 }
 
