@@ -245,18 +245,20 @@ fn every_spec_and_profile_plans_with_consistent_counts() {
                 + spec.test.fixed.len()
                 + usize::from(spec.test.random)
                 + spec.test.schedule.len();
-            assert_eq!(jobs(&p, Stage::Collect), spec.dataset.sessions);
-            assert_eq!(jobs(&p, Stage::Train), models);
+            let r = spec.replicates;
+            assert_eq!(jobs(&p, Stage::Collect), r * spec.dataset.sessions);
+            assert_eq!(jobs(&p, Stage::Train), r * models);
             assert_eq!(
                 jobs(&p, Stage::Validate),
-                (models + spec.test.fixed.len())
+                r * (models + spec.test.fixed.len())
                     * spec.validation.tasks
                     * spec.policy.validation_architectures().len()
                     * spec.validation.runs
             );
+            // Every replicate adds its meta sessions on the shared test runs.
             assert_eq!(
                 jobs(&p, Stage::Test),
-                spec.policy.test.len() * spec.test.runs * methods
+                spec.policy.test.len() * spec.test.runs * (methods + r - 1)
             );
             eprintln!(
                 "{} --profile {}\n{}",

@@ -11,13 +11,13 @@ use std::path::Path;
 
 use trmeta::engine;
 use trmeta::experiment::{
-    self, BestBy, Candidate, Claim, ClaimKind, Criterion, Experiment, FqiCandidate, Margin, Method,
-    Selector,
+    self, BestBy, Candidate, Claim, ClaimKind, Criterion, Delta, Experiment, FqiCandidate, HoldsIf,
+    Method, Selector,
 };
 use trmeta::metafeatures::NAMES;
 use trmeta::outcome::{
-    CandidateScore, ChosenModel, CollectRecord, Outcome, TestArchitecture, TestMethod, TestRecord,
-    ValidationRecord, ValidationSummary,
+    CandidateScore, ChosenModel, CollectRecord, Outcome, ReplicateOutcome, TestArchitecture,
+    TestMethod, TestRecord, ValidationRecord, ValidationSummary,
 };
 use trmeta::report::table::parse_csv;
 use trmeta::report::{render_results, write_results, ReportError, RunFacts};
@@ -82,6 +82,7 @@ note = "Fails by construction: meta is one unit below the best fixed λ."
 [[claims]]
 kind = "meta_ge_random"
 architectures = "unseen"
+delta = 0.5
 required = false
 "#;
 
@@ -255,6 +256,7 @@ fn outcome(spec: &Experiment) -> Outcome {
             candidate: fqi(0.1),
         },
         test,
+        replicates: Vec::new(),
     }
 }
 
@@ -298,12 +300,13 @@ fn col(header: &[String], name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
 }
 
-const FILES: [&str; 12] = [
+const FILES: [&str; 13] = [
     "curves.csv",
     "runs.csv",
     "validation.csv",
     "validation_runs.csv",
     "dataset.csv",
+    "replicates.csv",
     "summary.md",
     "claims.md",
     "manifest.json",
@@ -450,8 +453,8 @@ fn a_failing_required_claim_is_reported() {
     assert_eq!(w.claims.len(), 2);
     let beats = &w.claims[0];
     assert!(beats.required && !beats.holds);
-    assert_eq!(beats.architectures.len(), 2);
-    for a in &beats.architectures {
+    assert_eq!(beats.architectures().len(), 2);
+    for a in beats.architectures() {
         assert_eq!(a.baseline.as_deref(), Some("fixed:0.1"));
         let p = a.paired.unwrap();
         assert!(p.mean_diff < 0.0, "{p:?}");
@@ -461,9 +464,9 @@ fn a_failing_required_claim_is_reported() {
     // the claim holds (random's mean is −∞) and the paired difference uses 29 runs.
     let random = &w.claims[1];
     assert!(random.holds && !random.required);
-    assert_eq!(random.architectures.len(), 1);
-    assert_eq!(random.architectures[0].base_diverged, 1);
-    assert_eq!(random.architectures[0].paired.unwrap().n, 29);
+    assert_eq!(random.architectures().len(), 1);
+    assert_eq!(random.architectures()[0].base_diverged, 1);
+    assert_eq!(random.architectures()[0].paired.unwrap().n, 29);
     let claims = read(dir.path(), "claims.md");
     assert!(claims.contains("required claims failing: 1"), "{claims}");
     assert!(claims.contains("## Claim 1: meta_beats_best_fixed (required) — fails"));
@@ -690,39 +693,169 @@ fn rekey(out: &Outcome, spec: &Experiment) -> Outcome {
     o
 }
 
-fn claim(kind: ClaimKind, margin: Margin, best_by: BestBy) -> Claim {
+fn claim(kind: ClaimKind, delta: Option<Delta>, best_by: BestBy) -> Claim {
     Claim {
         kind,
         architectures: Selector::Seen,
         metric: Criterion::MeanReturn,
-        margin,
+        delta,
         best_by,
+        holds_if: HoldsIf::Pooled,
+        replicate_fraction: 1.0,
         required: true,
         note: String::new(),
     }
 }
 
+/// The first claim of `spec` evaluated on `out`.
+fn first_verdict(out: &Outcome, spec: &Experiment) -> trmeta::report::ClaimVerdict {
+    let r = render_results(&rekey(out, spec), &RunFacts::new()).unwrap();
+    r.claims[0].clone()
+}
+
 #[test]
-fn meta_ge_best_fixed_compares_means_with_the_margin() {
-    // On linear, meta's mean return is 1.25 below fixed:0.1's (see the summary test).
+fn non_inferiority_tests_the_paired_lower_bound_against_minus_delta() {
+    // On linear, meta − fixed:0.1 = −1 − 0.25·(r mod 3) per run (hand-built): a known loss
+    // of 1.25 on average, with a small spread, so the paired 90% interval is about
+    // −1.25 ± 0.06 (lower end ≈ −1.31).
     let base = spec(&[]);
     let out = outcome(&base);
-    let verdict = |margin: Margin| {
+    let verdict = |delta: f64| {
         let mut s = base.clone();
-        s.claims = vec![claim(ClaimKind::MetaGeBestFixed, margin, BestBy::Test)];
-        let r = render_results(&rekey(&out, &s), &RunFacts::new()).unwrap();
-        r.claims[0].clone()
+        s.claims = vec![claim(
+            ClaimKind::MetaGeBestFixed,
+            Some(Delta::Absolute(delta)),
+            BestBy::Test,
+        )];
+        first_verdict(&out, &s)
     };
-    assert!(verdict(Margin::Absolute(1.3)).holds);
-    assert!(!verdict(Margin::Absolute(1.2)).holds);
-    // The default margin is the baseline's CI half-width (≈ 0.5 here): fails.
-    let v = verdict(Margin::CiHalfWidth);
-    assert!(!v.holds);
-    let a = &v.architectures[0];
+    // The loss fails non-inferiority at any δ below it: no unpaired slack rescues it.
+    assert!(!verdict(0.0).holds);
+    assert!(!verdict(1.2).holds);
+    // δ above the interval's lower end makes it hold.
+    assert!(verdict(1.4).holds);
+    let v = verdict(1.2);
+    let a = &v.architectures()[0];
     assert_eq!(a.architecture, "linear");
-    assert_eq!(a.margin, a.base.unwrap().half_width);
-    let gap = a.base.unwrap().mean - a.meta.unwrap().mean;
-    assert!((gap - 1.25).abs() < 1e-12, "{gap}");
+    assert_eq!(a.delta, 1.2);
+    let p = a.paired.unwrap();
+    assert!((p.mean_diff + 1.25).abs() < 1e-12, "{p:?}");
+    assert_eq!(p.n, 30);
+    // The lower end is computed from the paired differences, hand-checked here: the
+    // differences −1, −1.25, −1.5 repeat (r mod 3), so s = 0.2085 (n = 30) and
+    // t_{0.95, 29} = 1.6991.
+    let d: Vec<f64> = (0..30).map(|r| -1.0 - 0.25 * (r % 3) as f64).collect();
+    let mean = d.iter().sum::<f64>() / 30.0;
+    let var = d.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / 29.0;
+    let hw = 1.699_127 * (var / 30.0).sqrt();
+    assert!((p.half_width - hw).abs() < 1e-5, "{} vs {hw}", p.half_width);
+    assert!(a.reason.contains("lower end"), "{}", a.reason);
+    // A relative δ is a fraction of the baseline's |mean score|.
+    let mut s = base.clone();
+    s.claims = vec![claim(
+        ClaimKind::MetaGeBestFixed,
+        Some(Delta::Relative(0.5)),
+        BestBy::Test,
+    )];
+    let v = first_verdict(&out, &s);
+    let a = &v.architectures()[0];
+    assert!((a.delta - 0.5 * a.base.unwrap().mean.abs()).abs() < 1e-12);
+}
+
+#[test]
+fn superiority_passes_on_a_significant_paired_win() {
+    // meta − random on linear: +5 − 0.25·((0 − k·r) mod 3) …: a large, significant win.
+    let base = spec(&[]);
+    let out = outcome(&base);
+    let mut s = base.clone();
+    s.claims = vec![claim(ClaimKind::MetaBeatsRandom, None, BestBy::Test)];
+    let v = first_verdict(&out, &s);
+    assert!(v.holds, "{:?}", v.architectures());
+    let p = v.architectures()[0].paired.unwrap();
+    assert!(
+        p.mean_diff - p.half_width > 0.0 && p.p_value < 1e-6,
+        "{p:?}"
+    );
+    // And superiority over the best fixed λ, which meta loses to, fails.
+    s.claims = vec![claim(ClaimKind::MetaBeatsBestFixed, None, BestBy::Test)];
+    assert!(!first_verdict(&out, &s).holds);
+}
+
+/// `out` with `extra` further replicates whose meta runs are meta's shifted by `shift[i]`.
+fn with_replicates(out: &Outcome, shifts: &[f64]) -> Outcome {
+    let mut o = out.clone();
+    o.replicates = shifts
+        .iter()
+        .enumerate()
+        .map(|(i, &shift)| ReplicateOutcome {
+            replicate: i + 1,
+            validation: out.validation.clone(),
+            chosen_model: out.chosen_model.clone(),
+            meta: out
+                .test
+                .iter()
+                .map(|a| {
+                    let mut m = a.methods[0].clone();
+                    assert_eq!(m.method, Method::Meta);
+                    for r in &mut m.runs {
+                        for st in &mut r.log.steps {
+                            st.return_mean += shift;
+                        }
+                        r.log.final_return_mean += shift;
+                    }
+                    m
+                })
+                .collect(),
+        })
+        .collect();
+    o
+}
+
+#[test]
+fn replicates_that_disagree_follow_the_stated_rule() {
+    // Replicate 0 loses to fixed:0.1 by 1.25; replicates 1–3 are meta shifted by +1.5, +1.6
+    // and +1.7: three wins of 0.25–0.45 and one loss. Superiority over the best fixed λ:
+    let base = spec(&[]);
+    let out = with_replicates(&outcome(&base), &[1.5, 1.6, 1.7]);
+    let verdict = |holds_if: HoldsIf, fraction: f64| {
+        let mut s = base.clone();
+        let mut c = claim(ClaimKind::MetaBeatsBestFixed, None, BestBy::Validation);
+        c.holds_if = holds_if;
+        c.replicate_fraction = fraction;
+        s.claims = vec![c];
+        first_verdict(&out, &s)
+    };
+    let v = verdict(HoldsIf::Pooled, 1.0);
+    assert_eq!(v.replicates.len(), 4);
+    let passing: Vec<bool> = v.replicates.iter().map(|r| r.holds).collect();
+    assert_eq!(passing, [false, true, true, true]);
+    // Pooled: the replicates' mean differences −1.25, 0.25, 0.35, 0.45 (mean −0.05, s ≈ 0.80)
+    // give an interval around −0.05 ± 0.94 over 4 replicates: the pooled test fails.
+    let p = v.pooled[0].paired.unwrap();
+    assert_eq!(p.n, 4);
+    assert!((p.mean_diff + 0.05).abs() < 1e-9, "{p:?}");
+    assert!(!v.pooled_holds() && !v.holds);
+    // 3 of 4 replicates pass: enough for a fraction of 0.75, not for 1.
+    assert!(verdict(HoldsIf::Replicates, 0.75).holds);
+    assert!(!verdict(HoldsIf::Replicates, 1.0).holds);
+    // Both: the pooled test still fails.
+    assert!(!verdict(HoldsIf::Both, 0.75).holds);
+    // claims.md shows every replicate and the pooled row, replicates.csv every replicate.
+    let r = render_results(&rekey(&out, &spec(&[])), &RunFacts::new()).unwrap();
+    let md = std::str::from_utf8(r.file("claims.md").unwrap()).unwrap();
+    assert!(md.contains("4 replicates"), "{md}");
+    assert!(md.contains("Pooled over replicates"), "{md}");
+    let (h, rows) = csv(std::str::from_utf8(r.file("replicates.csv").unwrap()).unwrap());
+    let rep = col(&h, "replicate");
+    assert_eq!(
+        rows.iter().filter(|row| row[rep] == "3").count(),
+        2 * 4,
+        "every architecture × method of replicate 3"
+    );
+    let summary = std::str::from_utf8(r.file("summary.md").unwrap()).unwrap();
+    assert!(summary.contains("## Replicates"), "{summary}");
+    let svg = std::str::from_utf8(r.file("figures/linear-return.svg").unwrap()).unwrap();
+    assert!(svg.contains("meta (mean of 4 replicates"), "{svg}");
 }
 
 #[test]
@@ -731,7 +864,7 @@ fn a_claim_fails_where_meta_diverged() {
     let mut s = base.clone();
     s.claims = vec![claim(
         ClaimKind::MetaGeRandom,
-        Margin::Absolute(100.0),
+        Some(Delta::Absolute(100.0)),
         BestBy::Validation,
     )];
     let mut out = rekey(&outcome(&base), &s);
@@ -745,7 +878,7 @@ fn a_claim_fails_where_meta_diverged() {
     let r = render_results(&out, &RunFacts::new()).unwrap();
     assert!(!r.claims[0].holds);
     assert!(r.required_failed());
-    assert_eq!(r.claims[0].architectures[0].meta_diverged, 1);
+    assert_eq!(r.claims[0].architectures()[0].meta_diverged, 1);
     let runs = String::from_utf8(r.file("runs.csv").unwrap().to_vec()).unwrap();
     assert!(runs.contains("step 2: chooser returned lambda NaN at step 2"));
 }

@@ -49,7 +49,13 @@ use crate::store::Store;
 pub const BUDGET_ENV_STEPS: u64 = 2_000_000_000;
 
 /// Result files golden keeps verbatim.
-pub const GOLDEN_COPY: &[&str] = &["claims.md", "curves.csv", "summary.md", "validation.csv"];
+pub const GOLDEN_COPY: &[&str] = &[
+    "claims.md",
+    "curves.csv",
+    "replicates.csv",
+    "summary.md",
+    "validation.csv",
+];
 
 /// Result files golden keeps as a `<name>.sha256` digest line.
 pub const GOLDEN_DIGEST: &[&str] = &["dataset.csv"];

@@ -8,8 +8,8 @@ use std::sync::Arc;
 use crate::experiment::{Candidate, Method};
 use crate::fqi::{FqiModel, Transition};
 use crate::outcome::{
-    queries, ChosenModel, CollectRecord, Outcome, TestArchitecture, TestMethod, TestRecord,
-    ValidationRecord, ValidationSummary,
+    queries, ChosenModel, CollectRecord, Outcome, ReplicateOutcome, TestArchitecture, TestMethod,
+    TestRecord, ValidationRecord, ValidationSummary,
 };
 use crate::plan::{self, Job, Plan, Stage, Train};
 use crate::stages::{collect, test, train, validate};
@@ -18,19 +18,26 @@ use crate::store::{sha256_hex, Key, Lookup};
 use super::exec::{have_all, Engine, Slot};
 use super::EngineError;
 
-/// The FQI models, loaded on demand (they can be large): computed ones stay in memory.
+/// The FQI models of every replicate, loaded on demand (they can be large): computed ones
+/// stay in memory. Indexed like the train jobs: replicate r's model m is `r·|grid| + m`.
 struct Models<'p> {
     jobs: &'p [Job<Train>],
     loaded: Vec<Option<Arc<FqiModel>>>,
 }
 
 impl Models<'_> {
-    /// Model m from memory or the store; refits it when its artifact went bad meanwhile.
+    /// The train job index of `model` (an index into the grid) in `replicate`.
+    fn index(plan: &Plan, replicate: usize, model: usize) -> usize {
+        replicate * plan.experiment.fqi.candidates.len() + model
+    }
+
+    /// Model m (a train job index) from memory or the store; refits it when its artifact
+    /// went bad meanwhile.
     fn get(
         &mut self,
         e: &mut Engine<'_>,
         plan: &Plan,
-        data: &[Transition],
+        data: &[Vec<Transition>],
         m: usize,
     ) -> Result<Arc<FqiModel>, EngineError> {
         if let Some(a) = &self.loaded[m] {
@@ -42,6 +49,7 @@ impl Models<'_> {
             self.loaded[m] = Some(a.clone());
             return Ok(a);
         }
+        let data = &data[job.work.replicate];
         let model =
             train::fit(&plan.experiment, job, data).map_err(|message| EngineError::Job {
                 stage: Stage::Train,
@@ -67,34 +75,48 @@ pub(super) fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outco
     if !go_on(Stage::Collect) {
         return Ok(None);
     }
-    let data = train::dataset(&dataset);
+    // Collect jobs are replicate-major: one block of `dataset.sessions` per replicate.
+    let sessions = plan.experiment.dataset.sessions.max(1);
+    let data: Vec<Vec<Transition>> = dataset.chunks(sessions).map(train::dataset).collect();
     let Some(mut models) = train_stage(e, plan, &data)? else {
         return Ok(None);
     };
     if !go_on(Stage::Train) {
         return Ok(None);
     }
-    let Some((validation_runs, summary)) = validate_stage(e, plan, &data, &mut models)? else {
+    let Some(Validated {
+        runs: validation_runs,
+        summaries,
+    }) = validate_stage(e, plan, &data, &mut models)?
+    else {
         return Ok(None);
     };
-    let chosen = ChosenModel {
-        index: summary.chosen_model,
-        candidate: plan.experiment.fqi.candidates[summary.chosen_model],
-    };
+    let choices: Vec<Choice> = summaries
+        .into_iter()
+        .map(|validation| Choice {
+            chosen: ChosenModel {
+                index: validation.chosen_model,
+                candidate: plan.experiment.fqi.candidates[validation.chosen_model],
+            },
+            validation,
+        })
+        .collect();
     if !go_on(Stage::Validate) {
         return Ok(None);
     }
-    let Some(test) = test_stage(e, plan, &data, &mut models, chosen.index)? else {
+    let chosen: Vec<ChosenModel> = choices.iter().map(|c| c.chosen.clone()).collect();
+    let Some(Tested { test, meta }) = test_stage(e, plan, &data, &mut models, &chosen)? else {
         return Ok(None);
     };
-    Ok(Some(outcome(
-        plan,
-        dataset,
-        validation_runs,
-        summary,
-        chosen,
-        test,
-    )))
+    let mut dataset = dataset;
+    dataset.truncate(plan.experiment.dataset.sessions);
+    outcome(plan, dataset, validation_runs, choices, test, meta).map(Some)
+}
+
+/// One replicate's validation summary and the model it chose.
+struct Choice {
+    validation: ValidationSummary,
+    chosen: ChosenModel,
 }
 
 /// Stage 1: the meta-dataset sessions.
@@ -113,7 +135,7 @@ fn collect_stage(
 fn train_stage<'p>(
     e: &mut Engine<'_>,
     plan: &'p Plan,
-    data: &[Transition],
+    data: &[Vec<Transition>],
 ) -> Result<Option<Models<'p>>, EngineError> {
     let x = &plan.experiment;
     let train_jobs = &plan.train.jobs;
@@ -127,7 +149,7 @@ fn train_stage<'p>(
     })?;
     let todo = e.todo(train_jobs, &present);
     let fitted = e.compute(Stage::Train, train_jobs, &todo, |job| {
-        train::fit(x, job, data)
+        train::fit(x, job, &data[job.work.replicate])
     })?;
     let mut models = Models {
         jobs: train_jobs,
@@ -147,29 +169,33 @@ fn train_stage<'p>(
     Ok(complete.then_some(models))
 }
 
-/// Stage 3: every candidate's validation sessions, then the choice of the model and of the
-/// best fixed λ.
+/// Stage 3: every candidate's validation sessions, then each replicate's choice of the
+/// model and of the best fixed λ. Returns replicate 0's sessions and every replicate's summary.
 fn validate_stage(
     e: &mut Engine<'_>,
     plan: &Plan,
-    data: &[Transition],
+    data: &[Vec<Transition>],
     models: &mut Models<'_>,
-) -> Result<Option<(Vec<ValidationRecord>, ValidationSummary)>, EngineError> {
+) -> Result<Option<Validated>, EngineError> {
     let x = &plan.experiment;
     let validate_jobs = &plan.validate.jobs;
     e.begin(Stage::Validate, validate_jobs.len());
     let mut vslots = e.lookup::<ValidationRecord, _>(Stage::Validate, validate_jobs)?;
     let mut loaded: BTreeMap<usize, Arc<FqiModel>> = BTreeMap::new();
     for i in e.todo(validate_jobs, &vslots) {
-        if let Candidate::Model { index, .. } = validate_jobs[i].work.candidate {
-            if let Entry::Vacant(slot) = loaded.entry(index) {
-                slot.insert(models.get(e, plan, data, index)?);
+        let job = &validate_jobs[i];
+        if let Candidate::Model { index, .. } = job.work.candidate {
+            let m = Models::index(plan, job.work.replicate, index);
+            if let Entry::Vacant(slot) = loaded.entry(m) {
+                slot.insert(models.get(e, plan, data, m)?);
             }
         }
     }
     e.fill(Stage::Validate, validate_jobs, &mut vslots, |job| {
         let model = match job.work.candidate {
-            Candidate::Model { index, .. } => loaded.get(&index).map(|a| a.as_ref()),
+            Candidate::Model { index, .. } => loaded
+                .get(&Models::index(plan, job.work.replicate, index))
+                .map(|a| a.as_ref()),
             Candidate::Fixed(_) => None,
         };
         validate::session(x, job, model)
@@ -179,45 +205,72 @@ fn validate_stage(
     })? {
         return Ok(None);
     }
-    let records = have_all(vslots);
-    let summary = queries::summarize(
-        x.validation.criterion,
-        &x.fqi.candidates,
-        &x.test.fixed,
-        &records,
-    )
-    .map_err(|message| EngineError::Job {
-        stage: Stage::Validate,
-        job: "choice of the model".into(),
-        message,
-    })?;
-    Ok(Some((records, summary)))
+    let mut per_replicate: Vec<Vec<ValidationRecord>> = vec![Vec::new(); x.replicates.max(1)];
+    for (job, rec) in validate_jobs.iter().zip(have_all(vslots)) {
+        per_replicate[job.work.replicate].push(rec);
+    }
+    let summaries = per_replicate
+        .iter()
+        .enumerate()
+        .map(|(r, records)| {
+            queries::summarize(
+                x.validation.criterion,
+                &x.fqi.candidates,
+                &x.test.fixed,
+                records,
+            )
+            .map_err(|message| EngineError::Job {
+                stage: Stage::Validate,
+                job: format!("choice of the model (replicate {r})"),
+                message,
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let runs = per_replicate.swap_remove(0);
+    Ok(Some(Validated { runs, summaries }))
+}
+
+/// What the validate stage gives the rest: replicate 0's sessions (the tables show them) and
+/// every replicate's summary, replicate 0 first.
+struct Validated {
+    runs: Vec<ValidationRecord>,
+    summaries: Vec<ValidationSummary>,
+}
+
+/// What the test stage gives the outcome: every session of replicate 0 per architecture and
+/// method, and per further replicate its meta sessions per architecture.
+struct Tested {
+    test: Vec<TestArchitecture>,
+    meta: Vec<Vec<TestMethod>>,
 }
 
 /// Stage 4: every method's test sessions, grouped by architecture and method (plan order:
-/// architecture, run, method).
+/// architecture, run, method), and each further replicate's meta sessions per architecture.
 fn test_stage(
     e: &mut Engine<'_>,
     plan: &Plan,
-    data: &[Transition],
+    data: &[Vec<Transition>],
     models: &mut Models<'_>,
-    chosen: usize,
-) -> Result<Option<Vec<TestArchitecture>>, EngineError> {
+    chosen: &[ChosenModel],
+) -> Result<Option<Tested>, EngineError> {
     let x = &plan.experiment;
     let test_jobs = &plan.test.jobs;
     e.begin(Stage::Test, test_jobs.len());
     let mut tslots = e.lookup::<TestRecord, _>(Stage::Test, test_jobs)?;
-    let meta_needed = e
-        .todo(test_jobs, &tslots)
-        .iter()
-        .any(|&i| test_jobs[i].work.method == Method::Meta);
-    let chosen_model = if meta_needed {
-        Some(models.get(e, plan, data, chosen)?)
-    } else {
-        None
-    };
+    let mut chosen_models: Vec<Option<Arc<FqiModel>>> = vec![None; chosen.len()];
+    for i in e.todo(test_jobs, &tslots) {
+        let job = &test_jobs[i];
+        let r = job.work.replicate;
+        if job.work.method == Method::Meta && chosen_models[r].is_none() {
+            let m = Models::index(plan, r, chosen[r].index);
+            chosen_models[r] = Some(models.get(e, plan, data, m)?);
+        }
+    }
     e.fill(Stage::Test, test_jobs, &mut tslots, |job| {
-        test::session(x, job, chosen_model.as_deref())
+        let model = chosen_models
+            .get(job.work.replicate)
+            .and_then(|m| m.as_deref());
+        test::session(x, job, model)
     })?;
     if !e.complete_with(Stage::Test, test_jobs, &mut tslots, |store, key| {
         store.lookup_json::<TestRecord>(key).map(Lookup::hit)
@@ -234,7 +287,24 @@ fn test_stage(
             methods: Vec::new(),
         })
         .collect();
+    let arch_count = test.len();
+    let mut meta: Vec<Vec<TestMethod>> = (1..x.replicates.max(1))
+        .map(|_| {
+            (0..arch_count)
+                .map(|_| TestMethod {
+                    method: Method::Meta,
+                    runs: Vec::new(),
+                })
+                .collect()
+        })
+        .collect();
     for (job, rec) in test_jobs.iter().zip(have_all(tslots)) {
+        if job.work.replicate > 0 {
+            meta[job.work.replicate - 1][job.work.architecture]
+                .runs
+                .push(rec);
+            continue;
+        }
         let arch = &mut test[job.work.architecture];
         match arch
             .methods
@@ -248,20 +318,43 @@ fn test_stage(
             }),
         }
     }
-    Ok(Some(test))
+    Ok(Some(Tested { test, meta }))
 }
 
-/// The outcome of a complete run.
+/// The outcome of a complete run (`choices`: one per replicate, replicate 0 first; `meta`:
+/// the meta sessions of replicates 1, 2, …).
 fn outcome(
     plan: &Plan,
     dataset: Vec<CollectRecord>,
     validation_runs: Vec<ValidationRecord>,
-    validation: ValidationSummary,
-    chosen_model: ChosenModel,
+    choices: Vec<Choice>,
     test: Vec<TestArchitecture>,
-) -> Outcome {
+    meta: Vec<Vec<TestMethod>>,
+) -> Result<Outcome, EngineError> {
     let x = &plan.experiment;
-    Outcome {
+    let mut choices = choices.into_iter();
+    let Some(Choice {
+        validation,
+        chosen: chosen_model,
+    }) = choices.next()
+    else {
+        return Err(EngineError::Job {
+            stage: Stage::Validate,
+            job: "choice of the model".into(),
+            message: "no replicate was validated".into(),
+        });
+    };
+    let replicates = choices
+        .zip(meta)
+        .enumerate()
+        .map(|(i, (c, meta))| ReplicateOutcome {
+            replicate: i + 1,
+            validation: c.validation,
+            chosen_model: c.chosen,
+            meta,
+        })
+        .collect();
+    Ok(Outcome {
         name: x.name.clone(),
         seed: x.seed,
         version: plan::VERSION.to_string(),
@@ -282,5 +375,6 @@ fn outcome(
         validation,
         chosen_model,
         test,
-    }
+        replicates,
+    })
 }

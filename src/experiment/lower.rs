@@ -27,6 +27,7 @@ pub fn lower(spec: &Spec) -> Experiment {
     Experiment {
         name: spec.name.clone(),
         seed: spec.seed,
+        replicates: spec.replicates,
         spec_toml: spec.canonical_toml(),
         env: kind,
         tasks: Tasks {
@@ -154,7 +155,10 @@ fn claim(c: &spec::ClaimSpec) -> Claim {
         kind: match c.kind {
             spec::ClaimKind::MetaGeBestFixed => ClaimKind::MetaGeBestFixed,
             spec::ClaimKind::MetaGeRandom => ClaimKind::MetaGeRandom,
+            spec::ClaimKind::MetaGeBestSchedule => ClaimKind::MetaGeBestSchedule,
             spec::ClaimKind::MetaBeatsBestFixed => ClaimKind::MetaBeatsBestFixed,
+            spec::ClaimKind::MetaBeatsRandom => ClaimKind::MetaBeatsRandom,
+            spec::ClaimKind::MetaBeatsBestSchedule => ClaimKind::MetaBeatsBestSchedule,
         },
         architectures: match &c.architectures {
             spec::ArchitectureSelector::All => Selector::All,
@@ -163,14 +167,20 @@ fn claim(c: &spec::ClaimSpec) -> Claim {
             spec::ArchitectureSelector::Labels(ls) => Selector::Labels(ls.clone()),
         },
         metric: criterion(c.metric),
-        margin: match c.margin {
-            spec::Margin::CiHalfWidth => Margin::CiHalfWidth,
-            spec::Margin::Absolute(x) => Margin::Absolute(x),
-        },
+        delta: c.delta.map(|d| match d {
+            spec::Delta::Absolute(x) => Delta::Absolute(x),
+            spec::Delta::Relative(r) => Delta::Relative(r),
+        }),
         best_by: match c.best_by {
             spec::BestBy::Validation => BestBy::Validation,
             spec::BestBy::Test => BestBy::Test,
         },
+        holds_if: match c.holds_if {
+            spec::HoldsIf::Pooled => HoldsIf::Pooled,
+            spec::HoldsIf::Replicates => HoldsIf::Replicates,
+            spec::HoldsIf::Both => HoldsIf::Both,
+        },
+        replicate_fraction: c.replicate_fraction,
         required: c.required,
         note: c.note.clone(),
     }

@@ -29,6 +29,8 @@ pub struct Experiment {
     pub name: String,
     /// The master seed of every random stream.
     pub seed: u64,
+    /// Independent repetitions of collect → train → validate → meta test (≥ 1).
+    pub replicates: usize,
     /// The resolved spec as canonical TOML (provenance only: hashed into the outcome and
     /// written into the manifest, read by no stage).
     pub spec_toml: String,
@@ -355,16 +357,42 @@ impl Selector {
     }
 }
 
-/// What a claim states.
+/// What a claim states: a test on the paired differences meta − baseline.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ClaimKind {
-    /// meta is at least as good as the best fixed λ (up to the margin).
+    /// Non-inferiority against the best fixed λ.
     MetaGeBestFixed,
-    /// meta is at least as good as random λ (up to the margin).
+    /// Non-inferiority against random λ.
     MetaGeRandom,
-    /// meta beats the best fixed λ (paired test).
+    /// Non-inferiority against the best schedule.
+    MetaGeBestSchedule,
+    /// Superiority over the best fixed λ.
     MetaBeatsBestFixed,
+    /// Superiority over random λ.
+    MetaBeatsRandom,
+    /// Superiority over the best schedule.
+    MetaBeatsBestSchedule,
+}
+
+/// The two tests a claim can state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ClaimTest {
+    /// The lower end of the paired CI of meta − baseline is above −δ.
+    NonInferiority,
+    /// The lower end is above 0.
+    Superiority,
+}
+
+/// The baseline a claim compares meta with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BaselineKind {
+    /// The best fixed λ (chosen on validation or on test).
+    BestFixed,
+    /// Random λ.
+    Random,
+    /// The best decaying schedule (chosen on test).
+    BestSchedule,
 }
 
 impl ClaimKind {
@@ -373,12 +401,36 @@ impl ClaimKind {
         match self {
             ClaimKind::MetaGeBestFixed => "meta_ge_best_fixed",
             ClaimKind::MetaGeRandom => "meta_ge_random",
+            ClaimKind::MetaGeBestSchedule => "meta_ge_best_schedule",
             ClaimKind::MetaBeatsBestFixed => "meta_beats_best_fixed",
+            ClaimKind::MetaBeatsRandom => "meta_beats_random",
+            ClaimKind::MetaBeatsBestSchedule => "meta_beats_best_schedule",
+        }
+    }
+
+    /// Non-inferiority (`meta_ge_*`) or superiority (`meta_beats_*`).
+    pub fn test(self) -> ClaimTest {
+        match self {
+            ClaimKind::MetaGeBestFixed
+            | ClaimKind::MetaGeRandom
+            | ClaimKind::MetaGeBestSchedule => ClaimTest::NonInferiority,
+            _ => ClaimTest::Superiority,
+        }
+    }
+
+    /// What meta is compared with.
+    pub fn baseline(self) -> BaselineKind {
+        match self {
+            ClaimKind::MetaGeBestFixed | ClaimKind::MetaBeatsBestFixed => BaselineKind::BestFixed,
+            ClaimKind::MetaGeRandom | ClaimKind::MetaBeatsRandom => BaselineKind::Random,
+            ClaimKind::MetaGeBestSchedule | ClaimKind::MetaBeatsBestSchedule => {
+                BaselineKind::BestSchedule
+            }
         }
     }
 }
 
-/// Where the best fixed λ of a claim is chosen.
+/// Where the best fixed λ (or schedule) of a claim is chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BestBy {
@@ -388,14 +440,47 @@ pub enum BestBy {
     Test,
 }
 
-/// Slack granted to meta in an "at least as good" claim.
+/// The non-inferiority margin δ.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Margin {
-    /// The compared baseline's CI half-width.
-    CiHalfWidth,
-    /// A fixed amount in return units.
+pub enum Delta {
+    /// In return units.
     Absolute(f64),
+    /// This fraction of the baseline's |mean score|.
+    Relative(f64),
+}
+
+impl Delta {
+    /// δ in return units against a baseline of mean score `baseline_mean`.
+    pub fn resolve(self, baseline_mean: f64) -> f64 {
+        match self {
+            Delta::Absolute(d) => d,
+            Delta::Relative(r) => r * baseline_mean.abs(),
+        }
+    }
+}
+
+/// What a claim's verdict requires with replicates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HoldsIf {
+    /// The pooled test over replicates.
+    Pooled,
+    /// At least `replicate_fraction` of the replicates pass.
+    Replicates,
+    /// Both.
+    Both,
+}
+
+impl HoldsIf {
+    /// The spec spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            HoldsIf::Pooled => "pooled",
+            HoldsIf::Replicates => "replicates",
+            HoldsIf::Both => "both",
+        }
+    }
 }
 
 /// One claim of the spec.
@@ -404,8 +489,12 @@ pub struct Claim {
     pub kind: ClaimKind,
     pub architectures: Selector,
     pub metric: Criterion,
-    pub margin: Margin,
+    /// δ of a non-inferiority claim (`None` for superiority).
+    pub delta: Option<Delta>,
     pub best_by: BestBy,
+    pub holds_if: HoldsIf,
+    /// The fraction of replicates that must pass under [`HoldsIf::Replicates`] or `Both`.
+    pub replicate_fraction: f64,
     /// A failing required claim makes `trmeta run` exit 1.
     pub required: bool,
     pub note: String,

@@ -127,6 +127,45 @@ pub struct TestArchitecture {
     pub methods: Vec<TestMethod>,
 }
 
+/// What a further replicate (r ≥ 1) produced beyond the shared test baselines: its validation
+/// summary, its chosen model and its meta-model's test sessions. (Its meta-dataset and
+/// validation sessions stay in the store: the tables show replicate 0's.)
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ReplicateOutcome {
+    /// r ≥ 1.
+    pub replicate: usize,
+    pub validation: ValidationSummary,
+    pub chosen_model: ChosenModel,
+    /// Per test architecture (in test order), the meta sessions of this replicate's model on
+    /// the shared test runs.
+    pub meta: Vec<TestMethod>,
+}
+
+/// One replicate seen whole: replicate 0 from the outcome's own fields, the others from
+/// [`Outcome::replicates`].
+#[derive(Clone, Copy, Debug)]
+pub struct ReplicateView<'a> {
+    pub replicate: usize,
+    pub validation: &'a ValidationSummary,
+    pub chosen_model: &'a ChosenModel,
+    /// Per test architecture (in test order), its meta sessions, if the outcome has them.
+    meta: &'a [TestMethod],
+    outcome: &'a Outcome,
+}
+
+impl<'a> ReplicateView<'a> {
+    /// The meta sessions of this replicate on test architecture `a` (an index into
+    /// [`Outcome::test`]).
+    pub fn meta(&self, a: usize) -> Option<&'a TestMethod> {
+        if self.replicate == 0 {
+            let arch = self.outcome.test.get(a)?;
+            queries::method(arch, &Method::Meta)
+        } else {
+            self.meta.get(a)
+        }
+    }
+}
+
 /// Everything the report needs, a pure function of the resolved spec and trmeta's version.
 ///
 /// Serializes deterministically (serde_json; non-finite floats as `"NaN"`/`"inf"`/`"-inf"`),
@@ -170,8 +209,14 @@ pub struct Outcome {
     pub validation: ValidationSummary,
     /// The chosen model.
     pub chosen_model: ChosenModel,
-    /// Test sessions per architecture (in test order) and method.
+    /// Test sessions per architecture (in test order) and method: every baseline, and the
+    /// meta sessions of replicate 0.
     pub test: Vec<TestArchitecture>,
+    /// Replicates 1, 2, … (empty for an unreplicated experiment). The fields above
+    /// (`dataset`, `validation_runs`, `validation`, `chosen_model`, meta in `test`) are
+    /// replicate 0's.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub replicates: Vec<ReplicateOutcome>,
 }
 
 /// One meta-dataset tuple with its session's metadata (a row of `dataset.csv`).
@@ -200,6 +245,31 @@ impl Outcome {
             }
         }
         rows
+    }
+
+    /// The number of replicates (≥ 1).
+    pub fn replicate_count(&self) -> usize {
+        1 + self.replicates.len()
+    }
+
+    /// Every replicate, replicate 0 first.
+    pub fn replicate_views(&self) -> Vec<ReplicateView<'_>> {
+        let first = ReplicateView {
+            replicate: 0,
+            validation: &self.validation,
+            chosen_model: &self.chosen_model,
+            meta: &[],
+            outcome: self,
+        };
+        std::iter::once(first)
+            .chain(self.replicates.iter().map(|r| ReplicateView {
+                replicate: r.replicate,
+                validation: &r.validation,
+                chosen_model: &r.chosen_model,
+                meta: &r.meta,
+                outcome: self,
+            }))
+            .collect()
     }
 
     /// Deterministic JSON of the whole outcome.

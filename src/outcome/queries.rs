@@ -5,9 +5,7 @@
 use crate::experiment::{Candidate, Criterion, FqiCandidate, Method};
 use crate::session::SessionLog;
 
-use super::{
-    CandidateScore, Outcome, TestArchitecture, TestMethod, ValidationRecord, ValidationSummary,
-};
+use super::{CandidateScore, TestArchitecture, TestMethod, ValidationRecord, ValidationSummary};
 
 /// A session's score: the mean of its learning curve Ĵ(B_0..B_T) (`mean_return`) or Ĵ(B_T)
 /// (`final_return`). A session that stopped on a non-finite value scores −∞, so that a
@@ -134,10 +132,10 @@ pub fn summarize(
     })
 }
 
-/// The best fixed λ on validation, if the experiment has fixed-λ baselines.
-pub fn best_fixed_on_validation(outcome: &Outcome) -> Option<Method> {
-    outcome
-        .validation
+/// The best fixed λ on validation (of `validation`, one replicate's summary), if the
+/// experiment has fixed-λ baselines.
+pub fn best_fixed_on_validation(validation: &ValidationSummary) -> Option<Method> {
+    validation
         .candidates
         .iter()
         .find_map(|c| match c.candidate {
@@ -160,6 +158,21 @@ pub fn best_fixed_on_test(arch: &TestArchitecture, criterion: Criterion) -> Opti
         .map(|(m, _)| mean_or_worst(&run_scores(m, criterion)))
         .collect();
     choose_fixed(&lambdas, &means).map(|i| fixed[i].0)
+}
+
+/// The best schedule of `arch` on its own test runs under `criterion`: highest mean score (a
+/// diverged run counts −∞), ties to the earlier schedule of the spec.
+pub fn best_schedule_on_test(arch: &TestArchitecture, criterion: Criterion) -> Option<&TestMethod> {
+    let schedules: Vec<&TestMethod> = arch
+        .methods
+        .iter()
+        .filter(|m| matches!(m.method, Method::Schedule { .. }))
+        .collect();
+    let means: Vec<f64> = schedules
+        .iter()
+        .map(|m| mean_or_worst(&run_scores(m, criterion)))
+        .collect();
+    argmax(&means, |_, _| false).map(|i| schedules[i])
 }
 
 /// The sessions of `method` on `arch`.

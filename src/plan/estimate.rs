@@ -144,6 +144,17 @@ pub fn stage_times(plan: &Plan, threads: usize) -> [StageTime; 4] {
                 * x.test.runs as f64
         })
         .sum();
+    // Every replicate repeats collect, train and validate, and adds its meta sessions.
+    let r = x.replicates.max(1) as f64;
+    let extra_meta: f64 = x
+        .architectures
+        .test
+        .iter()
+        .map(|a| session_s(x, params(&a.architecture), x.test.steps, true) * x.test.runs as f64)
+        .sum::<f64>()
+        * (r - 1.0);
+    let (collect, train, validate, test) =
+        (collect * r, train * r, validate * r, test + extra_meta);
     let threads = threads.max(1) as f64;
     [collect, train, validate, test].map(|cpu_s| StageTime {
         cpu_s,

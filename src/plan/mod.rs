@@ -10,6 +10,15 @@
 //! | `validate` | (candidate, validation task, architecture, run); candidates are every FQI model and every fixed λ of the test's baselines (so the best fixed λ "on validation" is chosen like the model) | `stage, method, task, architecture, run` |
 //! | `test`     | (test architecture, run, method)                          | `stage, architecture, run, method` |
 //!
+//! **Replicates.** With `replicates = R`, collect, train and validate repeat R times, and the
+//! test stage adds each further replicate's `meta` sessions: replicate r > 0 inserts
+//! `replicate=r` after `stage` in every coordinate list (and in the validation task and run
+//! seeds), so its streams are its own; replicate 0 keeps the coordinates of an unreplicated
+//! run, so its seeds, identities and artifacts are the same (adding replicates recomputes
+//! nothing). The test runs' streams carry no replicate: every replicate's meta-model meets the
+//! same tasks, initial policies and rollout noise as the baselines (common random numbers),
+//! and the baselines' sessions, which do not depend on any model, run once for all.
+//!
 //! One session per job keeps jobs small and evenly sized (good for `--shard` and resume) and
 //! lets a new method or a new run add jobs without touching the others.
 //!
@@ -143,6 +152,7 @@ pub struct Job<W> {
 /// A meta-dataset session and its streams.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Collect {
+    pub replicate: usize,
     pub session: usize,
     pub task_seed: u64,
     pub architecture_seed: u64,
@@ -151,9 +161,12 @@ pub struct Collect {
     pub lambda_seed: u64,
 }
 
-/// An FQI fit: model number `model` of the grid; its seed is the job's.
+/// An FQI fit: model number `model` of the grid in replicate `replicate`; its seed is the
+/// job's.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Train {
+    pub replicate: usize,
+    /// Index into the FQI grid.
     pub model: usize,
     pub candidate: FqiCandidate,
 }
@@ -161,6 +174,7 @@ pub struct Train {
 /// A validation session; `architecture` indexes the validation architectures.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Validate {
+    pub replicate: usize,
     pub candidate: Candidate,
     pub task: usize,
     pub architecture: usize,
@@ -175,6 +189,9 @@ pub struct Validate {
 /// A test session; `architecture` indexes the test architectures.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Test {
+    /// The replicate whose model a `meta` session uses (0 for the baselines, which every
+    /// replicate shares).
+    pub replicate: usize,
     pub architecture: usize,
     pub run: usize,
     pub method: Method,
@@ -311,24 +328,40 @@ fn session_estimate(x: &Experiment, jobs: usize, steps: usize) -> Estimate {
     }
 }
 
-/// Compiles an experiment into its plan.
+/// `coords` with the replicate coordinate after the stage for replicate r > 0. Replicate 0
+/// keeps the coordinates, hence the seeds and identities, of an unreplicated run.
+fn replicated(mut coords: Vec<(String, CoordValue)>, r: usize) -> Vec<(String, CoordValue)> {
+    if r > 0 {
+        coords.insert(1, int("replicate", r));
+    }
+    coords
+}
+
+/// Compiles an experiment into its plan. Each stage lists its jobs replicate by replicate
+/// (replicate 0 first, in the order of an unreplicated run); the test stage's baselines
+/// serve every replicate, so replicates r > 0 add only their `meta` test jobs.
 pub fn build(x: &Experiment) -> Plan {
+    let replicates = x.replicates.max(1);
     // collect
     let collect_fragment = keys::collect_fragment(x);
-    let collect_jobs: Vec<Job<Collect>> = (0..x.dataset.sessions)
-        .map(|i| {
+    let mut collect_jobs: Vec<Job<Collect>> = Vec::new();
+    let mut collect_digests = Vec::new();
+    for r in 0..replicates {
+        let first = collect_jobs.len();
+        for i in 0..x.dataset.sessions {
             let id = job_id(
                 x,
                 Stage::Collect,
-                i,
-                vec![text("stage", "collect"), int("session", i)],
+                collect_jobs.len(),
+                replicated(vec![text("stage", "collect"), int("session", i)], r),
                 collect_fragment.clone(),
                 String::new(),
             );
             let base = id.seed;
-            Job {
+            collect_jobs.push(Job {
                 id,
                 work: Collect {
+                    replicate: r,
                     session: i,
                     task_seed: stream(base, "task"),
                     architecture_seed: stream(base, "architecture"),
@@ -336,167 +369,204 @@ pub fn build(x: &Experiment) -> Plan {
                     rollout_seed: stream(base, "rollout"),
                     lambda_seed: stream(base, "lambda"),
                 },
-            }
-        })
-        .collect();
-    let collect_digest = keys::digest(collect_jobs.iter().map(|j| &j.id.identity));
+            });
+        }
+        collect_digests.push(keys::digest(
+            collect_jobs[first..].iter().map(|j| &j.id.identity),
+        ));
+    }
 
     // train
-    let train_jobs: Vec<Job<Train>> = x
-        .fqi
-        .candidates
-        .iter()
-        .enumerate()
-        .map(|(m, &c)| Job {
-            id: job_id(
-                x,
-                Stage::Train,
-                m,
-                vec![
-                    text("stage", "train"),
-                    int("horizon", c.horizon),
-                    text("min_split", format!("{}", c.min_split)),
-                ],
-                keys::train_fragment(x, &c),
-                collect_digest.clone(),
-            ),
-            work: Train {
-                model: m,
-                candidate: c,
-            },
-        })
-        .collect();
-
-    // validate: every model, then every fixed λ
-    let mut candidates: Vec<(Candidate, String)> = train_jobs
-        .iter()
-        .map(|j| {
-            (
-                Candidate::Model {
-                    index: j.work.model,
-                    fqi: j.work.candidate,
-                },
-                keys::digest([&j.id.identity]),
-            )
-        })
-        .collect();
-    candidates.extend(
-        x.test
-            .fixed
-            .iter()
-            .map(|&l| (Candidate::Fixed(l), String::new())),
-    );
-    let mut validate_jobs = Vec::new();
-    for (candidate, inputs) in &candidates {
-        for task in 0..x.validation.tasks {
-            let task_seed = seed::derive(
-                x.seed,
-                &crate::coords![("stage", "validate"), ("task", task)],
-            );
-            for (a, arch) in x.architectures.validation.iter().enumerate() {
-                let label = arch.label();
-                let fragment = keys::validate_fragment(x, arch);
-                for run in 0..x.validation.runs {
-                    let run_seed = seed::derive(
-                        x.seed,
-                        &crate::coords![
-                            ("stage", "validate"),
-                            ("task", task),
-                            ("architecture", label.as_str()),
-                            ("run", run)
+    let mut train_jobs: Vec<Job<Train>> = Vec::new();
+    for (r, collect_digest) in collect_digests.iter().enumerate() {
+        for (m, &c) in x.fqi.candidates.iter().enumerate() {
+            train_jobs.push(Job {
+                id: job_id(
+                    x,
+                    Stage::Train,
+                    train_jobs.len(),
+                    replicated(
+                        vec![
+                            text("stage", "train"),
+                            int("horizon", c.horizon),
+                            text("min_split", format!("{}", c.min_split)),
                         ],
-                    );
-                    let index = validate_jobs.len();
-                    validate_jobs.push(Job {
-                        id: job_id(
-                            x,
-                            Stage::Validate,
-                            index,
+                        r,
+                    ),
+                    keys::train_fragment(x, &c),
+                    collect_digest.clone(),
+                ),
+                work: Train {
+                    replicate: r,
+                    model: m,
+                    candidate: c,
+                },
+            });
+        }
+    }
+
+    // validate: per replicate, every model, then every fixed λ
+    let models = x.fqi.candidates.len();
+    let mut validate_jobs = Vec::new();
+    let mut choice_digests = Vec::new();
+    for r in 0..replicates {
+        let first = validate_jobs.len();
+        let mut candidates: Vec<(Candidate, String)> = train_jobs[r * models..(r + 1) * models]
+            .iter()
+            .map(|j| {
+                (
+                    Candidate::Model {
+                        index: j.work.model,
+                        fqi: j.work.candidate,
+                    },
+                    keys::digest([&j.id.identity]),
+                )
+            })
+            .collect();
+        candidates.extend(
+            x.test
+                .fixed
+                .iter()
+                .map(|&l| (Candidate::Fixed(l), String::new())),
+        );
+        for (candidate, inputs) in &candidates {
+            for task in 0..x.validation.tasks {
+                let task_seed = derive(
+                    x.seed,
+                    &replicated(vec![text("stage", "validate"), int("task", task)], r),
+                );
+                for (a, arch) in x.architectures.validation.iter().enumerate() {
+                    let label = arch.label();
+                    let fragment = keys::validate_fragment(x, arch);
+                    for run in 0..x.validation.runs {
+                        let run_seed = derive(
+                            x.seed,
+                            &replicated(
+                                vec![
+                                    text("stage", "validate"),
+                                    int("task", task),
+                                    text("architecture", label.clone()),
+                                    int("run", run),
+                                ],
+                                r,
+                            ),
+                        );
+                        let index = validate_jobs.len();
+                        validate_jobs.push(Job {
+                            id: job_id(
+                                x,
+                                Stage::Validate,
+                                index,
+                                replicated(
+                                    vec![
+                                        text("stage", "validate"),
+                                        text("method", candidate.label()),
+                                        int("task", task),
+                                        text("architecture", label.clone()),
+                                        int("run", run),
+                                    ],
+                                    r,
+                                ),
+                                fragment.clone(),
+                                inputs.clone(),
+                            ),
+                            work: Validate {
+                                replicate: r,
+                                candidate: *candidate,
+                                task,
+                                architecture: a,
+                                run,
+                                task_seed,
+                                policy_seed: stream(run_seed, "policy"),
+                                rollout_seed: stream(run_seed, "rollout"),
+                            },
+                        });
+                    }
+                }
+            }
+        }
+        // The meta test jobs of replicate r depend on its every model and every model
+        // validation (the choice).
+        choice_digests.push(keys::digest(
+            train_jobs[r * models..(r + 1) * models]
+                .iter()
+                .map(|j| &j.id.identity)
+                .chain(
+                    validate_jobs[first..]
+                        .iter()
+                        .filter(|j| matches!(j.work.candidate, Candidate::Model { .. }))
+                        .map(|j| &j.id.identity),
+                ),
+        ));
+    }
+
+    // test: replicate 0 with every method, then each further replicate's meta sessions on
+    // the same runs (their task, policy and rollout streams carry no replicate).
+    let mut test_jobs = Vec::new();
+    for (r, choice_digest) in choice_digests.iter().enumerate() {
+        for (a, arch) in x.architectures.test.iter().enumerate() {
+            let label = arch.architecture.label();
+            for run in 0..x.test.runs {
+                let run_seed = seed::derive(
+                    x.seed,
+                    &crate::coords![
+                        ("stage", "test"),
+                        ("architecture", label.as_str()),
+                        ("run", run)
+                    ],
+                );
+                for method in &x.test.methods {
+                    let meta = *method == Method::Meta;
+                    if r > 0 && !meta {
+                        continue;
+                    }
+                    let inputs = if meta {
+                        choice_digest.clone()
+                    } else {
+                        String::new()
+                    };
+                    let index = test_jobs.len();
+                    let id = job_id(
+                        x,
+                        Stage::Test,
+                        index,
+                        replicated(
                             vec![
-                                text("stage", "validate"),
-                                text("method", candidate.label()),
-                                int("task", task),
+                                text("stage", "test"),
                                 text("architecture", label.clone()),
                                 int("run", run),
+                                text("method", method.label()),
                             ],
-                            fragment.clone(),
-                            inputs.clone(),
+                            r,
                         ),
-                        work: Validate {
-                            candidate: *candidate,
-                            task,
+                        keys::test_fragment(x, &arch.architecture, method),
+                        inputs,
+                    );
+                    let method_seed = id.seed;
+                    test_jobs.push(Job {
+                        id,
+                        work: Test {
+                            replicate: r,
                             architecture: a,
                             run,
-                            task_seed,
+                            method: method.clone(),
+                            task_seed: stream(run_seed, "task"),
                             policy_seed: stream(run_seed, "policy"),
                             rollout_seed: stream(run_seed, "rollout"),
+                            method_seed,
                         },
                     });
                 }
             }
         }
     }
-    // The meta test jobs depend on every model and every model validation (the choice).
-    let choice_digest = keys::digest(
-        train_jobs.iter().map(|j| &j.id.identity).chain(
-            validate_jobs
-                .iter()
-                .filter(|j| matches!(j.work.candidate, Candidate::Model { .. }))
-                .map(|j| &j.id.identity),
-        ),
-    );
 
-    // test
-    let mut test_jobs = Vec::new();
-    for (a, arch) in x.architectures.test.iter().enumerate() {
-        let label = arch.architecture.label();
-        for run in 0..x.test.runs {
-            let run_seed = seed::derive(
-                x.seed,
-                &crate::coords![
-                    ("stage", "test"),
-                    ("architecture", label.as_str()),
-                    ("run", run)
-                ],
-            );
-            for method in &x.test.methods {
-                let inputs = if *method == Method::Meta {
-                    choice_digest.clone()
-                } else {
-                    String::new()
-                };
-                let index = test_jobs.len();
-                let id = job_id(
-                    x,
-                    Stage::Test,
-                    index,
-                    vec![
-                        text("stage", "test"),
-                        text("architecture", label.clone()),
-                        int("run", run),
-                        text("method", method.label()),
-                    ],
-                    keys::test_fragment(x, &arch.architecture, method),
-                    inputs,
-                );
-                let method_seed = id.seed;
-                test_jobs.push(Job {
-                    id,
-                    work: Test {
-                        architecture: a,
-                        run,
-                        method: method.clone(),
-                        task_seed: stream(run_seed, "task"),
-                        policy_seed: stream(run_seed, "policy"),
-                        rollout_seed: stream(run_seed, "rollout"),
-                        method_seed,
-                    },
-                });
-            }
-        }
-    }
-
-    let forests = x.fqi.candidates.iter().map(|c| c.horizon as u64).sum();
+    let forests = replicates as u64
+        * x.fqi
+            .candidates
+            .iter()
+            .map(|c| c.horizon as u64)
+            .sum::<u64>();
     Plan {
         experiment: x.clone(),
         collect: StagePlan {

@@ -120,8 +120,13 @@ pub fn render(plan: &Plan, jobs: bool, json: bool, threads: usize) -> String {
         s.push('\n');
         return s;
     }
+    let replicates = if x.replicates > 1 {
+        format!(", {} replicates", x.replicates)
+    } else {
+        String::new()
+    };
     let mut out = format!(
-        "plan of `{}` (seed {}, trmeta {})\n\n",
+        "plan of `{}` (seed {}{replicates}, trmeta {})\n\n",
         x.name, x.seed, VERSION
     );
     out.push_str(&format!(

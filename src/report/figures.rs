@@ -1,15 +1,18 @@
 //! `figures/<arch>-return.svg` and `figures/<arch>-lambda.svg`: per test architecture, the
 //! return curves and λ_t per step of meta, the best fixed λ and the other baselines, with CI
-//! bands.
+//! bands. With replicates, meta's curve is the mean over replicates of each replicate's mean
+//! over runs, its band the t-interval over replicates.
 
 use std::collections::BTreeMap;
 
+use crate::experiment::Method;
 use crate::outcome::queries::{best_fixed_on_test, best_fixed_on_validation};
 use crate::outcome::{Outcome, TestArchitecture, TestMethod};
 
 use super::error::ReportError;
 use super::fmt::{fmt_sig, DIGITS};
 use super::intervals::{curve_stats, StepStats};
+use super::replicates::pooled_meta_curve;
 use super::svg::{LinePlot, Series};
 
 /// `mlp(2,32)` → `mlp-2-32`: lowercase ASCII letters and digits, runs of anything else as
@@ -37,7 +40,7 @@ fn figure_methods<'a>(
     outcome: &Outcome,
     arch: &'a TestArchitecture,
 ) -> Vec<(&'a TestMethod, String)> {
-    let best_val = best_fixed_on_validation(outcome);
+    let best_val = best_fixed_on_validation(&outcome.validation);
     let best_test = best_fixed_on_test(arch, outcome.validation.criterion);
     let mut out = Vec::new();
     for m in &arch.methods {
@@ -87,7 +90,7 @@ fn series(name: &str, stats: &[StepStats], lambda: bool) -> Series {
 pub fn figures(outcome: &Outcome) -> Result<Vec<(String, String)>, ReportError> {
     let mut out = Vec::new();
     let mut used: BTreeMap<String, usize> = BTreeMap::new();
-    for arch in &outcome.test {
+    for (a, arch) in outcome.test.iter().enumerate() {
         let base = slug(&arch.architecture);
         let n = used.entry(base.clone()).or_insert(0);
         *n += 1;
@@ -117,8 +120,21 @@ pub fn figures(outcome: &Outcome) -> Result<Vec<(String, String)>, ReportError> 
             series: Vec::new(),
             log_y: true,
         };
+        let pooled = pooled_meta_curve(outcome, a)?;
         for (m, legend) in figure_methods(outcome, arch) {
-            let stats = curve_stats(m, outcome.test_steps, outcome.ci_level)?;
+            let (legend, stats) = match (&pooled, &m.method) {
+                (Some(p), Method::Meta) => (
+                    format!(
+                        "meta (mean of {} replicates, CI over them)",
+                        outcome.replicate_count()
+                    ),
+                    p.clone(),
+                ),
+                _ => (
+                    legend,
+                    curve_stats(m, outcome.test_steps, outcome.ci_level)?,
+                ),
+            };
             ret.series.push(series(&legend, &stats, false));
             lam.series.push(series(&legend, &stats, true));
         }

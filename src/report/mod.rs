@@ -11,7 +11,8 @@
 //!   values, paired differences, curve statistics).
 //! - [`claims`]: the experiment's claims evaluated on the test results, and `claims.md`.
 //! - [`tables`] (`curves.csv`, `runs.csv`, `validation.csv`, `validation_runs.csv`,
-//!   `dataset.csv`), [`summary`] (`summary.md`), [`figures`] (`figures/*.svg`) and
+//!   `dataset.csv`), [`replicates`] (`replicates.csv`, the replicate section of the summary,
+//!   the pooled meta curve), [`summary`] (`summary.md`), [`figures`] (`figures/*.svg`) and
 //!   [`manifest`] (`manifest.json`): the writers of the results directory.
 //! - [`mod@write`]: the results directory rendered from an [`crate::outcome::Outcome`]
 //!   ([`render_results`]) and written atomically ([`write_results`]).
@@ -23,7 +24,8 @@
 //! nothing else: not the spec, the plan or the stages — and turns it into files.
 //!
 //! **Invariant: no import cycle.** `intervals` ← `claims`, and `intervals` ← the writers
-//! (`tables`, `summary`, `figures`, `manifest`); `write` imports both. The claims never import
+//! (`tables`, `replicates`, `summary`, `figures`, `manifest`; `summary` and `figures` read
+//! `replicates`); `write` imports both. The claims never import
 //! a writer, and nothing here imports `write`.
 
 pub mod claims;
@@ -32,6 +34,7 @@ pub mod figures;
 pub mod fmt;
 pub mod intervals;
 pub mod manifest;
+pub mod replicates;
 pub mod stats;
 pub mod summary;
 pub mod svg;
@@ -39,7 +42,7 @@ pub mod table;
 pub mod tables;
 pub mod write;
 
-pub use claims::{ArchVerdict, ClaimVerdict};
+pub use claims::{ArchVerdict, ClaimVerdict, PooledVerdict, ReplicateVerdict};
 pub use error::ReportError;
 pub use fmt::{fmt_ci, fmt_f64, fmt_sig};
 pub use manifest::RunFacts;

@@ -10,6 +10,7 @@ use crate::outcome::Outcome;
 use super::error::ReportError;
 use super::fmt::{fmt_ci, fmt_f64, fmt_sig, DIGITS};
 use super::intervals::{ci_of_finite, paired_finite};
+use super::replicates::replicate_section;
 use super::stats::Ci;
 use super::table::{Cell, Table};
 use super::tables::push;
@@ -34,7 +35,7 @@ fn ci_text(ci: Option<Ci>) -> String {
 pub fn summary_markdown(outcome: &Outcome) -> Result<String, ReportError> {
     let level = outcome.ci_level;
     let criterion = outcome.validation.criterion;
-    let best_val = best_fixed_on_validation(outcome);
+    let best_val = best_fixed_on_validation(&outcome.validation);
     let mut o = String::new();
     let _ = writeln!(o, "# Summary: {}\n", outcome.name);
     let total: usize = outcome
@@ -189,5 +190,6 @@ pub fn summary_markdown(outcome: &Outcome) -> Result<String, ReportError> {
         }
         o.push_str(&p.to_markdown());
     }
+    o.push_str(&replicate_section(outcome)?);
     Ok(o)
 }

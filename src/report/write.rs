@@ -8,6 +8,7 @@
 //! | `validation.csv` | per candidate ((H, ψ) model or fixed λ): sessions, score mean and CI, chosen |
 //! | `validation_runs.csv` | per (candidate, task, architecture, run, step): the validation sessions |
 //! | `dataset.csv` | the meta-dataset ⟨φ_t, λ_t, l_t, φ_{t+1}, last⟩ with session metadata |
+//! | `replicates.csv` | per (replicate, architecture, method): score mean and CI, meta − method paired over runs, which claim baseline it is (see [`super::replicates`]) |
 //! | `summary.md` | per architecture and method: mean and final return with CI, best fixed λ, paired meta − best fixed |
 //! | `claims.md` | each `[[claims]]` entry evaluated (see [`super::claims`]) |
 //! | `figures/<arch>-return.svg`, `figures/<arch>-lambda.svg` | return curves and λ_t per step with CI bands |
@@ -40,6 +41,7 @@ use super::claims::{self, ClaimVerdict};
 use super::error::ReportError;
 use super::figures::figures;
 use super::manifest::{manifest_json, RunFacts};
+use super::replicates::replicates_table;
 use super::summary::summary_markdown;
 use super::tables::{
     curves_table, dataset_table, runs_table, validation_runs_table, validation_table,
@@ -97,6 +99,7 @@ pub fn render_results(outcome: &Outcome, facts: &RunFacts) -> Result<Rendered, R
         validation_runs_table(outcome)?.to_csv(),
     );
     put("dataset.csv", dataset_table(outcome)?.to_csv());
+    put("replicates.csv", replicates_table(outcome)?.to_csv());
     put("summary.md", summary_markdown(outcome)?);
     let verdicts = claims::evaluate(outcome)?;
     put("claims.md", claims::render(outcome, &verdicts));
@@ -198,6 +201,31 @@ fn check(outcome: &Outcome) -> Result<(), ReportError> {
                     outcome.test_steps
                 )));
             }
+        }
+    }
+    for r in &outcome.replicates {
+        for (arch, meta) in outcome.test.iter().zip(&r.meta) {
+            let Some(first) = arch.methods.first() else {
+                continue;
+            };
+            let runs: Vec<usize> = first.runs.iter().map(|x| x.run).collect();
+            let these: Vec<usize> = meta.runs.iter().map(|x| x.run).collect();
+            if these != runs {
+                return Err(ReportError::Inconsistent(format!(
+                    "{}: replicate {}'s meta has runs {these:?} but {} has {runs:?}",
+                    arch.architecture,
+                    r.replicate,
+                    first.method.label()
+                )));
+            }
+        }
+        if r.meta.len() != outcome.test.len() {
+            return Err(ReportError::Inconsistent(format!(
+                "replicate {} has meta sessions for {} architectures, the test {}",
+                r.replicate,
+                r.meta.len(),
+                outcome.test.len()
+            )));
         }
     }
     Ok(())

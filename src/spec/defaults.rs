@@ -98,6 +98,17 @@ pub(crate) fn yes() -> bool {
     true
 }
 
+/// `replicates`: 1, the whole pipeline once (the paper's single meta-model per figure).
+pub(crate) fn replicates() -> usize {
+    1
+}
+
+/// A claim's `replicate_fraction`: 1, every replicate (used only by `holds_if =
+/// "replicates"` or `"both"`).
+pub(crate) fn replicate_fraction() -> f64 {
+    1.0
+}
+
 /// `test.ci_level`: 0.90, the paper's intervals (Figs. 1–3: "avg ± 90% c.i.").
 pub(crate) fn ci_level() -> f64 {
     0.90

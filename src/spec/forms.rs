@@ -1,6 +1,6 @@
 //! The hand-written serde and JSON Schema impls of the values that have more than one TOML
 //! form: a task parameter (a constant, a distribution table, or a list of them), the λ grid,
-//! `max_features`, a claim's margin and its architecture selector. Hand-written so that a
+//! `max_features`, a claim's δ and its architecture selector. Hand-written so that a
 //! wrong form is reported at the value with what was expected, and an unknown table key
 //! with the nearest valid one.
 
@@ -9,6 +9,7 @@ use std::fmt;
 
 use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
 use serde::de::{self, MapAccess, SeqAccess, Visitor};
+use serde::ser::SerializeMap;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use super::types::*;
@@ -92,11 +93,11 @@ fn dist_table<'de, A: MapAccess<'de>>(
         };
         let d = match key {
             "uniform" => {
-                let [a, b]: [f64; 2] = map.next_value()?;
+                let Pair(a, b) = map.next_value()?;
                 ParamDist::Uniform(a, b)
             }
             "log_uniform" => {
-                let [a, b]: [f64; 2] = map.next_value()?;
+                let Pair(a, b) = map.next_value()?;
                 ParamDist::LogUniform(a, b)
             }
             _ => ParamDist::Choice(map.next_value()?),
@@ -107,6 +108,41 @@ fn dist_table<'de, A: MapAccess<'de>>(
             )));
         }
         Ok(d)
+    }
+}
+
+/// The bounds `[a, b]` of a range: exactly two numbers (serde's fixed-size arrays would read
+/// the first two of a longer list and drop the rest without a word).
+struct Pair(f64, f64);
+
+struct PairVisitor;
+
+impl<'de> Visitor<'de> for PairVisitor {
+    type Value = Pair;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str("exactly two numbers `[a, b]`")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Pair, A::Error> {
+        let a: f64 = seq
+            .next_element()?
+            .ok_or_else(|| de::Error::invalid_length(0, &self))?;
+        let b: f64 = seq
+            .next_element()?
+            .ok_or_else(|| de::Error::invalid_length(1, &self))?;
+        let mut n = 2;
+        while seq.next_element::<de::IgnoredAny>()?.is_some() {
+            n += 1;
+        }
+        if n > 2 {
+            return Err(de::Error::invalid_length(n, &self));
+        }
+        Ok(Pair(a, b))
+    }
+}
+
+impl<'de> Deserialize<'de> for Pair {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_seq(PairVisitor)
     }
 }
 
@@ -383,53 +419,72 @@ impl JsonSchema for MaxFeatures {
     }
 }
 
-impl Serialize for Margin {
+impl Serialize for Delta {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         match self {
-            Margin::CiHalfWidth => s.serialize_str("ci_half_width"),
-            Margin::Absolute(v) => s.serialize_f64(*v),
+            Delta::Absolute(v) => s.serialize_f64(*v),
+            Delta::Relative(r) => {
+                let mut m = s.serialize_map(Some(1))?;
+                m.serialize_entry("relative", r)?;
+                m.end()
+            }
         }
     }
 }
 
-struct MarginVisitor;
+struct DeltaVisitor;
 
-impl Visitor<'_> for MarginVisitor {
-    type Value = Margin;
+impl<'de> Visitor<'de> for DeltaVisitor {
+    type Value = Delta;
     fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        f.write_str("`\"ci_half_width\"` or a non-negative number")
+        f.write_str("a non-negative number (return units) or `{ relative = r }`")
     }
-    fn visit_str<E: de::Error>(self, v: &str) -> Result<Margin, E> {
-        match v {
-            "ci_half_width" => Ok(Margin::CiHalfWidth),
-            _ => Err(E::unknown_variant(v, &["ci_half_width"])),
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Delta, E> {
+        Ok(Delta::Absolute(v))
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Delta, E> {
+        Ok(Delta::Absolute(v as f64))
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Delta, E> {
+        Ok(Delta::Absolute(v as f64))
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Delta, A::Error> {
+        let Some(key) = map.next_key::<String>()? else {
+            return Err(de::Error::invalid_length(0, &"one key, `relative`"));
+        };
+        if key != "relative" {
+            return Err(de::Error::unknown_field(&key, &["relative"]));
         }
-    }
-    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Margin, E> {
-        Ok(Margin::Absolute(v))
-    }
-    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Margin, E> {
-        Ok(Margin::Absolute(v as f64))
-    }
-    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Margin, E> {
-        Ok(Margin::Absolute(v as f64))
+        let r: f64 = map.next_value()?;
+        if let Some(extra) = map.next_key::<String>()? {
+            return Err(de::Error::unknown_field(&extra, &[]));
+        }
+        Ok(Delta::Relative(r))
     }
 }
 
-impl<'de> Deserialize<'de> for Margin {
+impl<'de> Deserialize<'de> for Delta {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_any(MarginVisitor)
+        d.deserialize_any(DeltaVisitor)
     }
 }
 
-impl JsonSchema for Margin {
+impl JsonSchema for Delta {
     fn schema_name() -> Cow<'static, str> {
-        "Margin".into()
+        "Delta".into()
     }
     fn json_schema(_: &mut SchemaGenerator) -> Schema {
         json_schema!({
-            "description": "\"ci_half_width\" or a non-negative number in return units.",
-            "anyOf": [ { "const": "ci_half_width" }, { "type": "number", "minimum": 0 } ]
+            "description": "Non-inferiority margin δ: a non-negative number in return units, or { relative = r }: r times the baseline's |mean score|.",
+            "anyOf": [
+                { "type": "number", "minimum": 0 },
+                {
+                    "type": "object",
+                    "properties": { "relative": { "type": "number", "minimum": 0 } },
+                    "required": ["relative"],
+                    "additionalProperties": false
+                }
+            ]
         })
     }
 }

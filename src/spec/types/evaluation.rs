@@ -68,7 +68,10 @@ pub struct ScheduleSpec {
 // [[claims]]
 // ---------------------------------------------------------------------------------------
 
-/// A statement the test results must satisfy, per selected architecture.
+/// A statement the test results must satisfy, as a stated test on paired differences
+/// meta − baseline over the test runs of each selected architecture (and, with replicates, over
+/// replicates): non-inferiority (`meta_ge_*`: the lower end of the paired CI above −δ) or
+/// superiority (`meta_beats_*`: above 0).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ClaimSpec {
@@ -81,13 +84,25 @@ pub struct ClaimSpec {
     /// The score compared: `mean_return` over the curve or `final_return`.
     #[serde(default = "defaults::metric")]
     pub metric: CriterionName,
-    /// Slack granted to meta: `"ci_half_width"` (the compared baseline's CI half-width) or
-    /// a non-negative number in return units.
-    #[serde(default)]
-    pub margin: Margin,
-    /// Which fixed λ is "best": chosen on `validation` or, stricter, on `test`.
+    /// The non-inferiority margin δ of a `meta_ge_*` claim (required there, not allowed on
+    /// `meta_beats_*`): a non-negative number in return units, or `{ relative = r }`, r times
+    /// the baseline's |mean score|.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delta: Option<Delta>,
+    /// Which fixed λ (or schedule) is "best": chosen on `validation` or, stricter, on `test`.
+    /// Schedules are not validated: a `*_best_schedule` claim needs `best_by = "test"`.
     #[serde(default)]
     pub best_by: BestBy,
+    /// What "holds" means with replicates: `pooled` (the test over replicates, each
+    /// replicate's mean paired difference one unit; the default), `replicates` (at least
+    /// `replicate_fraction` of the replicates pass their own test) or `both`. With one
+    /// replicate every rule is that replicate's test.
+    #[serde(default)]
+    pub holds_if: HoldsIf,
+    /// The fraction of replicates that must pass under `holds_if = "replicates"` or `"both"`,
+    /// in (0, 1].
+    #[serde(default = "defaults::replicate_fraction")]
+    pub replicate_fraction: f64,
     /// A failing required claim makes `trmeta run` exit 1 (after writing everything).
     #[serde(default = "defaults::yes")]
     pub required: bool,
@@ -96,16 +111,46 @@ pub struct ClaimSpec {
     pub note: String,
 }
 
-/// The comparisons a claim can make.
+/// The comparisons a claim can make: a test (non-inferiority `ge`, superiority `beats`) and a
+/// baseline (the best fixed λ, random λ, the best decaying schedule).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ClaimKind {
-    /// meta ≥ best fixed λ − margin.
+    /// Lower end of the paired CI of meta − best fixed λ above −δ.
     MetaGeBestFixed,
-    /// meta ≥ random λ − margin.
+    /// Lower end of the paired CI of meta − random λ above −δ.
     MetaGeRandom,
-    /// The paired difference meta − best fixed has its CI entirely above 0 (margin unused).
+    /// Lower end of the paired CI of meta − best schedule above −δ.
+    MetaGeBestSchedule,
+    /// Lower end of the paired CI of meta − best fixed λ above 0.
     MetaBeatsBestFixed,
+    /// Lower end of the paired CI of meta − random λ above 0.
+    MetaBeatsRandom,
+    /// Lower end of the paired CI of meta − best schedule above 0.
+    MetaBeatsBestSchedule,
+}
+
+impl ClaimKind {
+    /// Whether this is a non-inferiority claim (`meta_ge_*`, which needs a δ).
+    pub fn non_inferiority(self) -> bool {
+        matches!(
+            self,
+            ClaimKind::MetaGeBestFixed | ClaimKind::MetaGeRandom | ClaimKind::MetaGeBestSchedule
+        )
+    }
+
+    /// Whether the baseline is random λ.
+    pub fn against_random(self) -> bool {
+        matches!(self, ClaimKind::MetaGeRandom | ClaimKind::MetaBeatsRandom)
+    }
+
+    /// Whether the baseline is the best schedule.
+    pub fn against_schedule(self) -> bool {
+        matches!(
+            self,
+            ClaimKind::MetaGeBestSchedule | ClaimKind::MetaBeatsBestSchedule
+        )
+    }
 }
 
 /// Which fixed λ is the best baseline.
@@ -119,14 +164,26 @@ pub enum BestBy {
     Test,
 }
 
-/// Slack granted to meta in a claim.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub enum Margin {
-    /// The compared baseline's CI half-width.
+/// What a claim's verdict requires when the experiment has replicates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum HoldsIf {
+    /// The pooled test over replicates passes.
     #[default]
-    CiHalfWidth,
-    /// A fixed amount in return units.
+    Pooled,
+    /// At least `replicate_fraction` of the replicates pass their own test.
+    Replicates,
+    /// Both.
+    Both,
+}
+
+/// The non-inferiority margin δ of a claim.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Delta {
+    /// In return units.
     Absolute(f64),
+    /// This fraction of the baseline's |mean score|.
+    Relative(f64),
 }
 
 /// A selection of test architectures.

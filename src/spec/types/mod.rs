@@ -39,6 +39,13 @@ pub struct Spec {
     /// Free-text description shown in reports.
     #[serde(default)]
     pub description: String,
+    /// Independent repetitions of the whole pipeline (meta-dataset, FQI grid, validation,
+    /// meta-test of the chosen model), each with its own streams (replicate 0 keeps the
+    /// streams of an unreplicated run); every replicate's meta-model is tested on the same
+    /// test runs (tasks, initial policies, rollout noise) as the baselines, which all
+    /// replicates share.
+    #[serde(default = "crate::spec::defaults::replicates")]
+    pub replicates: usize,
     /// The inner environment and its task distributions (the paper's (𝓜, p)).
     pub env: EnvSpec,
     /// The policy space and its distributions (the paper's (Π, q)).

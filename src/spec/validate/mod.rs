@@ -138,6 +138,23 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
         );
     }
 
+    if spec.replicates == 0 {
+        c.err(
+            p(&["replicates"]),
+            "must be at least 1, found 0",
+            "a positive integer",
+        );
+    } else if spec.replicates > MAX_REPLICATES {
+        c.err(
+            p(&["replicates"]),
+            format!(
+                "must be at most {MAX_REPLICATES}, found {}",
+                spec.replicates
+            ),
+            "a few replicates (each repeats the whole pipeline)",
+        );
+    }
+
     // [env]
     let env = &spec.env;
     c.positive_size(&["env", "horizon"], env.horizon);
@@ -423,21 +440,66 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
     // [[claims]]
     for (i, claim) in spec.claims.iter().enumerate() {
         let at = p(&["claims", &i.to_string()]);
-        if let Margin::Absolute(m) = claim.margin {
-            if c.finite(with(&at, "margin"), m) && m < 0.0 {
-                c.err(
-                    with(&at, "margin"),
-                    format!("must be ≥ 0, found {m}"),
-                    "\"ci_half_width\" or a non-negative number",
-                );
+        let delta_at = with(&at, "delta");
+        match (claim.kind.non_inferiority(), claim.delta) {
+            (true, None) => c.err(
+                with(&at, "kind"),
+                format!(
+                    "`{}` is a non-inferiority claim without its margin δ",
+                    kind_name(claim.kind)
+                ),
+                "`delta = <return units>` or `delta = { relative = r }`",
+            ),
+            (false, Some(_)) => c.err(
+                delta_at.clone(),
+                format!(
+                    "`{}` is a superiority claim: it has no margin δ",
+                    kind_name(claim.kind)
+                ),
+                "no `delta` (or a `meta_ge_*` kind)",
+            ),
+            (_, Some(Delta::Absolute(d) | Delta::Relative(d))) => {
+                if c.finite(delta_at.clone(), d) && d < 0.0 {
+                    c.err(
+                        delta_at,
+                        format!("must be ≥ 0, found {d}"),
+                        "a non-negative margin",
+                    );
+                }
             }
+            (false, None) => {}
         }
-        if claim.kind == ClaimKind::MetaGeRandom && !test.random {
+        if c.finite(with(&at, "replicate_fraction"), claim.replicate_fraction)
+            && !(claim.replicate_fraction > 0.0 && claim.replicate_fraction <= 1.0)
+        {
+            c.err(
+                with(&at, "replicate_fraction"),
+                format!("must be in (0, 1], found {}", claim.replicate_fraction),
+                "a fraction such as 0.8",
+            );
+        }
+        if claim.kind.against_random() && !test.random {
             c.err(
                 with(&at, "kind"),
                 "compares with random λ, but `test.random` is false",
                 "`test.random = true`",
             );
+        }
+        if claim.kind.against_schedule() {
+            if test.schedule.is_empty() {
+                c.err(
+                    with(&at, "kind"),
+                    "compares with the best schedule, but `test.schedule` is empty",
+                    "at least one `[[test.schedule]]`",
+                );
+            }
+            if claim.best_by == BestBy::Validation {
+                c.err(
+                    with(&at, "best_by"),
+                    "schedules are not validated, so the best schedule can only be chosen on test",
+                    "`best_by = \"test\"`",
+                );
+            }
         }
         match &claim.architectures {
             ArchitectureSelector::Labels(ls) => {
@@ -476,6 +538,17 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
     c.problems
 }
 
+/// The most replicates a spec may ask for.
+const MAX_REPLICATES: usize = 1000;
+
+/// The spec spelling of a claim kind.
+fn kind_name(k: ClaimKind) -> String {
+    serde_json::to_value(k)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
+}
+
 /// The largest size any one count of a spec may have.
 const MAX_SIZE: usize = 1_000_000;
 
@@ -495,8 +568,11 @@ fn job_count_fits(spec: &Spec, c: &mut Checker) {
         * n(spec.policy.validation_architectures().len())
         * n(spec.validation.runs);
     let methods = 1 + n(spec.test.fixed.len()) + n(spec.test.schedule.len()) + 1;
-    let test = n(spec.policy.test.len()) * n(spec.test.runs) * methods;
-    let total = collect + models + validate + test;
+    let runs = n(spec.policy.test.len()) * n(spec.test.runs);
+    let replicates = n(spec.replicates);
+    let (collect, validate) = (collect * replicates, validate * replicates);
+    let test = runs * methods + runs * replicates.saturating_sub(1);
+    let total = collect + models * replicates + validate + test;
     if total > MAX_JOBS {
         let at = if validate >= collect.max(test) {
             p(&["validation", "tasks"])
@@ -530,8 +606,19 @@ mod tests {
     fn absurd_sizes_are_refused_before_a_plan_is_built() {
         let e = error_of(&["dataset.sessions=100000000"]);
         assert!(e.contains("must be at most 1000000"), "{e}");
-        let e = error_of(&["validation.tasks=100000", "validation.runs=1000"]);
+        let e = error_of(&[
+            "replicates=1",
+            "validation.tasks=100000",
+            "validation.runs=1000",
+        ]);
         assert!(e.contains("the plan would hold 11400001469 jobs"), "{e}");
+        // Replicates multiply all but the shared test baselines.
+        let e = error_of(&[
+            "replicates=2",
+            "validation.tasks=100000",
+            "validation.runs=1000",
+        ]);
+        assert!(e.contains("`validation.tasks`"), "{e}");
         assert!(e.contains("`validation.tasks`"), "{e}");
     }
 }
