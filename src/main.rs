@@ -32,6 +32,13 @@ enum Command {
         /// Spec files.
         #[arg(required = true)]
         specs: Vec<PathBuf>,
+        /// Check only this profile (deep-merged over each spec), not every one.
+        #[arg(long, value_name = "NAME")]
+        profile: Option<String>,
+        /// Override one value before checking, as for `run` (then only the top level, or
+        /// `--profile`, is checked). Repeatable.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        sets: Vec<String>,
     },
     /// Print the JSON Schema (draft-07) of spec files.
     Schema,
@@ -80,7 +87,7 @@ struct RunArgs {
     #[command(flatten)]
     spec: SpecArgs,
     /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long)]
+    #[arg(long, value_parser = parse_threads)]
     threads: Option<usize>,
     /// Run only every n-th uncached job of the ready stages: `i/n`, 0 ≤ i < n.
     #[arg(long, value_name = "I/N", value_parser = parse_shard)]
@@ -119,7 +126,7 @@ struct PlanArgs {
     #[arg(long)]
     explain: bool,
     /// Cores the time estimate assumes (default: this machine's).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = parse_threads)]
     threads: Option<usize>,
 }
 
@@ -129,7 +136,7 @@ struct GoldenArgs {
     #[command(flatten)]
     spec: SpecArgs,
     /// Worker threads (default: all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_threads)]
     threads: Option<usize>,
     /// No progress bars.
     #[arg(long)]
@@ -194,7 +201,7 @@ struct ReportArgs {
     #[arg(long, value_name = "DIR")]
     results: Option<PathBuf>,
     /// Worker threads (default: all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_threads)]
     threads: Option<usize>,
 }
 
@@ -218,6 +225,21 @@ const STORE_DIR: &str = "runs";
 
 /// The golden root, relative to the working directory.
 const GOLDEN_DIR: &str = "golden";
+
+/// The most worker threads a command accepts.
+const MAX_THREADS: usize = 1024;
+
+/// `--threads N`, 1 ≤ N ≤ [`MAX_THREADS`] (a bad value is a usage error, exit 2).
+fn parse_threads(s: &str) -> Result<usize, String> {
+    let n: usize = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a number of threads, found `{s}`"))?;
+    if n == 0 || n > MAX_THREADS {
+        return Err(format!("must be in 1..={MAX_THREADS}, found {n}"));
+    }
+    Ok(n)
+}
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     let (i, n) = s
@@ -290,7 +312,11 @@ fn main() -> ExitCode {
 
 fn dispatch(command: Command) -> Result<(), Failure> {
     match command {
-        Command::Validate { specs } => validate(&specs),
+        Command::Validate {
+            specs,
+            profile,
+            sets,
+        } => validate(&specs, profile.as_deref(), &sets),
         Command::Schema => {
             print!("{}", spec::json_schema());
             Ok(())
@@ -497,15 +523,40 @@ fn slurm(a: SlurmArgs) -> Result<(), Failure> {
 }
 
 /// `trmeta validate`: every spec without a profile and under each of its profiles.
-fn validate(specs: &[PathBuf]) -> Result<(), Failure> {
+fn validate(specs: &[PathBuf], profile: Option<&str>, sets: &[String]) -> Result<(), Failure> {
     let mut bad = 0usize;
     for path in specs {
-        bad += validate_one(path);
+        bad += if profile.is_none() && sets.is_empty() {
+            validate_one(path)
+        } else {
+            validate_resolved(path, profile, sets)
+        };
     }
     if bad > 0 {
         Err(Failure::SpecsReported)
     } else {
         Ok(())
+    }
+}
+
+/// One resolution of a spec (`--profile`, `--set`): 1 if it is bad.
+fn validate_resolved(path: &Path, profile: Option<&str>, sets: &[String]) -> usize {
+    match spec::load(path, profile, sets) {
+        Ok(_) => {
+            let mut label = path.display().to_string();
+            if let Some(p) = profile {
+                label.push_str(&format!(" --profile {p}"));
+            }
+            for s in sets {
+                label.push_str(&format!(" --set {s}"));
+            }
+            println!("ok {label}");
+            0
+        }
+        Err(e) => {
+            eprint!("{e}");
+            1
+        }
     }
 }
 

@@ -95,4 +95,31 @@ fn an_unknown_profile_exits_2_and_suggests_the_nearest() {
 fn usage_errors_exit_2() {
     let (code, _, _) = trmeta(&["run", "specs/minigolf.toml", "--shard", "3/2"]);
     assert_eq!(code, 2);
+    for threads in ["0", "-1", "many", "100000"] {
+        let (code, _, err) = trmeta(&["run", "specs/minigolf.toml", "--threads", threads]);
+        assert_eq!(code, 2, "--threads {threads}: {err}");
+        assert!(err.contains("--threads") || err.contains("-1"), "{err}");
+    }
+    let (code, _, _) = trmeta(&["plan", "specs/minigolf.toml", "--threads", "0"]);
+    assert_eq!(code, 2);
+}
+
+#[test]
+fn validate_takes_a_profile_and_overrides() {
+    let (code, stdout, stderr) = trmeta(&[
+        "validate",
+        "specs/minigolf.toml",
+        "--profile",
+        "ci",
+        "--set",
+        "test.runs=4",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(
+        stdout.trim(),
+        "ok specs/minigolf.toml --profile ci --set test.runs=4"
+    );
+    let (code, _, stderr) = trmeta(&["validate", "specs/minigolf.toml", "--set", "test.runs=1"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("--set[1]:1:11"), "{stderr}");
 }

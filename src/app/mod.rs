@@ -39,7 +39,7 @@ use crate::report::{self, RunFacts, Written};
 use crate::rng::Rng;
 use crate::rollout;
 use crate::seed;
-use crate::spec::{self, ArchitectureSpec, SpecError};
+use crate::spec::{self, ArchitectureSpec, SpecError, MAX_HIDDEN_LAYERS, MAX_HIDDEN_WIDTH};
 use crate::stages;
 use crate::store::Store;
 
@@ -379,9 +379,6 @@ pub fn parse_task(text: &str, known: &[&str]) -> Result<Vec<(String, f64)>, AppE
     Ok(out)
 }
 
-/// The widest hidden layer `--architecture` accepts: a typo should not allocate gigabytes.
-const MAX_WIDTH: usize = 4096;
-
 /// Parses an architecture in spec syntax, `{ hidden = [16], activation = "tanh" }`.
 pub fn parse_architecture(text: &str) -> Result<ArchitectureSpec, AppError> {
     #[derive(serde::Deserialize)]
@@ -394,13 +391,28 @@ pub fn parse_architecture(text: &str) -> Result<ArchitectureSpec, AppError> {
             e.message()
         ))
     })?;
-    if let Some(h) = w.a.hidden.iter().find(|h| **h == 0 || **h > MAX_WIDTH) {
+    // The spec's own bounds: a typo should not allocate gigabytes.
+    if w.a.hidden.len() > MAX_HIDDEN_LAYERS {
         return Err(AppError::Usage(format!(
-            "--architecture: hidden-layer width must be in 1..={MAX_WIDTH}, found {h}"
+            "--architecture: at most {MAX_HIDDEN_LAYERS} hidden layers, found {}",
+            w.a.hidden.len()
+        )));
+    }
+    if let Some(h) =
+        w.a.hidden
+            .iter()
+            .find(|h| **h == 0 || **h > MAX_HIDDEN_WIDTH)
+    {
+        return Err(AppError::Usage(format!(
+            "--architecture: hidden-layer width must be in 1..={MAX_HIDDEN_WIDTH}, found {h}"
         )));
     }
     Ok(w.a)
 }
+
+/// The most episodes `trmeta rollout` rolls out: an inspection command, not a stage; 10 000
+/// episodes of a 200-step Cartpole are 2 million rows of CSV.
+const MAX_ROLLOUT_EPISODES: usize = 10_000;
 
 /// `trmeta rollout`: one task drawn from the training distribution (stream
 /// `derive(spec seed, [command=rollout, seed=S])`, then `[stream=task|policy|rollout]`) with
@@ -413,8 +425,10 @@ pub fn rollout_csv(
     episodes: usize,
     seed: u64,
 ) -> Result<String, AppError> {
-    if episodes == 0 {
-        return Err(AppError::Usage("--episodes must be at least 1".into()));
+    if episodes == 0 || episodes > MAX_ROLLOUT_EPISODES {
+        return Err(AppError::Usage(format!(
+            "--episodes must be in 1..={MAX_ROLLOUT_EPISODES}, found {episodes}"
+        )));
     }
     let kind = x.env;
     let overrides = match task {

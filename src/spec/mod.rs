@@ -29,6 +29,7 @@ use serde::Deserialize;
 
 pub use error::{edit_distance, nearest, Diagnostic, Loc, SourceId, SpecError};
 pub use types::*;
+pub use validate::{MAX_HIDDEN_LAYERS, MAX_HIDDEN_WIDTH};
 
 use de::NodeDe;
 use error::Sources;

@@ -59,6 +59,12 @@ cases = {
     "claim_replicate_fraction_above_one": [('architectures = "all"', 'architectures = "all"\nreplicate_fraction = 1.5')],
     "claim_delta_unknown_form": [('kind = "meta_beats_best_fixed"', 'kind = "meta_ge_best_fixed"\ndelta = { ratio = 0.1 }')],
     "uniform_three_bounds": [("putter_length = { uniform = [0.7, 1.0] }", "putter_length = { uniform = [0.7, 0.8, 1.0] }")],
+    "grid_duplicate_not_adjacent": [("grid = [0.01, 0.1, 1.0]", "grid = [0.01, 0.1, 1.0, 0.01]")],
+    "schedule_repeated": [("fixed = [0.1, 1.0]", "fixed = [0.1, 1.0]\nschedule = [{ lambda0 = 1.0, kappa = 0.8 }, { lambda0 = 1.0, kappa = 0.8 }]")],
+    "train_architecture_twice": [("train = [{ hidden = [] }, { hidden = [16] }]", "train = [{ hidden = [] }, { hidden = [16] }, { hidden = [] }]")],
+    "hidden_width_too_large": [("test = [{ hidden = [] }, { hidden = [32, 32] }]", "test = [{ hidden = [] }, { hidden = [32, 100000000] }]")],
+    "hidden_layers_too_many": [("test = [{ hidden = [] }, { hidden = [32, 32] }]", "test = [{ hidden = [] }, { hidden = [4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4] }]")],
+    "claim_repeated": [('kind = "meta_beats_best_fixed"\narchitectures = "all"\n', 'kind = "meta_beats_best_fixed"\narchitectures = "all"\n\n[[claims]]\nkind = "meta_beats_best_fixed"\n')],
     "replicates_zero": [("seed = 7\n", "seed = 7\nreplicates = 0\n")],
     # task distributions against the environment's parameter rules (src/env/params.rs)
     "task_constant_outside_env_range": [("friction = 0.131\n", "friction = 0.131\nhole_size = 0.02\n")],

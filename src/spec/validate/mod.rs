@@ -88,12 +88,22 @@ impl Checker {
     }
 
     fn architecture(&mut self, path: Vec<String>, hidden: &[usize]) {
+        if hidden.len() > MAX_HIDDEN_LAYERS {
+            self.err(
+                with(&path, "hidden"),
+                format!(
+                    "at most {MAX_HIDDEN_LAYERS} hidden layers, found {}",
+                    hidden.len()
+                ),
+                "a policy network a session can train",
+            );
+        }
         for (i, h) in hidden.iter().enumerate() {
-            if *h == 0 {
+            if *h == 0 || *h > MAX_HIDDEN_WIDTH {
                 self.err(
                     with(&with(&path, "hidden"), i),
-                    "hidden-layer width must be at least 1, found 0",
-                    "a positive width",
+                    format!("hidden-layer width must be in 1..={MAX_HIDDEN_WIDTH}, found {h}"),
+                    "a positive width a session can allocate",
                 );
             }
         }
@@ -107,15 +117,41 @@ impl Checker {
         for (i, v) in values.iter().enumerate() {
             self.positive(with(&path, i), *v);
         }
-        for (i, w) in values.windows(2).enumerate() {
-            if w[0] == w[1] {
-                self.err(
-                    with(&path, i + 1),
-                    format!("duplicate value {} in {what}", w[1]),
-                    "distinct values",
-                );
+        for (i, j) in repeats(values.iter().map(|v| float_key(*v))) {
+            self.err(
+                with(&path, i),
+                format!(
+                    "duplicate value {} in {what} (also at index {j})",
+                    values[i]
+                ),
+                "distinct values",
+            );
+        }
+    }
+}
+
+/// The indices of the items equal (by `key`) to an earlier one, with that earlier index: one
+/// pass with a hash set, so a list of a million values is checked in linear time.
+fn repeats<K: std::hash::Hash + Eq>(keys: impl IntoIterator<Item = K>) -> Vec<(usize, usize)> {
+    let mut first: std::collections::HashMap<K, usize> = std::collections::HashMap::new();
+    let mut out = Vec::new();
+    for (i, k) in keys.into_iter().enumerate() {
+        match first.entry(k) {
+            std::collections::hash_map::Entry::Occupied(e) => out.push((i, *e.get())),
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(i);
             }
         }
+    }
+    out
+}
+
+/// A float as a set key: its bits, with −0 read as 0 (the two compare equal).
+fn float_key(v: f64) -> u64 {
+    if v == 0.0 {
+        0
+    } else {
+        v.to_bits()
     }
 }
 
@@ -183,6 +219,16 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
         c.architecture(at.clone(), &w.hidden);
         c.positive(with(&at, "weight"), w.weight);
     }
+    for (i, j) in repeats(pol.train.iter().map(|w| w.architecture().label())) {
+        c.err(
+            p(&["policy", "train", &i.to_string()]),
+            format!(
+                "architecture `{}` is listed twice (also at index {j}); give it a weight instead",
+                pol.train[i].architecture().label()
+            ),
+            "distinct training architectures",
+        );
+    }
     if let Some(v) = &pol.validation {
         if v.is_empty() {
             c.err(
@@ -193,6 +239,16 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
         }
         for (i, a) in v.iter().enumerate() {
             c.architecture(p(&["policy", "validation", &i.to_string()]), &a.hidden);
+        }
+        for (i, j) in repeats(v.iter().map(|a| a.label())) {
+            c.err(
+                p(&["policy", "validation", &i.to_string()]),
+                format!(
+                    "architecture `{}` is validated twice (also at index {j})",
+                    v[i].label()
+                ),
+                "distinct validation architectures",
+            );
         }
     }
     if pol.test.is_empty() {
@@ -351,13 +407,13 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
                 "H ≥ 1",
             );
         }
-        if fqi.horizon[..i].contains(h) {
-            c.err(
-                p(&["fqi", "horizon", &i.to_string()]),
-                format!("duplicate horizon {h}"),
-                "distinct values",
-            );
-        }
+    }
+    for (i, _) in repeats(fqi.horizon.iter().copied()) {
+        c.err(
+            p(&["fqi", "horizon", &i.to_string()]),
+            format!("duplicate horizon {}", fqi.horizon[i]),
+            "distinct values",
+        );
     }
     if fqi.min_split.is_empty() {
         c.err(
@@ -368,13 +424,13 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
     }
     for (i, m) in fqi.min_split.iter().enumerate() {
         c.in_unit_open_closed(p(&["fqi", "min_split", &i.to_string()]), *m);
-        if fqi.min_split[..i].contains(m) {
-            c.err(
-                p(&["fqi", "min_split", &i.to_string()]),
-                format!("duplicate min_split {m}"),
-                "distinct values",
-            );
-        }
+    }
+    for (i, _) in repeats(fqi.min_split.iter().map(|m| float_key(*m))) {
+        c.err(
+            p(&["fqi", "min_split", &i.to_string()]),
+            format!("duplicate min_split {}", fqi.min_split[i]),
+            "distinct values",
+        );
     }
     c.positive_size(&["fqi", "trees"], fqi.trees);
     if fqi.max_features == MaxFeatures::Count(0) {
@@ -414,18 +470,29 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
     }
     for (i, v) in test.fixed.iter().enumerate() {
         c.positive(p(&["test", "fixed", &i.to_string()]), *v);
-        if test.fixed[..i].contains(v) {
-            c.err(
-                p(&["test", "fixed", &i.to_string()]),
-                format!("duplicate fixed λ {v}"),
-                "distinct values",
-            );
-        }
+    }
+    for (i, _) in repeats(test.fixed.iter().map(|v| float_key(*v))) {
+        c.err(
+            p(&["test", "fixed", &i.to_string()]),
+            format!("duplicate fixed λ {}", test.fixed[i]),
+            "distinct values",
+        );
     }
     for (i, s) in test.schedule.iter().enumerate() {
         let at = p(&["test", "schedule", &i.to_string()]);
         c.positive(with(&at, "lambda0"), s.lambda0);
         c.in_unit_open_closed(with(&at, "kappa"), s.kappa);
+    }
+    for (i, j) in repeats(
+        test.schedule
+            .iter()
+            .map(|s| (float_key(s.lambda0), float_key(s.kappa))),
+    ) {
+        c.err(
+            p(&["test", "schedule", &i.to_string()]),
+            format!("the same schedule as `test.schedule[{j}]`"),
+            "distinct schedules",
+        );
     }
     if c.finite(p(&["test", "ci_level"]), test.ci_level)
         && !(test.ci_level > 0.0 && test.ci_level < 1.0)
@@ -438,6 +505,17 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
     }
 
     // [[claims]]
+    for (i, j) in repeats(
+        spec.claims
+            .iter()
+            .map(|c| serde_json::to_string(c).unwrap_or_default()),
+    ) {
+        c.err(
+            p(&["claims", &i.to_string()]),
+            format!("the same claim as `claims[{j}]`"),
+            "distinct claims",
+        );
+    }
     for (i, claim) in spec.claims.iter().enumerate() {
         let at = p(&["claims", &i.to_string()]);
         let delta_at = with(&at, "delta");
@@ -537,6 +615,13 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
     job_count_fits(spec, &mut c);
     c.problems
 }
+
+/// The widest hidden layer a spec (or `--architecture`) may ask for: 4096 units, a 4096×4096
+/// layer is already 128 MiB of f64 weights per copy, far beyond any policy of the paper.
+pub const MAX_HIDDEN_WIDTH: usize = 4096;
+
+/// The deepest network: 16 hidden layers (the paper's deepest is 3).
+pub const MAX_HIDDEN_LAYERS: usize = 16;
 
 /// The most replicates a spec may ask for.
 const MAX_REPLICATES: usize = 1000;
