@@ -481,8 +481,12 @@ pub fn render(outcome: &Outcome, verdicts: &[ClaimVerdict]) -> String {
             "\n{replicates} replicates (each its own meta-dataset, FQI grid, validation and \
              model; the test runs and baselines shared). The pooled test takes each \
              replicate's mean paired difference as one unit (a t-interval over the \
-             replicates); a claim's `holds if` says whether the pooled test, the fraction of \
-             replicates passing, or both decide."
+             replicates). Since every replicate meets the same test runs, the pooled interval \
+             measures the meta-learning's own variation (meta-dataset, fit, validation) given \
+             these test tasks, not the sampling of the tasks, which each replicate's own test \
+             measures: a pooled verdict can hold where no single replicate's does. A claim's \
+             `holds if` says whether the pooled test, the fraction of replicates passing, or \
+             both decide."
         );
     }
     o.push('\n');
