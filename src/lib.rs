@@ -7,6 +7,7 @@
 
 pub mod app;
 pub mod batch;
+pub mod dirset;
 pub mod engine;
 pub mod env;
 pub mod experiment;

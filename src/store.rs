@@ -278,6 +278,7 @@ impl Store {
                 source: io::Error::other("not a directory"),
             });
         }
+        remove_stale_temporaries(root);
         Ok(Store {
             root: root.to_path_buf(),
             corruptions: Mutex::new(Vec::new()),
@@ -296,6 +297,16 @@ impl Store {
 
     /// Stores `payload` under `key`, atomically replacing any previous (e.g. corrupt) file.
     pub fn put(&self, key: &Key, payload: &[u8]) -> Result<(), StoreError> {
+        let path = self.path_of(key);
+        // Whatever is not a regular file there (a directory, a special file) was reported
+        // corrupt by `lookup`: clear it so the rename can land.
+        if let Ok(meta) = fs::symlink_metadata(&path) {
+            if meta.is_dir() {
+                fs::remove_dir_all(&path).map_err(io_err("remove", &path))?;
+            } else if !meta.file_type().is_file() {
+                fs::remove_file(&path).map_err(io_err("remove", &path))?;
+            }
+        }
         let mut file = Vec::with_capacity(HEADER_LEN + payload.len());
         file.extend_from_slice(MAGIC);
         file.extend_from_slice(&(payload.len() as u64).to_le_bytes());
@@ -309,11 +320,36 @@ impl Store {
     /// [`Store::take_corruptions`].
     pub fn lookup(&self, key: &Key) -> Result<Lookup<Vec<u8>>, StoreError> {
         let path = self.path_of(key);
+        // Inspect before opening: a FIFO would block, a directory cannot be read.
+        let meta = match fs::symlink_metadata(&path) {
+            Ok(m) => m,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Lookup::Missing),
+            Err(e) => return Err(io_err("inspect artifact", &path)(e)),
+        };
+        if !meta.file_type().is_file() {
+            let what = if meta.is_dir() {
+                "a directory"
+            } else if meta.file_type().is_symlink() {
+                "a symbolic link"
+            } else {
+                "a special file"
+            };
+            let reason = format!("not a regular file ({what})");
+            return Ok(Lookup::Corrupt(self.record(key, path, reason)));
+        }
         let mut bytes = Vec::new();
         match fs::File::open(&path) {
-            Ok(mut f) => {
+            Ok(f) => {
+                // Read the header, then at most the length it records (plus one byte, to see
+                // an appended tail): a huge or growing file is never read whole.
+                let mut f = f.take(HEADER_LEN as u64);
                 f.read_to_end(&mut bytes)
                     .map_err(io_err("read artifact", &path))?;
+                if let Some(declared) = declared_len(&bytes) {
+                    let mut f = f.into_inner().take(declared.saturating_add(1));
+                    f.read_to_end(&mut bytes)
+                        .map_err(io_err("read artifact", &path))?;
+                }
             }
             Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Lookup::Missing),
             Err(e) => return Err(io_err("open artifact", &path)(e)),
@@ -422,6 +458,16 @@ fn checksum(key: &Key, payload: &[u8]) -> [u8; 32] {
     h.finalize().into()
 }
 
+/// The payload length a complete header records, if `bytes` starts with one.
+fn declared_len(bytes: &[u8]) -> Option<u64> {
+    if bytes.len() < HEADER_LEN || &bytes[..MAGIC.len()] != MAGIC {
+        return None;
+    }
+    let mut len = [0u8; 8];
+    len.copy_from_slice(&bytes[MAGIC.len()..MAGIC.len() + 8]);
+    Some(u64::from_le_bytes(len))
+}
+
 /// Checks magic, length and checksum of an artifact file's bytes.
 fn verify(key: &Key, bytes: &[u8]) -> Result<(), String> {
     if bytes.len() < HEADER_LEN {
@@ -447,6 +493,35 @@ fn verify(key: &Key, bytes: &[u8]) -> Result<(), String> {
         return Err("checksum mismatch".to_string());
     }
     Ok(())
+}
+
+/// A temporary or staging entry this old belongs to no live writer (an artifact is written in
+/// milliseconds, a whole results set is staged in well under a minute).
+pub const STALE_AFTER: std::time::Duration = std::time::Duration::from_secs(600);
+
+/// Removes the `.tmp-*` files a killed writer left in the store's shard directories, once they
+/// are older than [`STALE_AFTER`] (a live writer's are milliseconds old, so
+/// concurrent runs on one store are safe). Best effort: what cannot be read or removed stays.
+fn remove_stale_temporaries(root: &Path) {
+    let Ok(shards) = fs::read_dir(root) else {
+        return;
+    };
+    for shard in shards.flatten() {
+        let Ok(entries) = fs::read_dir(shard.path()) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let stale = e.file_name().to_string_lossy().starts_with(".tmp-")
+                && e.metadata()
+                    .and_then(|m| m.modified())
+                    .ok()
+                    .and_then(|t| std::time::SystemTime::now().duration_since(t).ok())
+                    .is_some_and(|age| age >= STALE_AFTER);
+            if stale {
+                let _ = fs::remove_file(e.path());
+            }
+        }
+    }
 }
 
 /// How a write reaches the disk.

@@ -335,3 +335,79 @@ fn key_serializes_as_its_hex_string_and_validates_on_read() {
     assert_eq!(serde_json::from_str::<Key>(&json).unwrap(), k);
     assert!(serde_json::from_str::<Key>("\"nothex\"").is_err());
 }
+
+#[test]
+fn an_entry_that_is_not_a_regular_file_is_corrupt_and_replaced_by_the_next_put() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(dir.path()).unwrap();
+    // A directory where the artifact should be.
+    let k = key("dir");
+    fs::create_dir_all(store.path_of(&k).join("inside")).unwrap();
+    match store.lookup(&k).unwrap() {
+        Lookup::Corrupt(c) => assert!(c.to_string().contains("a directory"), "{c}"),
+        other => panic!("{other:?}"),
+    }
+    store.put(&k, b"fresh").unwrap();
+    assert_eq!(store.get(&k).unwrap().as_deref(), Some(&b"fresh"[..]));
+    // A FIFO: reported, never opened (opening one would block).
+    #[cfg(unix)]
+    {
+        let k = key("fifo");
+        let p = store.path_of(&k);
+        fs::create_dir_all(p.parent().unwrap()).unwrap();
+        let made = std::process::Command::new("mkfifo").arg(&p).status();
+        if made.is_ok_and(|s| s.success()) {
+            match store.lookup(&k).unwrap() {
+                Lookup::Corrupt(c) => assert!(c.to_string().contains("special file"), "{c}"),
+                other => panic!("{other:?}"),
+            }
+            store.put(&k, b"after fifo").unwrap();
+            assert_eq!(store.get(&k).unwrap().as_deref(), Some(&b"after fifo"[..]));
+        }
+    }
+}
+
+#[test]
+fn a_file_longer_than_its_header_says_is_corrupt_without_being_read_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(dir.path()).unwrap();
+    let k = key("long");
+    store.put(&k, b"payload").unwrap();
+    // Append 8 MiB: the read stops one byte past the recorded length.
+    let p = store.path_of(&k);
+    let mut bytes = fs::read(&p).unwrap();
+    bytes.extend(std::iter::repeat_n(0u8, 8 << 20));
+    fs::write(&p, &bytes).unwrap();
+    match store.lookup(&k).unwrap() {
+        Lookup::Corrupt(c) => assert!(c.to_string().contains("appended"), "{c}"),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn stale_temporary_files_are_removed_when_the_store_opens_and_fresh_ones_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(dir.path()).unwrap();
+    let k = key("x");
+    store.put(&k, b"x").unwrap();
+    let shard = store.path_of(&k).parent().unwrap().to_path_buf();
+    let stale = shard.join(".tmp-killed");
+    let fresh = shard.join(".tmp-live");
+    fs::write(&stale, b"half").unwrap();
+    fs::write(&fresh, b"half").unwrap();
+    let old = std::time::SystemTime::now() - trmeta::store::STALE_AFTER * 2;
+    fs::File::options()
+        .write(true)
+        .open(&stale)
+        .unwrap()
+        .set_modified(old)
+        .unwrap();
+    drop(store);
+    let store = Store::open(dir.path()).unwrap();
+    assert!(
+        !stale.exists(),
+        "a killed writer's temporary file is cleaned"
+    );
+    assert!(fresh.exists(), "a live writer's is not");
+    assert_eq!(store.get(&k).unwrap().as_deref(), Some(&b"x"[..]));
+}

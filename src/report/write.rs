@@ -24,18 +24,18 @@
 //! (exact) or [`fmt_sig`](super::fmt::fmt_sig) (Markdown). Machine facts (git commit, rustc, target, CPU features, threads) are given by
 //! the caller in [`RunFacts`] and appear in `manifest.json` only.
 //!
-//! **Writing.** All contents are computed first; only then is each file written with
-//! [`write_atomic`] (temporary file + rename), `manifest.json` last. A failure before writing
-//! leaves the directory untouched; a failure while writing leaves every file either old or
-//! new, never torn, and the old manifest, whose hashes then reveal the mix. Stale `*.svg` in
-//! `figures/` (an architecture no longer tested) are removed after a successful write.
+//! **Writing.** All contents are computed first; then the directory is replaced as a set
+//! ([`crate::dirset`]): every file is written into a staging sibling, and one swap puts the
+//! set in place. A failure before the swap (a full disk) leaves the previous set whole; a kill
+//! at any moment leaves the previous set or the new one, whole (an interrupted fallback swap
+//! is completed or undone by the next write). Stale `*.svg` in `figures/` (an architecture no
+//! longer tested) are not carried into the new set; other files there are.
 
-use std::collections::BTreeSet;
-use std::fs;
 use std::path::{Path, PathBuf};
 
+use crate::dirset::replace_dir;
 use crate::outcome::Outcome;
-use crate::store::{sha256_hex, write_atomic, StoreError};
+use crate::store::sha256_hex;
 
 use super::claims::{self, ClaimVerdict};
 use super::error::ReportError;
@@ -114,20 +114,22 @@ pub fn render_results(outcome: &Outcome, facts: &RunFacts) -> Result<Rendered, R
     })
 }
 
-/// Renders the results of `outcome` and writes them into `dir` (created if needed), each file
-/// atomically and only once everything is rendered; removes stale figures afterwards.
+/// Renders the results of `outcome` and writes them into `dir` as one set
+/// ([`crate::dirset::replace_dir`]): every file staged next to `dir`, then swapped in whole.
+/// Figures of architectures no longer tested are dropped; anything else already in `dir`
+/// (a user's notes) is carried over.
 pub fn write_results(
     outcome: &Outcome,
     dir: &Path,
     facts: &RunFacts,
 ) -> Result<Written, ReportError> {
     let rendered = render_results(outcome, facts)?;
-    let mut written = Vec::with_capacity(rendered.files.len());
-    for (name, bytes) in &rendered.files {
-        write_atomic(&dir.join(name), bytes)?;
-        written.push((name.clone(), sha256_hex(bytes)));
-    }
-    remove_stale_figures(dir, &rendered)?;
+    replace_dir(dir, &rendered.files, is_stale_figure)?;
+    let written = rendered
+        .files
+        .iter()
+        .map(|(name, bytes)| (name.clone(), sha256_hex(bytes)))
+        .collect();
     let required_failed = rendered.required_failed();
     Ok(Written {
         dir: dir.to_path_buf(),
@@ -137,34 +139,10 @@ pub fn write_results(
     })
 }
 
-fn remove_stale_figures(dir: &Path, rendered: &Rendered) -> Result<(), ReportError> {
-    let figures = dir.join("figures");
-    let Ok(entries) = fs::read_dir(&figures) else {
-        return Ok(());
-    };
-    let keep: BTreeSet<&str> = rendered.files.iter().map(|(n, _)| n.as_str()).collect();
-    // Collected and sorted, so the order of removal never depends on the file system.
-    let mut stale: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok())
-        .map(|e| e.path())
-        .filter(|p| {
-            p.extension().is_some_and(|x| x == "svg")
-                && p.file_name()
-                    .and_then(|n| n.to_str())
-                    .is_some_and(|n| !keep.contains(format!("figures/{n}").as_str()))
-        })
-        .collect();
-    stale.sort();
-    for p in stale {
-        fs::remove_file(&p).map_err(|source| {
-            ReportError::Io(StoreError::Io {
-                op: "remove stale figure",
-                path: p.clone(),
-                source,
-            })
-        })?;
-    }
-    Ok(())
+/// A figure of the previous set that the new one does not hold (an architecture no longer
+/// tested): dropped, not carried over.
+fn is_stale_figure(rel: &str) -> bool {
+    rel.starts_with("figures/") && rel.ends_with(".svg")
 }
 
 // ---------------------------------------------------------------------------------------
