@@ -98,7 +98,7 @@ struct RunArgs {
     /// No progress bars.
     #[arg(long)]
     quiet: bool,
-    /// Run even when the plan exceeds the budget (2e9 estimated environment steps).
+    /// Run even when the plan exceeds the budget (1 estimated CPU-hour; `trmeta plan` shows it).
     #[arg(long)]
     yes: bool,
     /// Stop after this stage (`collect`, `train`, `validate`, `test`); used by `trmeta slurm`.

@@ -242,7 +242,7 @@ fn a_plan_over_the_budget_needs_yes_and_prints_the_estimate() {
     assert_eq!(out.status.code(), Some(1));
     let err = stderr(&out);
     assert!(
-        err.contains("environment steps") && err.contains("--yes"),
+        err.contains("CPU-hours") && err.contains("environment steps") && err.contains("--yes"),
         "{err}"
     );
     assert!(

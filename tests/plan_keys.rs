@@ -229,7 +229,7 @@ fn slurm_script_chains_one_array_per_stage_with_afterok() {
     assert!(args[3].contains("--dependency=afterok:103"));
     assert!(args[4].contains("--dependency=afterok:104") && !args[4].contains("--array"));
     assert!(log.contains(
-        "exec 'trmeta' run 'specs/it'\\''s tiny.toml' --profile 'smoke' --set 'test.runs=2' --threads 2 --quiet --shard \"$SLURM_ARRAY_TASK_ID/3\" --stage collect"
+        "exec 'trmeta' run 'specs/it'\\''s tiny.toml' --profile 'smoke' --set 'test.runs=2' --threads 2 --quiet --yes --shard \"$SLURM_ARRAY_TASK_ID/3\" --stage collect"
     ), "{log}");
 }
 

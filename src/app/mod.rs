@@ -8,8 +8,9 @@
 //! `golden/<spec name>/<profile or "default">/`, artifacts to `runs/`, all relative to the
 //! working directory unless given. Nothing in a table depends on these paths.
 //!
-//! **Budget.** A plan estimated at more than [`BUDGET_ENV_STEPS`] environment steps is refused
-//! unless `--yes`: the paper-scale profiles stay below it, a mistyped `--set dataset.sessions`
+//! **Budget.** A plan estimated at more than [`BUDGET_CPU_S`] of CPU (all of its work, see
+//! `plan/estimate.rs`) is refused unless `--yes`: Elikoeidis and Minigolf at paper scale stay
+//! below it, Cartpole's paper run (50 minutes) asks first, a mistyped `--set dataset.sessions`
 //! does not start a week-long sweep.
 //!
 //! **Golden view.** `check` and `bless` keep [`GOLDEN_COPY`] verbatim and a SHA-256 line of
@@ -34,6 +35,7 @@ use crate::engine::{self, Options, Run};
 use crate::env::Env;
 use crate::experiment::Experiment;
 use crate::golden;
+use crate::plan::estimate::total_cpu_s;
 use crate::plan::{self, Plan, Stage};
 use crate::report::{self, RunFacts, Written};
 use crate::rng::Rng;
@@ -43,10 +45,8 @@ use crate::spec::{self, ArchitectureSpec, SpecError, MAX_HIDDEN_LAYERS, MAX_HIDD
 use crate::stages;
 use crate::store::Store;
 
-/// Plans estimated above this many environment steps need `--yes`. The paper-scale profiles
-/// of `specs/` plan well below it (`trmeta plan` prints the estimate); at the ~10⁷ simulated
-/// steps per second and core of these environments it is hours of a whole machine.
-pub const BUDGET_ENV_STEPS: u64 = 2_000_000_000;
+/// Plans estimated above this much CPU need `--yes` (see `plan/estimate.rs`).
+pub use crate::plan::estimate::BUDGET_CPU_S;
 
 /// Result files golden keeps verbatim.
 pub const GOLDEN_COPY: &[&str] = &[
@@ -128,15 +128,20 @@ pub fn parse_stage(s: &str) -> Result<Stage, String> {
         })
 }
 
-/// Refuses a plan above [`BUDGET_ENV_STEPS`] unless `yes`.
+/// Refuses a plan estimated above [`BUDGET_CPU_S`] of CPU unless `yes`.
 pub fn check_budget(plan: &Plan, yes: bool) -> Result<(), AppError> {
-    let steps = plan.total().env_steps;
-    if steps > BUDGET_ENV_STEPS && !yes {
+    let cpu = total_cpu_s(plan);
+    if cpu > BUDGET_CPU_S && !yes {
         return Err(AppError::Other(format!(
-            "the plan needs about {steps:.3e} environment steps ({} jobs), over the budget of \
-             {BUDGET_ENV_STEPS:.0e}; check `trmeta plan` and rerun with --yes to run it anyway",
+            "the plan is estimated at {:.1} CPU-hours ({} jobs, {:.3e} environment steps, {} \
+             TRPO updates, {} forests), over the budget of {:.0} CPU-hour; check `trmeta plan` \
+             and rerun with --yes to run it anyway",
+            cpu / 3600.0,
             plan.job_count(),
-            steps = steps as f64,
+            plan.total().env_steps as f64,
+            plan.total().trpo_updates,
+            plan.total().forests,
+            BUDGET_CPU_S / 3600.0,
         )));
     }
     Ok(())

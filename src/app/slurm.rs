@@ -37,7 +37,8 @@ pub fn render_slurm(plan: &Plan, o: &SlurmOptions) -> String {
         base.push_str(&format!(" --set {}", sh_quote(s)));
     }
     let cpus = o.cpus.max(1);
-    base.push_str(&format!(" --threads {cpus} --quiet"));
+    // Writing the script is the decision to run the plan: its tasks do not ask again.
+    base.push_str(&format!(" --threads {cpus} --quiet --yes"));
     let name = &plan.experiment.name;
     let mut out = format!(
         "#!/usr/bin/env bash\n\

@@ -96,6 +96,18 @@ fn session_s(x: &Experiment, params: usize, steps: usize, phi: bool) -> f64 {
     steps as f64 * (step + phi_step) + samples * unit.sample_s
 }
 
+/// The work a run may start without `--yes`: one CPU-hour of this machine class, estimated by
+/// [`stage_times`] over every kind of work (environment steps, TRPO updates, metafeatures,
+/// forests × trees × rows). The Elikoeidis and Minigolf paper runs (seconds, ≈ 20 CPU-minutes)
+/// stay below it; the Cartpole paper run (≈ 1.5 CPU-hours, 50 minutes on 2 cores) asks first,
+/// and so does a mistyped `--set dataset.sessions=200000`.
+pub const BUDGET_CPU_S: f64 = 3600.0;
+
+/// The estimated CPU seconds of the whole plan.
+pub fn total_cpu_s(plan: &Plan) -> f64 {
+    stage_times(plan, 1).iter().map(|t| t.cpu_s).sum()
+}
+
 /// The estimated CPU and wall time of each stage of `plan` (collect, train, validate, test).
 pub fn stage_times(plan: &Plan, threads: usize) -> [StageTime; 4] {
     let x = &plan.experiment;

@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use super::estimate::stage_times;
+use super::estimate::{stage_times, BUDGET_CPU_S};
 use super::{Estimate, Plan, Stage, VERSION};
 
 #[derive(Serialize)]
@@ -157,6 +157,15 @@ pub fn render(plan: &Plan, jobs: bool, json: bool, threads: usize) -> String {
         "total",
         duration(wall),
         duration(cpu)
+    ));
+    out.push_str(&format!(
+        "budget without --yes: {} CPU; {}\n",
+        duration(BUDGET_CPU_S),
+        if cpu > BUDGET_CPU_S {
+            "this plan is over it: `trmeta run` asks for --yes"
+        } else {
+            "this plan is within it"
+        }
     ));
     if jobs {
         for s in plan.stages() {
