@@ -246,11 +246,16 @@ fn same_cells_different_bytes_is_a_mismatch_when_exact() {
     let (g, a) = pair();
     write(a.path(), "curves.csv", &CURVES.replace('\n', "\r\n"));
     let c = compare_dirs(g.path(), a.path(), None, None).unwrap();
-    let Mismatch::Csv(d) = &c.mismatches[0].kind else {
-        panic!()
+    let Mismatch::Text(d) = &c.mismatches[0].kind else {
+        panic!("{:?}", c.mismatches[0].kind)
     };
-    assert_eq!(d.differing_rows, 0);
-    assert!(d.note.is_some());
+    assert_eq!(d.differing_lines, 0);
+    assert!(
+        d.note
+            .as_deref()
+            .is_some_and(|n| n.contains("line endings")),
+        "{d:?}"
+    );
     assert!(compare_dirs(g.path(), a.path(), None, Some(0.0))
         .unwrap()
         .is_match());
@@ -379,5 +384,38 @@ fn golden_view_copies_tables_and_digests_the_dataset() {
         c.render().contains("dataset.csv.sha256: 2 lines differ"),
         "{}",
         c.render()
+    );
+}
+
+#[test]
+fn line_endings_byte_order_marks_and_encodings_are_named_not_counted_as_rows() {
+    let (g, a) = pair();
+    // Golden converted to CRLF (git core.autocrlf, a Windows editor).
+    write(g.path(), "curves.csv", &CURVES.replace('\n', "\r\n"));
+    // Golden summary saved with a byte-order mark.
+    write(g.path(), "summary.md", &format!("\u{feff}{SUMMARY}"));
+    let c = compare_dirs(g.path(), a.path(), None, None).unwrap();
+    assert!(!c.is_match());
+    let r = c.render();
+    assert!(
+        r.contains("curves.csv: no value differs, only the line endings (golden has CRLF, the run writes LF)"),
+        "{r}"
+    );
+    assert!(
+        r.contains("summary.md: no value differs, only a byte-order mark"),
+        "{r}"
+    );
+    assert!(
+        !r.contains("0 rows differ") && !r.contains("0 lines differ"),
+        "{r}"
+    );
+    // A golden file that is not UTF-8 says where.
+    fs::write(g.path().join("summary.md"), b"# caf\xe9\n").unwrap();
+    let r = compare_dirs(g.path(), a.path(), None, None)
+        .unwrap()
+        .render();
+    assert!(
+        r.contains("the golden file is not UTF-8 (byte 0xe9 on line 1)"),
+        "{r}"
     );
 }

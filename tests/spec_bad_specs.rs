@@ -82,3 +82,38 @@ fn every_bad_spec_is_rejected_with_a_located_rendered_error() {
         insta::assert_snapshot!(name.as_str(), rendered);
     }
 }
+
+/// The same corpus through the real binary: `trmeta validate` (with the file's `--profile`
+/// and `--set` directives) exits 2 for every one, never 101 (a panic) or 1. The slowest
+/// answer is printed (the corpus is meant to answer in well under a second each; a timing
+/// is not asserted, so a slow machine does not fail the test).
+#[test]
+fn every_bad_spec_exits_2_through_the_cli() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut slowest = (std::time::Duration::ZERO, String::new());
+    for name in bad_spec_names() {
+        let file = format!("tests/bad_specs/{name}.toml");
+        let (profile, sets) = directives(&read(&file));
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_trmeta"));
+        cmd.current_dir(root).args(["validate", file.as_str()]);
+        if let Some(p) = &profile {
+            cmd.args(["--profile", p]);
+        }
+        for s in &sets {
+            cmd.args(["--set", s]);
+        }
+        let start = std::time::Instant::now();
+        let out = cmd.output().expect("trmeta runs");
+        let took = start.elapsed();
+        if took > slowest.0 {
+            slowest = (took, name.clone());
+        }
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{file}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    eprintln!("slowest answer: {:?} ({})", slowest.0, slowest.1);
+}

@@ -123,3 +123,21 @@ fn validate_takes_a_profile_and_overrides() {
     assert_eq!(code, 2);
     assert!(stderr.contains("--set[1]:1:11"), "{stderr}");
 }
+
+#[test]
+fn invalid_utf8_in_a_spec_is_located() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("latin1.toml");
+    std::fs::write(
+        &path,
+        b"name = \"x\"\nseed = 1\ndescription = \"caf\xe9\"\n",
+    )
+    .expect("write");
+    let p = path.to_string_lossy().into_owned();
+    let (code, _, stderr) = trmeta(&["validate", p.as_str()]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("latin1.toml:3:19: error: invalid UTF-8 (byte 0xe9)"),
+        "{stderr}"
+    );
+}

@@ -23,6 +23,8 @@ use super::EngineError;
 struct Models<'p> {
     jobs: &'p [Job<Train>],
     loaded: Vec<Option<Arc<FqiModel>>>,
+    /// Per replicate, why its meta-dataset may be short ([`train::stops`]), for fit errors.
+    stops: Vec<String>,
 }
 
 impl Models<'_> {
@@ -49,13 +51,12 @@ impl Models<'_> {
             self.loaded[m] = Some(a.clone());
             return Ok(a);
         }
-        let data = &data[job.work.replicate];
-        let model =
-            train::fit(&plan.experiment, job, data).map_err(|message| EngineError::Job {
-                stage: Stage::Train,
-                job: job.id.describe(),
-                message,
-            })?;
+        let r = job.work.replicate;
+        let model = train::fit(&plan.experiment, job, &data[r]).map_err(|m| EngineError::Job {
+            stage: Stage::Train,
+            job: job.id.describe(),
+            message: format!("{m}{}", self.stops.get(r).map_or("", String::as_str)),
+        })?;
         e.store.put_json(&job.id.key, &model)?;
         e.stats[Stage::Train as usize].computed += 1;
         let a = Arc::new(model);
@@ -78,7 +79,8 @@ pub(super) fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outco
     // Collect jobs are replicate-major: one block of `dataset.sessions` per replicate.
     let sessions = plan.experiment.dataset.sessions.max(1);
     let data: Vec<Vec<Transition>> = dataset.chunks(sessions).map(train::dataset).collect();
-    let Some(mut models) = train_stage(e, plan, &data)? else {
+    let stops: Vec<String> = dataset.chunks(sessions).map(train::stops).collect();
+    let Some(mut models) = train_stage(e, plan, &data, stops)? else {
         return Ok(None);
     };
     if !go_on(Stage::Train) {
@@ -136,6 +138,7 @@ fn train_stage<'p>(
     e: &mut Engine<'_>,
     plan: &'p Plan,
     data: &[Vec<Transition>],
+    stops: Vec<String>,
 ) -> Result<Option<Models<'p>>, EngineError> {
     let x = &plan.experiment;
     let train_jobs = &plan.train.jobs;
@@ -149,11 +152,14 @@ fn train_stage<'p>(
     })?;
     let todo = e.todo(train_jobs, &present);
     let fitted = e.compute(Stage::Train, train_jobs, &todo, |job| {
-        train::fit(x, job, &data[job.work.replicate])
+        let r = job.work.replicate;
+        train::fit(x, job, &data[r])
+            .map_err(|m| format!("{m}{}", stops.get(r).map_or("", String::as_str)))
     })?;
     let mut models = Models {
         jobs: train_jobs,
         loaded: vec![None; train_jobs.len()],
+        stops,
     };
     for (m, model) in fitted {
         present[m] = Slot::Have(());

@@ -140,19 +140,59 @@ pub fn compare_bytes(
     if golden == actual {
         return None;
     }
-    let (Ok(g), Ok(a)) = (std::str::from_utf8(golden), std::str::from_utf8(actual)) else {
-        return Some(Mismatch::Text(TextDiff {
-            golden_lines: 0,
-            actual_lines: 0,
+    let note_only = |note: String| {
+        Some(Mismatch::Text(TextDiff {
+            golden_lines: golden.split(|b| *b == b'\n').count(),
+            actual_lines: actual.split(|b| *b == b'\n').count(),
             differing_lines: 0,
             lines: Vec::new(),
-            note: Some(format!(
-                "binary content differs ({} vs {} bytes)",
-                golden.len(),
-                actual.len()
-            )),
-        }));
+            note: Some(note),
+        }))
     };
+    let (g, a) = match (std::str::from_utf8(golden), std::str::from_utf8(actual)) {
+        (Ok(g), Ok(a)) => (g, a),
+        (g, a) => {
+            let side = |name: &str, bytes: &[u8], r: Result<&str, std::str::Utf8Error>| match r {
+                Ok(_) => None,
+                Err(e) => {
+                    let at = e.valid_up_to();
+                    let line = bytes[..at].iter().filter(|b| **b == b'\n').count() + 1;
+                    Some(format!(
+                        "the {name} file is not UTF-8 (byte 0x{:02x} on line {line})",
+                        bytes[at]
+                    ))
+                }
+            };
+            let notes: Vec<String> = [side("golden", golden, g), side("actual", actual, a)]
+                .into_iter()
+                .flatten()
+                .collect();
+            return note_only(notes.join("; "));
+        }
+    };
+    // Differences a row diff would not show: line endings and a byte-order mark (exact
+    // comparisons only; with a tolerance, the values decide).
+    let normal = |t: &str| t.trim_start_matches('\u{feff}').replace("\r\n", "\n");
+    if tolerance.is_none() && normal(g) == normal(a) {
+        let mut what = Vec::new();
+        if g.starts_with('\u{feff}') != a.starts_with('\u{feff}') {
+            what.push("a byte-order mark at the start of one file");
+        }
+        if g.contains("\r\n") != a.contains("\r\n") {
+            what.push(if g.contains("\r\n") {
+                "the line endings (golden has CRLF, the run writes LF)"
+            } else {
+                "the line endings (the run writes CRLF, golden has LF)"
+            });
+        }
+        if what.is_empty() {
+            what.push("the line endings (a mix of CRLF and LF)");
+        }
+        return note_only(format!(
+            "no value differs, only {}: was the golden file converted by an editor or by git (core.autocrlf)?",
+            what.join(" and ")
+        ));
+    }
     if file.ends_with(".csv") {
         if let (Ok(gr), Ok(ar)) = (parse_csv(g), parse_csv(a)) {
             return csv_diff(&gr, &ar, tolerance).map(Mismatch::Csv);

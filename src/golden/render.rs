@@ -52,6 +52,11 @@ fn render_mismatch(out: &mut String, m: &FileMismatch) {
             );
         }
         Mismatch::Csv(d) => render_csv(out, f, d),
+        Mismatch::Text(d) if d.differing_lines == 0 && d.lines.is_empty() => {
+            // Bytes differ but no line does (encoding, line endings): the note says how.
+            let note = d.note.as_deref().unwrap_or("the bytes differ");
+            let _ = writeln!(out, "{f}: {note}");
+        }
         Mismatch::Text(d) => {
             let _ = writeln!(
                 out,

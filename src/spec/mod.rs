@@ -40,9 +40,38 @@ use tree::{Kind, Node};
 /// overrides (`"test.runs=5"`, applied in order after the profile).
 pub fn load(path: &Path, profile: Option<&str>, sets: &[String]) -> Result<Spec, SpecError> {
     let file_name = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| SpecError::plain(&file_name, format!("cannot read spec: {e}"), vec![]))?;
+    let text = read_spec(path, &file_name)?;
     parse_str(&text, &file_name, profile, sets)
+}
+
+/// The text of the spec file at `path`; bytes that are not UTF-8 are an error at their line
+/// and column.
+fn read_spec(path: &Path, file_name: &str) -> Result<String, SpecError> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| SpecError::plain(file_name, format!("cannot read spec: {e}"), vec![]))?;
+    match String::from_utf8(bytes) {
+        Ok(text) => Ok(text),
+        Err(e) => {
+            let at = e.utf8_error().valid_up_to();
+            let bad = e.as_bytes()[at];
+            // Everything before `at` is valid, so its offsets are the same in the lossy text,
+            // where the bad sequence became one U+FFFD.
+            let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
+            let sources = Sources {
+                file_name,
+                file_text: &text,
+                sets: &[],
+            };
+            let loc = Loc::new(SourceId::File, at..at + '\u{FFFD}'.len_utf8());
+            Err(SpecError {
+                diagnostics: vec![sources.diagnostic(
+                    Some(&loc),
+                    format!("invalid UTF-8 (byte 0x{bad:02x})"),
+                    vec!["a spec is UTF-8 text; re-save it as UTF-8".to_string()],
+                )],
+            })
+        }
+    }
 }
 
 /// [`load`] on text already read; `file_name` is only used in messages.
@@ -117,8 +146,7 @@ pub fn profile_names(text: &str, file_name: &str) -> Result<Vec<String>, SpecErr
 /// `trmeta validate` check): `(profile, result)` pairs, `None` first.
 pub fn load_all_profiles(path: &Path) -> Result<ProfileResults, SpecError> {
     let file_name = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| SpecError::plain(&file_name, format!("cannot read spec: {e}"), vec![]))?;
+    let text = read_spec(path, &file_name)?;
     let names = profile_names(&text, &file_name)?;
     let mut out = vec![(None, parse_str(&text, &file_name, None, &[]))];
     for n in names {

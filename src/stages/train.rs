@@ -10,6 +10,23 @@ pub fn dataset(records: &[CollectRecord]) -> Vec<Transition> {
     records.iter().flat_map(|r| r.transitions()).collect()
 }
 
+/// Why a meta-dataset may hold fewer tuples than planned: how many of its sessions stopped on
+/// a non-finite value, and the first one's reason (empty when none stopped). Carried into
+/// the error of a fit that fails, so that "0 tuples" names its cause.
+pub fn stops(records: &[CollectRecord]) -> String {
+    let stopped: Vec<&CollectRecord> = records.iter().filter(|r| r.log.stopped.is_some()).collect();
+    match stopped.first().and_then(|r| r.log.stopped.as_ref().map(|s| (r.session, s))) {
+        None => String::new(),
+        Some((session, s)) => format!(
+            "; {} of {} meta-dataset sessions stopped early (first: session {session} at step {}: {})",
+            stopped.len(),
+            records.len(),
+            s.step,
+            s.reason
+        ),
+    }
+}
+
 /// Fits the model of `job` on `data` over the grid Λ, with the job's seed.
 pub fn fit(x: &Experiment, job: &Job<Train>, data: &[Transition]) -> Result<FqiModel, String> {
     let c = &job.work.candidate;
@@ -24,4 +41,43 @@ pub fn fit(x: &Experiment, job: &Job<Train>, data: &[Transition]) -> Result<FqiM
                 data.len()
             )
         })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::session::{SessionLog, Stopped};
+
+    fn record(session: usize, stopped: Option<(usize, &str)>) -> CollectRecord {
+        CollectRecord {
+            session,
+            task: Vec::new(),
+            architecture: "linear".into(),
+            log: SessionLog {
+                steps: Vec::new(),
+                final_return_mean: f64::NAN,
+                final_return_var: f64::NAN,
+                final_phi: Vec::new(),
+                stopped: stopped.map(|(step, reason)| Stopped {
+                    step,
+                    reason: reason.into(),
+                }),
+            },
+        }
+    }
+
+    #[test]
+    fn stops_name_how_many_sessions_stopped_and_the_first_reason() {
+        assert_eq!(stops(&[record(0, None)]), "");
+        let s = stops(&[
+            record(0, None),
+            record(1, Some((0, "non-finite return statistics of B_0"))),
+            record(2, Some((2, "other"))),
+        ]);
+        assert_eq!(
+            s,
+            "; 2 of 3 meta-dataset sessions stopped early (first: session 1 at step 0: \
+             non-finite return statistics of B_0)"
+        );
+    }
 }
