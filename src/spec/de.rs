@@ -208,9 +208,27 @@ impl<'de> de::Deserializer<'de> for NodeDe<'de> {
         r.map_err(|e| e.at(&self.node.loc, &self.path))
     }
 
+    /// A struct is a TOML table: an array is not read positionally (serde would accept
+    /// `[1.0, 0.8]` for `{ lambda0 = 1.0, kappa = 0.8 }`).
+    fn deserialize_struct<V: Visitor<'de>>(
+        self,
+        name: &'static str,
+        _fields: &'static [&'static str],
+        visitor: V,
+    ) -> Result<V::Value, DeError> {
+        if matches!(self.node.kind, Kind::Array(_)) {
+            let e: DeError = de::Error::invalid_type(
+                self.unexpected(),
+                &format!("a table `{{ key = value, … }}` ({name})").as_str(),
+            );
+            return Err(e.at(&self.node.loc, &self.path));
+        }
+        self.deserialize_any(visitor)
+    }
+
     serde::forward_to_deserialize_any! {
         bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string
-        bytes byte_buf unit unit_struct seq tuple tuple_struct map struct identifier ignored_any
+        bytes byte_buf unit unit_struct seq tuple tuple_struct map identifier ignored_any
     }
 }
 

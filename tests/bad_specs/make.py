@@ -65,6 +65,7 @@ cases = {
     "hidden_width_too_large": [("test = [{ hidden = [] }, { hidden = [32, 32] }]", "test = [{ hidden = [] }, { hidden = [32, 100000000] }]")],
     "hidden_layers_too_many": [("test = [{ hidden = [] }, { hidden = [32, 32] }]", "test = [{ hidden = [] }, { hidden = [4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4] }]")],
     "claim_repeated": [('kind = "meta_beats_best_fixed"\narchitectures = "all"\n', 'kind = "meta_beats_best_fixed"\narchitectures = "all"\n\n[[claims]]\nkind = "meta_beats_best_fixed"\n')],
+    "table_given_as_array": [("test = [{ hidden = [] }, { hidden = [32, 32] }]", "test = [{ hidden = [] }, [[32, 32]]]")],
     "replicates_zero": [("seed = 7\n", "seed = 7\nreplicates = 0\n")],
     # task distributions against the environment's parameter rules (src/env/params.rs)
     "task_constant_outside_env_range": [("friction = 0.131\n", "friction = 0.131\nhole_size = 0.02\n")],
