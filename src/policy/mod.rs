@@ -94,8 +94,24 @@ pub struct Policy {
     obs_scale: Vec<f64>,
     /// Layer widths [obs_dim, hidden…, act_dim].
     sizes: Vec<usize>,
+    /// Per layer ℓ, where W_ℓ and b_ℓ start in `params` (computed once: every pass over a
+    /// layer reads them, so a lookup keeps the passes linear in depth).
+    offsets: Vec<(usize, usize)>,
     /// The flat parameter vector (layout in the module docs).
     params: Vec<f64>,
+}
+
+/// (weights, bias) offsets of every layer of a network with widths `sizes`.
+fn layer_offsets(sizes: &[usize]) -> Vec<(usize, usize)> {
+    let mut off = 0;
+    sizes
+        .windows(2)
+        .map(|w| {
+            let (w_off, b_off) = (off, off + w[0] * w[1]);
+            off = b_off + w[1];
+            (w_off, b_off)
+        })
+        .collect()
 }
 
 /// Glorot & Bengio (2010) uniform limit √(6 / (fan_in + fan_out)).
@@ -153,6 +169,7 @@ impl Policy {
         Policy {
             activation: arch.activation,
             obs_scale: obs_scale.to_vec(),
+            offsets: layer_offsets(&sizes),
             sizes,
             params,
         }
@@ -205,6 +222,7 @@ impl Policy {
             activation: self.activation,
             obs_scale: self.obs_scale.clone(),
             sizes: self.sizes.clone(),
+            offsets: self.offsets.clone(),
             params,
         })
     }

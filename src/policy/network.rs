@@ -70,11 +70,7 @@ impl Policy {
 
     /// Offsets (weights, bias) of layer `l` in `params`.
     pub(super) fn layer_offsets(&self, l: usize) -> (usize, usize) {
-        let mut off = 0;
-        for k in 0..l {
-            off += (self.sizes[k] + 1) * self.sizes[k + 1];
-        }
-        (off, off + self.sizes[l] * self.sizes[l + 1])
+        self.offsets[l]
     }
 
     /// The forward pass of m samples: `acts[0]` the scaled observations, `acts[ℓ]` the

@@ -87,8 +87,13 @@ pub fn parse_str(
         sets,
     };
     let root = resolve_tree(text, &sources, profile, sets)?;
+    spec_of(&root, &sources)
+}
+
+/// Deserializes and validates a resolved tree.
+fn spec_of(root: &Node, sources: &Sources) -> Result<Spec, SpecError> {
     let spec = Spec::deserialize(NodeDe {
-        node: &root,
+        node: root,
         path: String::new(),
     })
     .map_err(|e| {
@@ -147,11 +152,28 @@ pub fn profile_names(text: &str, file_name: &str) -> Result<Vec<String>, SpecErr
 pub fn load_all_profiles(path: &Path) -> Result<ProfileResults, SpecError> {
     let file_name = path.display().to_string();
     let text = read_spec(path, &file_name)?;
-    let names = profile_names(&text, &file_name)?;
-    let mut out = vec![(None, parse_str(&text, &file_name, None, &[]))];
-    for n in names {
-        let r = parse_str(&text, &file_name, Some(&n), &[]);
-        out.push((Some(n), r));
+    // One parse; each profile is the base tree plus its own table, so the cost is linear in
+    // the number of profiles.
+    let sources = Sources {
+        file_name: &file_name,
+        file_text: &text,
+        sets: &[],
+    };
+    let (base, profiles, names) = split_profiles(parse_tree(&text, &sources)?, &sources)?;
+    let resolve = |profile: Option<&str>| {
+        apply(
+            base.clone(),
+            profiles.as_ref(),
+            &names,
+            &sources,
+            profile,
+            &[],
+        )
+        .and_then(|root| spec_of(&root, &sources))
+    };
+    let mut out = vec![(None, resolve(None))];
+    for n in &names {
+        out.push((Some(n.clone()), resolve(Some(n))));
     }
     Ok(out)
 }
@@ -202,7 +224,16 @@ fn resolve_tree(
     profile: Option<&str>,
     sets: &[String],
 ) -> Result<Node, SpecError> {
-    let mut root = parse_tree(text, sources)?;
+    let (base, profiles, names) = split_profiles(parse_tree(text, sources)?, sources)?;
+    apply(base, profiles.as_ref(), &names, sources, profile, sets)
+}
+
+/// The tree without its `profiles` table, that table, and the profile names (each checked
+/// to be a table).
+fn split_profiles(
+    mut root: Node,
+    sources: &Sources,
+) -> Result<(Node, Option<tree::Entry>, Vec<String>), SpecError> {
     let profiles = root.remove("profiles");
     let mut names: Vec<String> = Vec::new();
     if let Some(p) = &profiles {
@@ -237,8 +268,20 @@ fn resolve_tree(
             }
         }
     }
+    Ok((root, profiles, names))
+}
+
+/// Merges profile `profile` (of `profiles`, named `names`) over `root`, then applies `sets`.
+fn apply(
+    mut root: Node,
+    profiles: Option<&tree::Entry>,
+    names: &[String],
+    sources: &Sources,
+    profile: Option<&str>,
+    sets: &[String],
+) -> Result<Node, SpecError> {
     if let Some(name) = profile {
-        let entry = profiles.as_ref().and_then(|p| p.value.entry(name));
+        let entry = profiles.and_then(|p| p.value.entry(name));
         let Some(entry) = entry else {
             let refs: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
             let mut notes = Vec::new();
