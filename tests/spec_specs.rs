@@ -471,3 +471,29 @@ fn standard_settings_left_out_resolve_to_their_defaults() {
     let lean = parse_str(&text, "lean", None, &[]).expect("valid without the defaults");
     assert_eq!(lean, full);
 }
+
+#[test]
+fn the_schema_states_the_bounds_validation_enforces() {
+    let schema: serde_json::Value =
+        serde_json::from_str(&spec::json_schema()).expect("the schema is JSON");
+    let d = &schema["definitions"];
+    let hidden = &d["ArchitectureSpec"]["properties"]["hidden"];
+    assert_eq!(hidden["maxItems"], spec::MAX_HIDDEN_LAYERS);
+    assert_eq!(hidden["items"]["maximum"], spec::MAX_HIDDEN_WIDTH);
+    assert_eq!(hidden["items"]["minimum"], 1);
+    assert_eq!(schema["properties"]["replicates"]["maximum"], 1000);
+    assert_eq!(
+        d["DatasetSpec"]["properties"]["sessions"]["maximum"],
+        1_000_000
+    );
+    assert_eq!(d["TestSpec"]["properties"]["runs"]["minimum"], 2);
+    // Past the bound, validation refuses with the same number.
+    let e = spec::parse_str(
+        &std::fs::read_to_string(root().join("specs/minigolf.toml")).expect("readable"),
+        "minigolf.toml",
+        None,
+        &["replicates=1001".to_string()],
+    )
+    .expect_err("over the bound");
+    assert!(e.to_string().contains("at most 1000"), "{e}");
+}

@@ -12,6 +12,7 @@ pub struct EnvSpec {
     /// Which environment: `elikoeidis`, `minigolf` or `cartpole`.
     pub kind: EnvKindName,
     /// Steps per trajectory (episode length cap).
+    #[schemars(range(min = 1, max = 1000000))]
     pub horizon: usize,
     /// Inner discount factor γ of the return, in (0, 1].
     pub gamma: f64,

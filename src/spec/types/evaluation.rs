@@ -11,10 +11,13 @@ use crate::spec::defaults;
 #[serde(deny_unknown_fields)]
 pub struct ValidationSpec {
     /// Validation tasks drawn from `env.validation_task`.
+    #[schemars(range(min = 1, max = 1000000))]
     pub tasks: usize,
     /// Learning sessions per (validation task, validation architecture) and model.
+    #[schemars(range(min = 1, max = 1000000))]
     pub runs: usize,
     /// xTRPO updates per validation session.
+    #[schemars(range(min = 1, max = 1000000))]
     pub steps: usize,
     /// Score of a model: `mean_return` (mean over the learning curve, the default) or
     /// `final_return`.
@@ -38,8 +41,10 @@ pub enum CriterionName {
 pub struct TestSpec {
     /// Runs per test architecture (the paper: 30); run r uses the same task, initial policy
     /// and rollout noise for every method.
+    #[schemars(range(min = 2, max = 1000000))]
     pub runs: usize,
     /// xTRPO updates per test session (Cartpole: 45, beyond the 15 of the dataset).
+    #[schemars(range(min = 1, max = 1000000))]
     pub steps: usize,
     /// Fixed-λ baselines: one method `fixed:<λ>` per value.
     pub fixed: Vec<f64>,

@@ -10,8 +10,10 @@ use crate::spec::defaults;
 #[serde(deny_unknown_fields)]
 pub struct DatasetSpec {
     /// Learning sessions, each on a fresh task from `env.task` and policy from q.
+    #[schemars(range(min = 1, max = 1000000))]
     pub sessions: usize,
     /// xTRPO updates per session; each yields one tuple ⟨φ_t, λ_t, l_t, φ_t+1⟩.
+    #[schemars(range(min = 1, max = 1000000))]
     pub steps: usize,
 }
 
@@ -35,6 +37,7 @@ pub struct FqiSpec {
     pub min_split: Vec<f64>,
     /// Trees per Extra Trees ensemble. Default 50 (Ernst et al. 2005).
     #[serde(default = "defaults::trees")]
+    #[schemars(range(min = 1, max = 1000000))]
     pub trees: usize,
     /// Features tried per split: `"all"` (the default: Geurts et al. 2006 for regression,
     /// and scikit-learn's), `"sqrt"`, or a count.

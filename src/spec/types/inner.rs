@@ -14,10 +14,12 @@ pub struct InnerSpec {
     #[serde(default = "defaults::algorithm")]
     pub algorithm: AlgorithmName,
     /// Trajectories per batch N (the paper: 8 for Elikoeidis, 64 otherwise).
+    #[schemars(range(min = 1, max = 1000000))]
     pub trajectories: usize,
     /// Conjugate-gradient iterations for the natural-gradient direction. Default 10
     /// (Spinning Up).
     #[serde(default = "defaults::cg_iterations")]
+    #[schemars(range(min = 1, max = 1000000))]
     pub cg_iterations: usize,
     /// Damping added to the Fisher-vector product (F + δI) v. Default 0.1 (Spinning Up).
     #[serde(default = "defaults::cg_damping")]

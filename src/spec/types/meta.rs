@@ -21,6 +21,7 @@ pub struct MetaSpec {
     pub grid: LambdaGrid,
     /// k of the k-nearest-neighbour entropy and divergence estimators. Default 4.
     #[serde(default = "defaults::knn_k")]
+    #[schemars(range(min = 1, max = 1000000))]
     pub knn_k: usize,
     /// At most this many samples enter each metafeature estimate (subsampled beyond).
     /// Default 1000.

@@ -45,6 +45,7 @@ pub struct Spec {
     /// test runs (tasks, initial policies, rollout noise) as the baselines, which all
     /// replicates share.
     #[serde(default = "crate::spec::defaults::replicates")]
+    #[schemars(range(min = 1, max = 1000))]
     pub replicates: usize,
     /// The inner environment and its task distributions (the paper's (𝓜, p)).
     pub env: EnvSpec,

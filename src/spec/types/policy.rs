@@ -30,6 +30,7 @@ pub struct PolicySpec {
 #[serde(deny_unknown_fields)]
 pub struct ArchitectureSpec {
     /// Hidden-layer widths; empty for the linear (affine) policy.
+    #[schemars(length(max = 16), inner(range(min = 1, max = 4096)))]
     pub hidden: Vec<usize>,
     /// Hidden-layer nonlinearity.
     #[serde(default)]
@@ -41,6 +42,7 @@ pub struct ArchitectureSpec {
 #[serde(deny_unknown_fields)]
 pub struct WeightedArchitecture {
     /// Hidden-layer widths; empty for the linear (affine) policy.
+    #[schemars(length(max = 16), inner(range(min = 1, max = 4096)))]
     pub hidden: Vec<usize>,
     /// Hidden-layer nonlinearity.
     #[serde(default)]
