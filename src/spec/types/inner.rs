@@ -19,7 +19,7 @@ pub struct InnerSpec {
     /// Conjugate-gradient iterations for the natural-gradient direction. Default 10
     /// (Spinning Up).
     #[serde(default = "defaults::cg_iterations")]
-    #[schemars(range(min = 1, max = 1000000))]
+    #[schemars(range(min = 1, max = 1000))]
     pub cg_iterations: usize,
     /// Damping added to the Fisher-vector product (F + δI) v. Default 0.1 (Spinning Up).
     #[serde(default = "defaults::cg_damping")]
@@ -31,6 +31,7 @@ pub struct InnerSpec {
     /// Maximum backtracking halvings of the step in the line search. Default 10 (Spinning
     /// Up).
     #[serde(default = "defaults::line_search_steps")]
+    #[schemars(range(min = 0, max = 60))]
     pub line_search_steps: usize,
     /// λ of generalised advantage estimation (1 = Monte-Carlo returns), in [0, 1]. Default 1
     /// (the prototype; Spinning Up uses 0.97).

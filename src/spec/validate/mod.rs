@@ -277,6 +277,26 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
     let inner = &spec.inner;
     c.positive_size(&["inner", "trajectories"], inner.trajectories);
     c.positive_size(&["inner", "cg_iterations"], inner.cg_iterations);
+    if inner.cg_iterations > MAX_CG_ITERATIONS {
+        c.err(
+            p(&["inner", "cg_iterations"]),
+            format!(
+                "must be at most {MAX_CG_ITERATIONS}, found {}",
+                inner.cg_iterations
+            ),
+            "a few conjugate-gradient iterations (the customary 10)",
+        );
+    }
+    if inner.line_search_steps > MAX_LINE_SEARCH_STEPS {
+        c.err(
+            p(&["inner", "line_search_steps"]),
+            format!(
+                "must be at most {MAX_LINE_SEARCH_STEPS}, found {}",
+                inner.line_search_steps
+            ),
+            "a few halvings (the customary 10)",
+        );
+    }
     if c.finite(p(&["inner", "cg_damping"]), inner.cg_damping) && inner.cg_damping < 0.0 {
         c.err(
             p(&["inner", "cg_damping"]),
@@ -622,6 +642,13 @@ pub const MAX_HIDDEN_WIDTH: usize = 4096;
 
 /// The deepest network: 16 hidden layers (the paper's deepest is 3).
 pub const MAX_HIDDEN_LAYERS: usize = 16;
+
+/// The most conjugate-gradient iterations per update: each costs a Fisher-vector product
+/// (the work estimate assumes the customary 10), and CG has converged long before.
+pub const MAX_CG_ITERATIONS: usize = 1000;
+
+/// The most halvings of a line search: past 2⁻⁶⁰ a step no longer changes any parameter.
+pub const MAX_LINE_SEARCH_STEPS: usize = 60;
 
 /// The most replicates a spec may ask for.
 const MAX_REPLICATES: usize = 1000;
