@@ -212,9 +212,31 @@ struct SlurmArgs {
     /// Array tasks per stage.
     #[arg(long, default_value_t = 16)]
     shards: usize,
-    /// CPUs per array task (`--cpus-per-task`, also the tasks' `--threads`).
-    #[arg(long, default_value_t = 4)]
+    /// CPUs per array task (`--cpus-per-task`, also the tasks' `--threads`). The default, 1,
+    /// fits every node; more than a node has leaves the arrays pending.
+    #[arg(long, default_value_t = 1)]
     cpus: usize,
+    /// The trmeta binary the jobs run (default: this binary's absolute path).
+    #[arg(long, value_name = "PATH")]
+    binary: Option<PathBuf>,
+    /// The directory every job logs into (default: slurm-logs/<spec name>).
+    #[arg(long, value_name = "DIR")]
+    logs: Option<PathBuf>,
+    /// `sbatch --time` of every job (e.g. `2:00:00`).
+    #[arg(long, value_name = "TIME")]
+    time: Option<String>,
+    /// `sbatch --mem` of every job (e.g. `4G`).
+    #[arg(long, value_name = "MEM")]
+    mem: Option<String>,
+    /// `sbatch --partition`.
+    #[arg(long, value_name = "NAME")]
+    partition: Option<String>,
+    /// `sbatch --account`.
+    #[arg(long, value_name = "NAME")]
+    account: Option<String>,
+    /// `sbatch --qos`.
+    #[arg(long, value_name = "NAME")]
+    qos: Option<String>,
     /// Write the script here instead of stdout.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -500,15 +522,47 @@ fn slurm(a: SlurmArgs) -> Result<(), Failure> {
         ));
     }
     let plan = trmeta::plan::build(&x);
+    let binary = match &a.binary {
+        Some(b) => b.clone(),
+        None => std::env::current_exe()
+            .and_then(|p| p.canonicalize())
+            .map_err(|e| Failure::Other(format!("cannot find this binary's path: {e}")))?,
+    };
+    let mut sbatch = Vec::new();
+    for (flag, v) in [
+        ("time", &a.time),
+        ("mem", &a.mem),
+        ("partition", &a.partition),
+        ("account", &a.account),
+        ("qos", &a.qos),
+    ] {
+        if let Some(v) = v {
+            if v.is_empty()
+                || v.chars()
+                    .any(|c| c.is_whitespace() || c == '\'' || c == '"')
+            {
+                return Err(Failure::Usage(format!(
+                    "--{flag}: `{v}` is not a single sbatch value"
+                )));
+            }
+            sbatch.push(format!("--{flag}={v}"));
+        }
+    }
+    let logs = a
+        .logs
+        .clone()
+        .unwrap_or_else(|| Path::new("slurm-logs").join(&x.name));
     let script = app::render_slurm(
         &plan,
         &app::SlurmOptions {
-            binary: "trmeta".to_string(),
+            binary: binary.display().to_string(),
             spec_path: a.spec.spec.display().to_string(),
             profile: a.spec.profile.clone(),
             sets: a.spec.sets.clone(),
             tasks: a.shards,
             cpus: a.cpus,
+            logs: logs.display().to_string(),
+            sbatch,
         },
     );
     match &a.out {

@@ -190,6 +190,8 @@ fn slurm_script_chains_one_array_per_stage_with_afterok() {
             sets: vec!["test.runs=2".into()],
             tasks: 3,
             cpus: 2,
+            logs: "logs dir".into(),
+            sbatch: vec!["--time=1:00:00".into(), "--partition=short".into()],
         },
     );
     // Run it against a fake sbatch that logs its arguments and script and prints a job id.
@@ -215,6 +217,7 @@ fn slurm_script_chains_one_array_per_stage_with_afterok() {
     );
     let status = std::process::Command::new("bash")
         .arg(&script_path)
+        .current_dir(dir.path())
         .env("PATH", path)
         .env("LOG", &log)
         .status()
@@ -222,12 +225,33 @@ fn slurm_script_chains_one_array_per_stage_with_afterok() {
     assert!(status.success(), "{script}");
     let log = std::fs::read_to_string(&log).expect("log");
     let args: Vec<&str> = log.lines().filter(|l| l.starts_with("ARGS")).collect();
-    assert_eq!(args.len(), 5, "{log}");
+    assert_eq!(args.len(), 6, "{log}");
     assert!(args[0].contains("--array=0-2") && !args[0].contains("dependency"));
     assert!(args[1].contains("--array=0-2") && args[1].contains("--dependency=afterok:101"));
     assert!(args[2].contains("--dependency=afterok:102"));
     assert!(args[3].contains("--dependency=afterok:103"));
     assert!(args[4].contains("--dependency=afterok:104") && !args[4].contains("--array"));
+    // A failed shard cancels what depends on it instead of leaving it pending forever.
+    for a in &args[1..] {
+        assert!(a.contains("--kill-on-invalid-dep=yes"), "{a}");
+    }
+    // The check runs only if some stage failed.
+    assert!(
+        args[5]
+            .contains("--dependency=afternotok:101?afternotok:102?afternotok:103?afternotok:104"),
+        "{}",
+        args[5]
+    );
+    assert!(log.contains("sacct -X -n -j 101,102,103,104"), "{log}");
+    // Every job logs into one directory, which the script creates.
+    assert!(
+        args[0].contains("--output=logs dir/%x-%A_%a.out"),
+        "{}",
+        args[0]
+    );
+    assert!(dir.path().join("logs dir").is_dir());
+    assert!(log.contains("#SBATCH --time=1:00:00") && log.contains("#SBATCH --partition=short"));
+    assert!(log.contains("#SBATCH --cpus-per-task=2"));
     assert!(log.contains(
         "exec 'trmeta' run 'specs/it'\\''s tiny.toml' --profile 'smoke' --set 'test.runs=2' --threads 2 --quiet --yes --shard \"$SLURM_ARRAY_TASK_ID/3\" --stage collect"
     ), "{log}");
