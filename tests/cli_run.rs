@@ -250,3 +250,36 @@ fn a_plan_over_the_budget_needs_yes_and_prints_the_estimate() {
         "a refused run opened the store"
     );
 }
+
+/// Off a terminal (stderr is a pipe here, as under Slurm or nohup) a run prints plain progress
+/// lines while it works, not only at the end.
+#[test]
+fn a_run_off_a_terminal_prints_progress_lines_while_it_works() {
+    use std::io::{BufRead, BufReader};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let s = spec("minigolf");
+    let mut child = trmeta(dir.path())
+        .args(["run", s.as_str(), "--profile", "ci", "--threads", "1"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("trmeta starts");
+    let stderr = child.stderr.take().expect("piped");
+    let mut lines = BufReader::new(stderr).lines();
+    let first = lines.next().expect("a line before the end").expect("utf-8");
+    assert!(first.starts_with("progress: collect: computing"), "{first}");
+    let second = lines.next().expect("another line").expect("utf-8");
+    // The run is still going when its first per-job line arrives.
+    let still_running = child.try_wait().expect("wait").is_none();
+    assert!(second.contains("jobs ("), "{second}");
+    let rest: Vec<String> = lines.map_while(Result::ok).collect();
+    assert!(child.wait().expect("wait").success());
+    assert!(still_running, "the progress came only after the run ended");
+    for stage in ["collect", "train", "validate", "test"] {
+        assert!(
+            rest.iter()
+                .any(|l| l.starts_with(&format!("progress: {stage}: ")) && l.contains("jobs done")),
+            "no end line for {stage}: {rest:?}"
+        );
+    }
+}

@@ -5,7 +5,6 @@
 
 use std::io::IsTerminal;
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -13,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::plan::{self, Job, JobId, Stage};
 use crate::store::{Key, Lookup, Store, StoreError};
 
+use super::progress::Progress;
 use super::{EngineError, Options, StageStats};
 
 /// The index entry written beside each artifact (see the engine's module doc).
@@ -95,18 +95,13 @@ impl<'a> Engine<'a> {
         }
     }
 
-    fn progress(&self, stage: Stage, len: usize) -> ProgressBar {
-        if self.opts.quiet || len == 0 || !std::io::stderr().is_terminal() {
-            return ProgressBar::hidden();
-        }
-        let pb = ProgressBar::with_draw_target(Some(len as u64), ProgressDrawTarget::stderr());
-        if let Ok(style) = ProgressStyle::with_template(
-            "{prefix:>9} [{bar:40}] {pos}/{len} jobs, {elapsed} elapsed, eta {eta}",
-        ) {
-            pb.set_style(style.progress_chars("=> "));
-        }
-        pb.set_prefix(stage.name());
-        pb
+    fn progress(&self, stage: Stage, len: usize) -> Progress {
+        Progress::new(
+            stage.name(),
+            len,
+            self.opts.quiet,
+            std::io::stderr().is_terminal(),
+        )
     }
 
     /// Looks every job up with `fetch` (all `Missing` when `fresh`), counting hits and
@@ -207,12 +202,12 @@ impl<'a> Engine<'a> {
                         inputs: job.id.inputs.clone(),
                     };
                     store.put_json(&index_key(name, &job.id), &entry)?;
-                    pb.inc(1);
+                    pb.inc();
                     Ok(a)
                 })
                 .collect()
         });
-        pb.finish_and_clear();
+        pb.finish();
         let mut out = Vec::with_capacity(todo.len());
         for (&i, r) in todo.iter().zip(results) {
             out.push((i, r?));

@@ -31,6 +31,7 @@
 mod exec;
 mod explain;
 mod pipeline;
+mod progress;
 
 use std::path::PathBuf;
 
