@@ -156,7 +156,7 @@ impl GoldenArgs {
 
     /// Runs the spec in a fresh temporary store, printing the stage stats.
     fn run(&self, x: &Experiment) -> Result<app::GoldenRun, Failure> {
-        let facts = app::gather_facts(self.spec.profile.as_deref(), self.threads);
+        let facts = app::gather_facts(self.spec.profile.as_deref(), &self.spec.sets, self.threads);
         let run = app::golden_run(x, self.threads, self.quiet, &facts)?;
         print_stats(&run.run, self.quiet);
         Ok(run)
@@ -409,7 +409,7 @@ fn run(a: RunArgs) -> Result<(), Failure> {
     opts.shard = a.shard;
     opts.quiet = a.quiet;
     opts.last_stage = a.stage;
-    let facts = app::gather_facts(profile, a.threads);
+    let facts = app::gather_facts(profile, &a.spec.sets, a.threads);
     let r = app::run_and_write(&x, &opts, &results, &facts)?;
     print_stats(&r.run, a.quiet);
     let Some(w) = r.written else {
@@ -504,7 +504,7 @@ fn report(a: ReportArgs) -> Result<(), Failure> {
         .results
         .clone()
         .unwrap_or_else(|| app::default_results_dir(&x.name, profile));
-    let facts = app::gather_facts(profile, a.threads);
+    let facts = app::gather_facts(profile, &a.spec.sets, a.threads);
     let w = app::report(&x, &a.store, &results, a.threads, &facts)?;
     for c in &w.claims {
         println!("{}", c.line());

@@ -283,3 +283,48 @@ fn a_run_off_a_terminal_prints_progress_lines_while_it_works() {
         );
     }
 }
+
+/// The manifest records the commit trmeta was built from, even when the run happens outside
+/// any repository (here a temporary directory, the spec copied there), with the run's own
+/// overrides and command line.
+#[test]
+fn a_manifest_written_outside_the_repository_records_the_builds_commit() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let spec_copy = dir.path().join("minigolf.toml");
+    std::fs::copy(spec("minigolf"), &spec_copy).expect("copy");
+    let p = spec_copy.to_string_lossy().into_owned();
+    ok_in(
+        dir.path(),
+        &[
+            "run",
+            p.as_str(),
+            "--profile",
+            "smoke",
+            "--quiet",
+            "--set",
+            "test.runs=3",
+        ],
+    );
+    let manifest: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("results/minigolf/smoke/manifest.json"))
+            .expect("manifest"),
+    )
+    .expect("json");
+    let head = std::process::Command::new("git")
+        .args(["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    if let Some(head) = head {
+        assert_eq!(manifest["git_commit"], head.as_str(), "{manifest}");
+        assert!(manifest["git_dirty"].is_boolean(), "{manifest}");
+    }
+    assert_eq!(manifest["sets"][0], "test.runs=3");
+    assert!(manifest["command_line"]
+        .as_array()
+        .is_some_and(|a| a.iter().any(|x| x == "--set")));
+    assert!(manifest["rustc"]
+        .as_str()
+        .is_some_and(|r| r.starts_with("rustc ")));
+}

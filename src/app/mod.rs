@@ -24,7 +24,6 @@
 
 use std::fmt;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 mod slurm;
 
@@ -147,13 +146,27 @@ pub fn check_budget(plan: &Plan, yes: bool) -> Result<(), AppError> {
     Ok(())
 }
 
-/// The manifest's machine facts: `git rev-parse HEAD` and `rustc --version` when they can be
-/// run (failures ignored), detected CPU features (for the record only), threads.
-pub fn gather_facts(profile: Option<&str>, threads: Option<usize>) -> RunFacts {
+/// The manifest's facts: provenance fixed when trmeta was built (commit, dirty flag, rustc,
+/// target features; `build.rs`), the run's own (profile, `--set` overrides, command line,
+/// threads) and the detected CPU features (for the record only).
+pub fn gather_facts(profile: Option<&str>, sets: &[String], threads: Option<usize>) -> RunFacts {
     let mut facts = RunFacts::new();
     facts.profile = profile.map(str::to_string);
-    facts.git_commit = command_line_output("git", &["rev-parse", "HEAD"]);
-    facts.rustc = command_line_output("rustc", &["--version"]);
+    facts.sets = sets.to_vec();
+    let known = |s: &'static str| (!s.is_empty()).then(|| s.to_string());
+    facts.git_commit = known(env!("TRMETA_BUILD_COMMIT"));
+    facts.git_dirty = match env!("TRMETA_BUILD_DIRTY") {
+        "true" => Some(true),
+        "false" => Some(false),
+        _ => None,
+    };
+    facts.rustc = known(env!("TRMETA_BUILD_RUSTC"));
+    facts.target_features = env!("TRMETA_BUILD_TARGET_FEATURES")
+        .split(',')
+        .filter(|f| !f.is_empty())
+        .map(str::to_string)
+        .collect();
+    facts.command_line = std::env::args().collect();
     facts.cpu_features = cpu_features();
     facts.threads = threads.or_else(|| Some(machine_threads()));
     facts
@@ -162,17 +175,6 @@ pub fn gather_facts(profile: Option<&str>, threads: Option<usize>) -> RunFacts {
 /// The cores this machine offers (1 when unknown): the default of `--threads`.
 pub fn machine_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
-}
-
-/// The trimmed first line of a command's stdout when it exits 0.
-fn command_line_output(program: &str, args: &[&str]) -> Option<String> {
-    let out = Command::new(program).args(args).output().ok()?;
-    if !out.status.success() {
-        return None;
-    }
-    let text = String::from_utf8(out.stdout).ok()?;
-    let line = text.lines().next()?.trim().to_string();
-    (!line.is_empty()).then_some(line)
 }
 
 /// CPU features detected at run time. Detection only: no code path depends on them.

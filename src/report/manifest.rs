@@ -14,10 +14,19 @@ use crate::store::sha256_hex;
 pub struct RunFacts {
     /// The profile the spec was resolved under (`smoke`), if any.
     pub profile: Option<String>,
-    /// `git rev-parse HEAD` of the checkout, when known.
+    /// The commit trmeta was built from (build time), when known.
     pub git_commit: Option<String>,
+    /// Whether tracked files differed from that commit at build time, when known.
+    pub git_dirty: Option<bool>,
     /// The compiler that built trmeta (`rustc 1.83.0 (…)`), when known.
     pub rustc: Option<String>,
+    /// The target features the binary was compiled for (`sse2`, …; runtime dispatch picks
+    /// wider kernels where the CPU has them, with the same bits).
+    pub target_features: Vec<String>,
+    /// The `--set` overrides applied after the profile, in order.
+    pub sets: Vec<String>,
+    /// The command line of the run.
+    pub command_line: Vec<String>,
     /// `std::env::consts::ARCH`.
     pub target_arch: String,
     /// `std::env::consts::OS`.
@@ -35,7 +44,11 @@ impl RunFacts {
         RunFacts {
             profile: None,
             git_commit: None,
+            git_dirty: None,
             rustc: None,
+            target_features: Vec::new(),
+            sets: Vec::new(),
+            command_line: Vec::new(),
             target_arch: std::env::consts::ARCH.to_string(),
             target_os: std::env::consts::OS.to_string(),
             cpu_features: Vec::new(),
@@ -64,8 +77,12 @@ struct Manifest<'a> {
     spec_hash: &'a str,
     master_seed: u64,
     git_commit: Option<&'a str>,
+    git_dirty: Option<bool>,
     rustc: Option<&'a str>,
     target: Target<'a>,
+    target_features: &'a [String],
+    sets: &'a [String],
+    command_line: &'a [String],
     cpu_features: &'a [String],
     threads: Option<usize>,
     /// Relative path → SHA-256 hex of every other output file.
@@ -85,11 +102,15 @@ pub(super) fn manifest_json(
         spec_hash: &outcome.spec_hash,
         master_seed: outcome.seed,
         git_commit: facts.git_commit.as_deref(),
+        git_dirty: facts.git_dirty,
         rustc: facts.rustc.as_deref(),
         target: Target {
             arch: &facts.target_arch,
             os: &facts.target_os,
         },
+        target_features: &facts.target_features,
+        sets: &facts.sets,
+        command_line: &facts.command_line,
         cpu_features: &facts.cpu_features,
         threads: facts.threads,
         files: files
