@@ -402,7 +402,7 @@ fn run(a: RunArgs) -> Result<(), Failure> {
     let results = a
         .results
         .clone()
-        .unwrap_or_else(|| app::default_results_dir(&x.name, profile));
+        .unwrap_or_else(|| app::default_results_dir(&x.name, profile, &a.spec.sets));
     let mut opts = Options::new(&a.store);
     opts.threads = a.threads;
     opts.fresh = a.fresh;
@@ -503,7 +503,7 @@ fn report(a: ReportArgs) -> Result<(), Failure> {
     let results = a
         .results
         .clone()
-        .unwrap_or_else(|| app::default_results_dir(&x.name, profile));
+        .unwrap_or_else(|| app::default_results_dir(&x.name, profile, &a.spec.sets));
     let facts = app::gather_facts(profile, &a.spec.sets, a.threads);
     let w = app::report(&x, &a.store, &results, a.threads, &facts)?;
     for c in &w.claims {

@@ -94,7 +94,15 @@ fn store_files(dir: &Path) -> usize {
 #[test]
 fn a_run_killed_during_the_test_stage_resumes_to_the_same_bytes() {
     // A test stage big enough to be interrupted: 2 architectures × 5 methods × 20 runs.
-    let extra = ["--set", "test.runs=20", "--threads", "1"];
+    // (--results: a --set run would otherwise get its own results/minigolf/smoke+<hash>/.)
+    let extra = [
+        "--set",
+        "test.runs=20",
+        "--results",
+        "results/minigolf/smoke",
+        "--threads",
+        "1",
+    ];
     let s = spec("minigolf");
     // How many store files exist once every stage before the test is done.
     let before_test = tempfile::tempdir().expect("tempdir");
@@ -131,7 +139,8 @@ fn a_run_killed_during_the_test_stage_resumes_to_the_same_bytes() {
     );
 
     // Not quiet: the stats on stderr tell what was cached.
-    let resume: Vec<&str> = vec!["run", &s, "--profile", "smoke", extra[0], extra[1]];
+    let mut resume: Vec<&str> = vec!["run", &s, "--profile", "smoke"];
+    resume.extend_from_slice(&extra[..4]);
     let out = ok_in(killed.path(), &resume);
     let (computed, cached) = stage_counts(&stderr(&out), "test");
     assert!(
@@ -139,7 +148,7 @@ fn a_run_killed_during_the_test_stage_resumes_to_the_same_bytes() {
         "test: {cached} cached, {computed} computed"
     );
     let clean = tempfile::tempdir().expect("tempdir");
-    ok_in(clean.path(), &smoke_args(&s, &extra[..2]));
+    ok_in(clean.path(), &smoke_args(&s, &extra[..4]));
     assert_same_tables(&smoke_results(killed.path()), &smoke_results(clean.path()));
 }
 
@@ -305,9 +314,23 @@ fn a_manifest_written_outside_the_repository_records_the_builds_commit() {
             "test.runs=3",
         ],
     );
+    // A --set run writes to its own directory, named by a hash of the overrides.
+    let results: Vec<std::path::PathBuf> = std::fs::read_dir(dir.path().join("results/minigolf"))
+        .expect("results")
+        .map(|e| e.expect("entry").path())
+        .collect();
+    assert_eq!(results.len(), 1, "{results:?}");
+    let name = results[0]
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .into_owned();
+    assert!(
+        name.starts_with("smoke+") && name.len() == "smoke+".len() + 8,
+        "{name}"
+    );
     let manifest: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.path().join("results/minigolf/smoke/manifest.json"))
-            .expect("manifest"),
+        &std::fs::read_to_string(results[0].join("manifest.json")).expect("manifest"),
     )
     .expect("json");
     let head = std::process::Command::new("git")

@@ -175,6 +175,7 @@ fn a_kill_during_the_writes_leaves_the_old_or_the_new_set_whole() {
         let mut child = trmeta(dir.path())
             .args(["report", s.as_str(), "--set", level])
             .args(base)
+            .args(["--results", "results/minigolf/smoke"])
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
             .spawn()
@@ -199,4 +200,5 @@ fn a_kill_during_the_writes_leaves_the_old_or_the_new_set_whole() {
         sets.len()
     );
     assert!(finished > 0, "no report finished: the kills proved nothing");
+    assert_eq!(sets.len(), 2, "both sets were written and seen whole");
 }

@@ -104,11 +104,18 @@ pub fn profile_dir_name(profile: Option<&str>) -> &str {
     profile.unwrap_or("default")
 }
 
-/// `results/<spec name>/<profile or default>/`.
-pub fn default_results_dir(name: &str, profile: Option<&str>) -> PathBuf {
-    Path::new("results")
-        .join(name)
-        .join(profile_dir_name(profile))
+/// `results/<spec name>/<profile or default>/`, or `…/<profile>+<hash of the overrides>/`
+/// when there are `--set` overrides.
+pub fn default_results_dir(name: &str, profile: Option<&str>, sets: &[String]) -> PathBuf {
+    let mut dir = profile_dir_name(profile).to_string();
+    if !sets.is_empty() {
+        // Overrides get their own directory, named by a hash of them (in order), so that a
+        // `--set` run never writes over the profile's results; the manifest lists them.
+        let hash = crate::store::sha256_hex(sets.join("\n").as_bytes());
+        dir.push('+');
+        dir.push_str(&hash[..8]);
+    }
+    Path::new("results").join(name).join(dir)
 }
 
 /// `<root>/<spec name>/<profile or default>/`.
