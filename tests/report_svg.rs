@@ -20,11 +20,13 @@ fn plot() -> LinePlot {
                 name: "meta".into(),
                 points: meta,
                 band: Some(band),
+                colour: None,
             },
             Series {
                 name: "fixed:0.01".into(),
                 points: fixed,
                 band: None,
+                colour: None,
             },
         ],
         log_y: false,
@@ -89,6 +91,7 @@ fn degenerate_plots_still_render() {
             name: "one".into(),
             points: vec![(3.0, 7.0)],
             band: None,
+            colour: None,
         }],
         ..Default::default()
     };
@@ -112,6 +115,7 @@ fn log_axis_has_decade_ticks_and_survives_non_positive_values() {
             name: "lambda".into(),
             points: vec![(0.0, 0.002), (1.0, 0.3), (2.0, 0.0), (3.0, 7.0)],
             band: Some(vec![(-1.0, 0.004), (0.1, 0.5), (0.0, 0.0), (5.0, 9.0)]),
+            colour: None,
         }],
         log_y: true,
         ..Default::default()
@@ -124,4 +128,37 @@ fn log_axis_has_decade_ticks_and_survives_non_positive_values() {
     }
     assert!(!svg.contains("NaN"));
     assert_eq!(svg, plot.to_svg().unwrap());
+}
+
+#[test]
+fn a_series_keeps_its_chosen_colour_whatever_its_position() {
+    let one = |colour: Option<usize>| Series {
+        name: "fixed:1".into(),
+        points: vec![(0.0, 1.0), (1.0, 2.0)],
+        band: None,
+        colour,
+    };
+    let first = LinePlot {
+        series: vec![one(Some(3))],
+        ..Default::default()
+    };
+    let second = LinePlot {
+        series: vec![one(None), one(None), one(Some(3))],
+        ..Default::default()
+    };
+    let colour_of = |svg: &str| {
+        let at = svg.find("stroke-width=\"1.8\"").expect("a curve");
+        let start = svg[..at].rfind("stroke=\"").expect("a stroke") + 8;
+        svg[start..start + 7].to_string()
+    };
+    let a = first.to_svg().expect("svg");
+    let b = second.to_svg().expect("svg");
+    let last_curve = b.rfind("stroke-width=\"1.8\"").expect("curves");
+    let start = b[..last_curve].rfind("stroke=\"").expect("a stroke") + 8;
+    assert_eq!(colour_of(&a), b[start..start + 7].to_string());
+    assert_ne!(
+        colour_of(&b),
+        b[start..start + 7].to_string(),
+        "position 0 differs from 3"
+    );
 }

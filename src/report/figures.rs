@@ -59,7 +59,7 @@ fn figure_methods<'a>(
     out
 }
 
-fn series(name: &str, stats: &[StepStats], lambda: bool) -> Series {
+fn series(name: &str, stats: &[StepStats], lambda: bool, colour: usize) -> Series {
     let mut points = Vec::new();
     let mut band = Vec::new();
     for s in stats {
@@ -83,6 +83,7 @@ fn series(name: &str, stats: &[StepStats], lambda: bool) -> Series {
         name: name.to_string(),
         points,
         band: Some(band),
+        colour: Some(colour),
     }
 }
 
@@ -122,6 +123,13 @@ pub fn figures(outcome: &Outcome) -> Result<Vec<(String, String)>, ReportError> 
         };
         let pooled = pooled_meta_curve(outcome, a)?;
         for (m, legend) in figure_methods(outcome, arch) {
+            // A method's colour is its position in the experiment's method list (the same
+            // for every architecture), so fixed:1 has one colour in every panel.
+            let colour = arch
+                .methods
+                .iter()
+                .position(|x| x.method == m.method)
+                .unwrap_or(0);
             let (legend, stats) = match (&pooled, &m.method) {
                 (Some(p), Method::Meta) => (
                     format!(
@@ -135,8 +143,8 @@ pub fn figures(outcome: &Outcome) -> Result<Vec<(String, String)>, ReportError> 
                     curve_stats(m, outcome.test_steps, outcome.ci_level)?,
                 ),
             };
-            ret.series.push(series(&legend, &stats, false));
-            lam.series.push(series(&legend, &stats, true));
+            ret.series.push(series(&legend, &stats, false, colour));
+            lam.series.push(series(&legend, &stats, true, colour));
         }
         for (suffix, plot) in [("return", ret), ("lambda", lam)] {
             let file = format!("figures/{name}-{suffix}.svg");

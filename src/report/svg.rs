@@ -27,6 +27,9 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// When present, one `(lo, hi)` per point, drawn as a shaded band around the curve.
     pub band: Option<Vec<(f64, f64)>>,
+    /// Its palette index, so that a method keeps its colour in every panel (default: its
+    /// position among the plot's series).
+    pub colour: Option<usize>,
 }
 
 /// A line plot of several series against one x axis.
@@ -195,6 +198,7 @@ impl LinePlot {
                         .band
                         .as_ref()
                         .map(|b| b.iter().map(|&(lo, hi)| (edge(lo), edge(hi))).collect()),
+                    colour: s.colour,
                 })
                 .collect(),
             log_y: false,
@@ -332,7 +336,7 @@ impl LinePlot {
         let _ = writeln!(o, r#"<g clip-path="url(#{clip_id})">"#);
         for (k, s) in self.series.iter().enumerate() {
             let Some(band) = &s.band else { continue };
-            let colour = PALETTE[k % PALETTE.len()];
+            let colour = PALETTE[s.colour.unwrap_or(k) % PALETTE.len()];
             for seg in segments(s.points.len(), |i| {
                 s.points[i].0.is_finite() && band[i].0.is_finite() && band[i].1.is_finite()
             }) {
@@ -352,7 +356,7 @@ impl LinePlot {
             }
         }
         for (k, s) in self.series.iter().enumerate() {
-            let colour = PALETTE[k % PALETTE.len()];
+            let colour = PALETTE[s.colour.unwrap_or(k) % PALETTE.len()];
             for seg in segments(s.points.len(), |i| {
                 s.points[i].0.is_finite() && s.points[i].1.is_finite()
             }) {
@@ -402,7 +406,7 @@ impl LinePlot {
         // Legend.
         let lx = LEFT + pw + 14.0;
         for (k, s) in self.series.iter().enumerate() {
-            let colour = PALETTE[k % PALETTE.len()];
+            let colour = PALETTE[s.colour.unwrap_or(k) % PALETTE.len()];
             let y = TOP + 10.0 + 20.0 * k as f64;
             let _ = writeln!(
                 o,
