@@ -6,37 +6,14 @@
 mod common;
 
 use std::collections::BTreeSet;
-use std::path::Path;
 
-use trmeta::engine::{self, Options, Run};
-use trmeta::experiment::{Experiment, Method};
-use trmeta::outcome::Outcome;
+use trmeta::engine::Options;
+use trmeta::experiment::Method;
 use trmeta::plan::{self, Stage};
 use trmeta::report::{render_results, RunFacts};
 use trmeta::store::Store;
 
-fn options(dir: &Path, threads: usize) -> Options {
-    Options {
-        threads: Some(threads),
-        quiet: true,
-        ..Options::new(dir)
-    }
-}
-
-fn run(spec: &Experiment, opts: &Options) -> Run {
-    match engine::run_experiment(spec, opts) {
-        Ok(r) => r,
-        Err(e) => panic!("run failed: {e}"),
-    }
-}
-
-fn outcome(r: Run) -> Outcome {
-    r.outcome.expect("a complete unsharded run has an outcome")
-}
-
-fn computed(r: &Run) -> usize {
-    r.stats.iter().map(|s| s.computed).sum()
-}
+use common::{computed, options, outcome, run};
 
 #[test]
 fn replicate_zero_keeps_the_unreplicated_jobs_and_the_others_add_their_own() {

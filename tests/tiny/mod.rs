@@ -3,7 +3,11 @@
 
 #![allow(dead_code)]
 
+use std::path::Path;
+
+use trmeta::engine::{self, Options, Run};
 use trmeta::experiment::{self, Experiment};
+use trmeta::outcome::Outcome;
 use trmeta::spec::{parse_str, Spec};
 
 /// A tiny Minigolf experiment: every stage, every method kind, an unseen test architecture.
@@ -84,4 +88,31 @@ pub fn spec_files() -> Vec<std::path::PathBuf> {
         .collect();
     paths.sort();
     paths
+}
+
+/// Quiet engine options on `dir` with `threads` workers.
+pub fn options(dir: &Path, threads: usize) -> Options {
+    Options {
+        threads: Some(threads),
+        quiet: true,
+        ..Options::new(dir)
+    }
+}
+
+/// Runs `spec`, panicking with the engine's error.
+pub fn run(spec: &Experiment, opts: &Options) -> Run {
+    match engine::run_experiment(spec, opts) {
+        Ok(r) => r,
+        Err(e) => panic!("run failed: {e}"),
+    }
+}
+
+/// The outcome of a complete unsharded run.
+pub fn outcome(r: Run) -> Outcome {
+    r.outcome.expect("a complete unsharded run has an outcome")
+}
+
+/// Jobs computed (not cached) by a run.
+pub fn computed(r: &Run) -> usize {
+    r.stats.iter().map(|s| s.computed).sum()
 }
