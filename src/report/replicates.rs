@@ -39,31 +39,43 @@ pub const REPLICATES_COLUMNS: [&str; 14] = [
     "p_value",
 ];
 
-/// The claim baselines `m` is in replicate `view` on `arch`, `;`-separated
-/// (`best_fixed_validation;best_fixed_test`), `meta` for meta's own row.
-fn roles(
-    view: &ReplicateView<'_>,
-    arch: &TestArchitecture,
-    m: &Method,
-    criterion: Criterion,
-) -> String {
-    if *m == Method::Meta {
-        return "meta".into();
+/// The claim baselines of one replicate on one architecture, chosen once per table block.
+struct Baselines {
+    fixed_validation: Option<Method>,
+    fixed_test: Option<Method>,
+    schedule_test: Option<Method>,
+}
+
+impl Baselines {
+    fn of(view: &ReplicateView<'_>, arch: &TestArchitecture, criterion: Criterion) -> Baselines {
+        Baselines {
+            fixed_validation: best_fixed_on_validation(view.validation),
+            fixed_test: best_fixed_on_test(arch, criterion).map(|b| b.method.clone()),
+            schedule_test: best_schedule_on_test(arch, criterion).map(|b| b.method.clone()),
+        }
     }
-    let mut r = Vec::new();
-    if best_fixed_on_validation(view.validation).as_ref() == Some(m) {
-        r.push("best_fixed_validation");
+
+    /// The claim baselines `m` is, `;`-separated (`best_fixed_validation;best_fixed_test`),
+    /// `meta` for meta's own row.
+    fn roles(&self, m: &Method) -> String {
+        if *m == Method::Meta {
+            return "meta".into();
+        }
+        let mut r = Vec::new();
+        if self.fixed_validation.as_ref() == Some(m) {
+            r.push("best_fixed_validation");
+        }
+        if self.fixed_test.as_ref() == Some(m) {
+            r.push("best_fixed_test");
+        }
+        if *m == Method::Random {
+            r.push("random");
+        }
+        if self.schedule_test.as_ref() == Some(m) {
+            r.push("best_schedule_test");
+        }
+        r.join(";")
     }
-    if best_fixed_on_test(arch, criterion).is_some_and(|b| &b.method == m) {
-        r.push("best_fixed_test");
-    }
-    if *m == Method::Random {
-        r.push("random");
-    }
-    if best_schedule_on_test(arch, criterion).is_some_and(|b| &b.method == m) {
-        r.push("best_schedule_test");
-    }
-    r.join(";")
 }
 
 fn opt_float(x: Option<f64>) -> Cell {
@@ -81,6 +93,7 @@ pub fn replicates_table(outcome: &Outcome) -> Result<Table, ReportError> {
         for (a, arch) in outcome.test.iter().enumerate() {
             let meta = view.meta(a);
             let meta_scores = meta.map(|m| run_scores(m, criterion));
+            let baselines = Baselines::of(&view, arch, criterion);
             for m in &arch.methods {
                 let sessions: &TestMethod = if m.method == Method::Meta {
                     match meta {
@@ -111,7 +124,7 @@ pub fn replicates_table(outcome: &Outcome) -> Result<Table, ReportError> {
                         Cell::from(arch.seen_in_training),
                         Cell::Text(view.chosen_model.candidate.label()),
                         Cell::Text(m.method.label()),
-                        Cell::Text(roles(&view, arch, &m.method, criterion)),
+                        Cell::Text(baselines.roles(&m.method)),
                         Cell::from(ci.map_or(0, |c| c.n)),
                         Cell::from(finite_part(&scores).1),
                         opt_float(ci.map(|c| c.mean)),
