@@ -237,6 +237,10 @@ struct SlurmArgs {
     /// `sbatch --qos`.
     #[arg(long, value_name = "NAME")]
     qos: Option<String>,
+    /// Any further `#SBATCH` option of every job, as one argument (`--sbatch-arg=--gres=gpu:0`,
+    /// `--sbatch-arg=--constraint=avx512`). Repeatable.
+    #[arg(long = "sbatch-arg", value_name = "OPTION", allow_hyphen_values = true)]
+    sbatch_args: Vec<String>,
     /// Write the script here instead of stdout.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -547,6 +551,14 @@ fn slurm(a: SlurmArgs) -> Result<(), Failure> {
             }
             sbatch.push(format!("--{flag}={v}"));
         }
+    }
+    for arg in &a.sbatch_args {
+        if !arg.starts_with("--") || arg.len() < 3 || arg.chars().any(|c| c.is_control()) {
+            return Err(Failure::Usage(format!(
+                "--sbatch-arg: `{arg}` is not one long sbatch option (`--name=value`)"
+            )));
+        }
+        sbatch.push(arg.clone());
     }
     let logs = a
         .logs

@@ -199,7 +199,7 @@ fn slurm_script_chains_one_array_per_stage_with_afterok() {
     let fake = dir.path().join("sbatch");
     std::fs::write(
         &fake,
-        "#!/usr/bin/env bash\nn=$(( $(cat \"$LOG\".n 2>/dev/null || echo 0) + 1 ))\necho $n > \"$LOG\".n\n{ echo \"ARGS $*\"; cat; echo END; } >> \"$LOG\"\necho 10$n\n",
+        "#!/usr/bin/env bash\nn=$(( $(cat \"$LOG\".n 2>/dev/null || echo 0) + 1 ))\necho $n > \"$LOG\".n\n{ echo \"ARGS $*\"; echo \"JOBS ${TRMETA_JOBS:-}\"; cat; echo END; } >> \"$LOG\"\necho 10$n\n",
     )
     .expect("write fake sbatch");
     std::process::Command::new("chmod")
@@ -235,14 +235,20 @@ fn slurm_script_chains_one_array_per_stage_with_afterok() {
     for a in &args[1..] {
         assert!(a.contains("--kill-on-invalid-dep=yes"), "{a}");
     }
-    // The check runs only if some stage failed.
+    // The check runs only if some job failed, and names the tasks of every job that did not
+    // complete (sacct, or scontrol without accounting).
     assert!(
-        args[5]
-            .contains("--dependency=afternotok:101?afternotok:102?afternotok:103?afternotok:104"),
+        args[5].contains(
+            "--dependency=afternotok:101?afternotok:102?afternotok:103?afternotok:104?afternotok:105"
+        ),
         "{}",
         args[5]
     );
-    assert!(log.contains("sacct -X -n -j 101,102,103,104"), "{log}");
+    assert!(log.contains("JOBS 101 102 103 104 105"), "{log}");
+    assert!(
+        log.contains("sacct -X -n -j \"$id\"") && log.contains("scontrol -o show job \"$id\""),
+        "{log}"
+    );
     // Every job logs into one directory, which the script creates.
     assert!(
         args[0].contains("--output=logs dir/%x-%A_%a.out"),
@@ -253,7 +259,7 @@ fn slurm_script_chains_one_array_per_stage_with_afterok() {
     assert!(log.contains("#SBATCH --time=1:00:00") && log.contains("#SBATCH --partition=short"));
     assert!(log.contains("#SBATCH --cpus-per-task=2"));
     assert!(log.contains(
-        "exec 'trmeta' run 'specs/it'\\''s tiny.toml' --profile 'smoke' --set 'test.runs=2' --threads 2 --quiet --yes --shard \"$SLURM_ARRAY_TASK_ID/3\" --stage collect"
+        "exec 'trmeta' run 'specs/it'\\''s tiny.toml' --profile 'smoke' --set 'test.runs=2' --threads 2 --yes --shard \"$SLURM_ARRAY_TASK_ID/3\" --stage collect"
     ), "{log}");
 }
 

@@ -2,7 +2,8 @@
 //! depending on the one before it (`afterok`, `--kill-on-invalid-dep=yes`: a failed shard
 //! cancels what depends on it instead of leaving it pending forever), then a last plain
 //! `trmeta run` that finds everything cached and writes the tables, and a check job that runs
-//! only if some stage failed (`afternotok`), lists the failed tasks with `sacct` and exits 1.
+//! only if some job failed (`afternotok`), lists the tasks that did not complete (`sacct`, or
+//! `scontrol` where accounting is off) and exits 1.
 //! Array task i of a stage with n tasks runs `--shard i/n --stage S`. The binary is called by
 //! its absolute path (a `cargo build` binary is not on the nodes' PATH); every job logs to
 //! `<logs>/%x-%A_%a.out`; the script prints every job id.
@@ -47,7 +48,7 @@ pub fn render_slurm(plan: &Plan, o: &SlurmOptions) -> String {
     }
     let cpus = o.cpus.max(1);
     // Writing the script is the decision to run the plan: its tasks do not ask again.
-    base.push_str(&format!(" --threads {cpus} --quiet --yes"));
+    base.push_str(&format!(" --threads {cpus} --yes"));
     let name = &plan.experiment.name;
     let logs = sh_quote(&o.logs);
     let mut header = format!("#SBATCH --cpus-per-task={cpus}\n");
@@ -99,31 +100,39 @@ pub fn render_slurm(plan: &Plan, o: &SlurmOptions) -> String {
          )\n",
         sh_quote(&format!("trmeta-{name}-report")),
     ));
-    // The check runs as soon as any stage fails (afternotok, OR-ed with `?`); when all
-    // succeed its dependency can never be met and Slurm cancels it.
-    let notok: Vec<String> = stages
+    // The check runs as soon as any job fails (afternotok, OR-ed with `?`); when all succeed
+    // its dependency can never be met and Slurm cancels it. It names the tasks that did not
+    // complete: from `sacct` where accounting is on, else from `scontrol` (which remembers
+    // jobs for `MinJobAge`).
+    let all: Vec<&str> = stages.iter().copied().chain(["report"]).collect();
+    let notok: Vec<String> = all
         .iter()
         .map(|st| format!("afternotok:\"${st}\""))
         .collect();
-    let ids: Vec<String> = stages.iter().map(|st| format!("${st}")).collect();
+    let ids: Vec<String> = all.iter().map(|st| format!("${st}")).collect();
     out.push_str(&format!(
-        "\n# check: runs only if a stage failed; names the failed tasks and fails\n\
-         check=$(sbatch --parsable --job-name={} --dependency={} --kill-on-invalid-dep=yes --output={logs}/%x-%j.out <<SBATCH\n\
+        "\n# check: runs only if a job failed; names the tasks that did not complete, and fails\n\
+         check=$(TRMETA_JOBS=\"{}\" sbatch --parsable --export=ALL --job-name={} --dependency={} --kill-on-invalid-dep=yes --output={logs}/%x-%j.out <<'SBATCH'\n\
          #!/usr/bin/env bash\n\
-         echo \"trmeta {name}: a stage failed; failed tasks (rerun this script to resume):\"\n\
-         sacct -X -n -j {} --format=JobID,JobName%40,State,ExitCode | grep -v COMPLETED || true\n\
+         echo \"trmeta {name}: a job failed; the tasks that did not complete (rerun the script to resume):\"\n\
+         for id in $TRMETA_JOBS; do\n\
+         \x20 if out=$(sacct -X -n -j \"$id\" --format=JobID,JobName%40,State,ExitCode 2>/dev/null); then\n\
+         \x20   printf '%s\\n' \"$out\" | grep -v COMPLETED || true\n\
+         \x20 else\n\
+         \x20   scontrol -o show job \"$id\" | grep -v 'JobState=COMPLETED' | sed -E -e 's/^JobId=[^ ]+ ArrayJobId=([^ ]+) ArrayTaskId=([^ ]+) /JobId=\\1_\\2 /' -e 's/^JobId=([^ ]+).* JobName=([^ ]+).* JobState=([^ ]+).* ExitCode=([^ ]+).*/\\1 \\2 \\3 exit=\\4/' || true\n\
+         \x20 fi\n\
+         done\n\
          exit 1\n\
          SBATCH\n\
          )\n\
          echo \"submitted {name}:{}\"\n\
          echo \"logs: {}/\"\n",
+        ids.join(" "),
         sh_quote(&format!("trmeta-{name}-check")),
         notok.join("?"),
-        ids.join(","),
-        stages
-            .iter()
+        all.iter()
             .map(|st| format!(" {st}=${st}"))
-            .chain([" report=$report".to_string(), " check=$check".to_string()])
+            .chain([" check=$check".to_string()])
             .collect::<String>(),
         o.logs.replace('"', "\\\""),
     ));
