@@ -262,37 +262,6 @@ fn a_plan_over_the_budget_needs_yes_and_prints_the_estimate() {
 
 /// Off a terminal (stderr is a pipe here, as under Slurm or nohup) a run prints plain progress
 /// lines while it works, not only at the end.
-#[test]
-fn a_run_off_a_terminal_prints_progress_lines_while_it_works() {
-    use std::io::{BufRead, BufReader};
-    let dir = tempfile::tempdir().expect("tempdir");
-    let s = spec("minigolf");
-    let mut child = trmeta(dir.path())
-        .args(["run", s.as_str(), "--profile", "ci", "--threads", "1"])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("trmeta starts");
-    let stderr = child.stderr.take().expect("piped");
-    let mut lines = BufReader::new(stderr).lines();
-    let first = lines.next().expect("a line before the end").expect("utf-8");
-    assert!(first.starts_with("progress: collect: computing"), "{first}");
-    let second = lines.next().expect("another line").expect("utf-8");
-    // The run is still going when its first per-job line arrives.
-    let still_running = child.try_wait().expect("wait").is_none();
-    assert!(second.contains("jobs ("), "{second}");
-    let rest: Vec<String> = lines.map_while(Result::ok).collect();
-    assert!(child.wait().expect("wait").success());
-    assert!(still_running, "the progress came only after the run ended");
-    for stage in ["collect", "train", "validate", "test"] {
-        assert!(
-            rest.iter()
-                .any(|l| l.starts_with(&format!("progress: {stage}: ")) && l.contains("jobs done")),
-            "no end line for {stage}: {rest:?}"
-        );
-    }
-}
-
 /// The manifest records the commit trmeta was built from, even when the run happens outside
 /// any repository (here a temporary directory, the spec copied there), with the run's own
 /// overrides and command line.
@@ -350,4 +319,78 @@ fn a_manifest_written_outside_the_repository_records_the_builds_commit() {
     assert!(manifest["rustc"]
         .as_str()
         .is_some_and(|r| r.starts_with("rustc ")));
+}
+
+/// Off a terminal (stderr is a pipe here, as under Slurm or nohup) a run prints plain progress
+/// lines while it works, not only at the end.
+#[test]
+fn off_a_terminal_progress_lines_arrive_while_the_run_works() {
+    use std::io::{BufRead, BufReader};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let s = spec("minigolf");
+    // A few seconds of work on one thread, most of it in the collect stage.
+    let mut child = trmeta(dir.path())
+        .args([
+            "run",
+            &s,
+            "--profile",
+            "ci",
+            "--threads",
+            "1",
+            "--results",
+            "out",
+            "--set",
+            "dataset.sessions=1500",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn trmeta");
+    let mut lines = BufReader::new(child.stderr.take().expect("stderr")).lines();
+    let mut seen = Vec::new();
+    // The first line about jobs done in collect: the run is still at work (no results yet,
+    // the process alive).
+    let mut while_running = None;
+    for line in lines.by_ref() {
+        let line = line.expect("utf-8 line");
+        if while_running.is_none()
+            && line.starts_with("progress: collect: ")
+            && line.contains("/1500 jobs")
+        {
+            while_running = Some((
+                child.try_wait().expect("try_wait").is_none(),
+                dir.path().join("out").exists(),
+            ));
+        }
+        seen.push(line);
+    }
+    assert!(child.wait().expect("wait").success(), "{seen:?}");
+    assert_eq!(while_running, Some((true, false)), "{seen:#?}");
+    // Every line says where the stage and the run stand, by work, with ETAs.
+    let progress: Vec<&String> = seen.iter().filter(|l| l.contains("/1500 jobs")).collect();
+    assert!(progress.len() >= 5, "{seen:#?}");
+    for l in &progress {
+        assert!(
+            l.contains("% of the stage's work") && l.contains("eta") && l.contains("run "),
+            "{l}"
+        );
+    }
+    assert!(
+        seen.iter()
+            .any(|l| l.starts_with("progress: collect: 1500 jobs done in")),
+        "{seen:#?}"
+    );
+    assert!(
+        seen.iter()
+            .any(|l| l.starts_with("progress: test: computing")),
+        "{seen:#?}"
+    );
+}
+
+#[test]
+fn quiet_runs_print_no_progress() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let s = spec("minigolf");
+    let out = ok_in(dir.path(), &smoke_args(&s, &[]));
+    assert!(!stderr(&out).contains("progress:"), "{}", stderr(&out));
 }

@@ -9,10 +9,12 @@ use rayon::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use crate::plan::{self, Job, JobId, Stage};
+use crate::experiment::Experiment;
+use crate::plan::estimate::JobCost;
+use crate::plan::{self, Job, JobId, Plan, Stage};
 use crate::store::{Key, Lookup, Store, StoreError};
 
-use super::progress::Progress;
+use super::progress::{units, Tracker};
 use super::{EngineError, Options, StageStats};
 
 /// The index entry written beside each artifact (see the engine's module doc).
@@ -51,27 +53,56 @@ impl<A> Slot<A> {
     }
 }
 
+/// Whether `job` is in the share of `shard` (all jobs without one).
+fn in_share(shard: Option<(usize, usize)>, job: &JobId) -> bool {
+    match shard {
+        Some((i, n)) => job.index % n == i,
+        None => true,
+    }
+}
+
+/// The work units of the jobs of `jobs` that `keep` selects.
+fn work_of<W: JobCost>(x: &Experiment, jobs: &[Job<W>], keep: impl Fn(&Job<W>) -> bool) -> u64 {
+    jobs.iter()
+        .filter(|j| keep(j))
+        .map(|j| units(j.work.cost_s(x)))
+        .sum()
+}
+
 /// One run's engine: the store, the pool, the options and what happened so far.
 pub(super) struct Engine<'a> {
     /// The experiment's name (index entries are keyed by it).
     pub name: &'a str,
+    /// The experiment (its jobs' costs weigh the progress).
+    x: &'a Experiment,
     pub store: &'a Store,
     pub pool: rayon::ThreadPool,
     pub opts: &'a Options,
     pub stats: Vec<StageStats>,
     pub corruptions: Vec<String>,
     clock: Option<(usize, std::time::Instant)>,
+    tracker: Tracker,
 }
 
 impl<'a> Engine<'a> {
+    /// The engine of `plan`'s run; its progress counts the work of this process's share of
+    /// the stages it will run.
     pub fn new(
-        name: &'a str,
+        plan: &'a Plan,
         store: &'a Store,
         pool: rayon::ThreadPool,
         opts: &'a Options,
     ) -> Self {
+        let x = &plan.experiment;
+        let last = opts.last_stage.unwrap_or(Stage::Test) as usize;
+        let mine = |id: &JobId| in_share(opts.shard, id) && id.stage as usize <= last;
+        let total = work_of(x, &plan.collect.jobs, |j| mine(&j.id))
+            + work_of(x, &plan.train.jobs, |j| mine(&j.id))
+            + work_of(x, &plan.validate.jobs, |j| mine(&j.id))
+            + work_of(x, &plan.test.jobs, |j| mine(&j.id));
         Engine {
-            name,
+            name: &x.name,
+            x,
             store,
             pool,
             opts,
@@ -84,24 +115,13 @@ impl<'a> Engine<'a> {
                 .collect(),
             corruptions: Vec::new(),
             clock: None,
+            tracker: Tracker::new(total, opts.quiet, std::io::stderr().is_terminal()),
         }
     }
 
     /// Whether `job` is in this process's share.
     pub fn mine(&self, job: &JobId) -> bool {
-        match self.opts.shard {
-            Some((i, n)) => job.index % n == i,
-            None => true,
-        }
-    }
-
-    fn progress(&self, stage: Stage, len: usize) -> Progress {
-        Progress::new(
-            stage.name(),
-            len,
-            self.opts.quiet,
-            std::io::stderr().is_terminal(),
-        )
+        in_share(self.opts.shard, job)
     }
 
     /// Looks every job up with `fetch` (all `Missing` when `fresh`), counting hits and
@@ -170,7 +190,7 @@ impl<'a> Engine<'a> {
 
     /// Computes the jobs `todo` in parallel, storing each artifact (and its index entry) as
     /// soon as it is computed; results in `todo` order. An error is reported for the first
-    /// failing job in job order.
+    /// failing job in job order. The stage's other jobs of this share count as done work.
     pub fn compute<A, W, F>(
         &mut self,
         stage: Stage,
@@ -180,14 +200,23 @@ impl<'a> Engine<'a> {
     ) -> Result<Vec<(usize, A)>, EngineError>
     where
         A: Serialize + Send,
-        W: Sync,
+        W: Sync + JobCost,
         F: Fn(&Job<W>) -> Result<A, String> + Sync,
     {
-        let pb = self.progress(stage, todo.len());
+        let x = self.x;
+        let cost: Vec<u64> = todo
+            .iter()
+            .map(|&i| units(jobs[i].work.cost_s(x)))
+            .collect();
+        let todo_units: u64 = cost.iter().sum();
+        let share = work_of(x, jobs, |j| self.mine(&j.id));
+        self.tracker.cached(share.saturating_sub(todo_units));
+        let pb = self.tracker.stage(stage.name(), todo.len(), todo_units);
         let (name, store) = (self.name, self.store);
         let results: Vec<Result<A, EngineError>> = self.pool.install(|| {
             todo.par_iter()
-                .map(|&i| {
+                .zip(&cost)
+                .map(|(&i, &units)| {
                     let job = &jobs[i];
                     let a = f(job).map_err(|message| EngineError::Job {
                         stage,
@@ -202,7 +231,7 @@ impl<'a> Engine<'a> {
                         inputs: job.id.inputs.clone(),
                     };
                     store.put_json(&index_key(name, &job.id), &entry)?;
-                    pb.inc();
+                    pb.inc(units);
                     Ok(a)
                 })
                 .collect()
@@ -226,7 +255,7 @@ impl<'a> Engine<'a> {
     ) -> Result<(), EngineError>
     where
         A: Serialize + Send,
-        W: Sync,
+        W: Sync + JobCost,
         F: Fn(&Job<W>) -> Result<A, String> + Sync,
     {
         let todo = self.todo(jobs, slots);
@@ -298,7 +327,7 @@ impl<'a> Engine<'a> {
     ) -> Result<Option<Vec<A>>, EngineError>
     where
         A: Serialize + DeserializeOwned + Send,
-        W: Sync,
+        W: Sync + JobCost,
         F: Fn(&Job<W>) -> Result<A, String> + Sync,
     {
         self.begin(stage, jobs.len());

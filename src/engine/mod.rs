@@ -165,7 +165,7 @@ pub fn run(plan: &Plan, opts: &Options) -> Result<Run, EngineError> {
         .num_threads(opts.threads.unwrap_or(0))
         .build()
         .map_err(|e| EngineError::Options(format!("cannot start the thread pool: {e}")))?;
-    let mut e = Engine::new(&plan.experiment.name, &store, pool, opts);
+    let mut e = Engine::new(plan, &store, pool, opts);
     let outcome = pipeline::run_stages(&mut e, plan)?;
     e.tick();
     let _ = store.take_corruptions();

@@ -15,10 +15,10 @@
 //! paper-scale chapter compares it with measured runs.
 
 use crate::env::EnvKind;
-use crate::experiment::{Experiment, Method};
+use crate::experiment::{Candidate, Experiment, Method};
 use crate::policy::Architecture;
 
-use super::Plan;
+use super::{Collect, Job, Plan, Test, Train, Validate};
 
 /// CPU seconds per sample and policy parameter of one session step (rollout + update).
 pub const SAMPLE_PARAM_S: f64 = 1.65e-9;
@@ -108,67 +108,79 @@ pub fn total_cpu_s(plan: &Plan) -> f64 {
     stage_times(plan, 1).iter().map(|t| t.cpu_s).sum()
 }
 
-/// The estimated CPU and wall time of each stage of `plan` (collect, train, validate, test).
+/// The estimated CPU seconds of one job: what the plan's estimate sums and what progress
+/// weighs each job by (so that an ETA counts work, not jobs).
+pub trait JobCost {
+    /// Estimated CPU seconds of this job of experiment `x`.
+    fn cost_s(&self, x: &Experiment) -> f64;
+}
+
+/// Parameters of an architecture of experiment `x`'s environment.
+fn params_of(x: &Experiment, a: &Architecture) -> usize {
+    policy_params(a, x.env.obs_dim(), x.env.act_dim())
+}
+
+impl JobCost for Collect {
+    /// A meta-dataset session with φ at every step, costed at q's expected policy size (the
+    /// architecture is drawn when the job runs).
+    fn cost_s(&self, x: &Experiment) -> f64 {
+        let train = &x.architectures.train;
+        let total_w: f64 = train.iter().map(|w| w.weight).sum();
+        let mean_params: f64 = train
+            .iter()
+            .map(|w| w.weight / total_w * params_of(x, &w.architecture) as f64)
+            .sum();
+        session_s(x, mean_params.round() as usize, x.dataset.steps, true)
+    }
+}
+
+impl JobCost for Train {
+    /// H forests of the candidate's trees on the replicate's tuples.
+    fn cost_s(&self, x: &Experiment) -> f64 {
+        let rows = (x.dataset.sessions * x.dataset.steps).max(2) as f64;
+        self.candidate.horizon as f64 * x.fqi.trees as f64 * rows * rows.log2() * TREE_ROW_S
+    }
+}
+
+impl JobCost for Validate {
+    /// A validation session: φ for a model candidate, none for a fixed λ.
+    fn cost_s(&self, x: &Experiment) -> f64 {
+        let a = &x.architectures.validation[self.architecture];
+        let phi = matches!(self.candidate, Candidate::Model { .. });
+        session_s(x, params_of(x, a), x.validation.steps, phi)
+    }
+}
+
+impl JobCost for Test {
+    /// A test session: φ only for the meta-model.
+    fn cost_s(&self, x: &Experiment) -> f64 {
+        let a = &x.architectures.test[self.architecture].architecture;
+        session_s(
+            x,
+            params_of(x, a),
+            x.test.steps,
+            self.method == Method::Meta,
+        )
+    }
+}
+
+/// The estimated CPU seconds of `jobs`.
+fn jobs_cpu_s<W: JobCost>(x: &Experiment, jobs: &[Job<W>]) -> f64 {
+    jobs.iter().map(|j| j.work.cost_s(x)).sum()
+}
+
+/// The estimated CPU and wall time of each stage of `plan` (collect, train, validate, test):
+/// the sum of its jobs' [`JobCost`]s.
 pub fn stage_times(plan: &Plan, threads: usize) -> [StageTime; 4] {
     let x = &plan.experiment;
-    let (obs, act) = (x.env.obs_dim(), x.env.act_dim());
-    let params = |a: &Architecture| policy_params(a, obs, act);
-    // q's expected policy size.
-    let total_w: f64 = x.architectures.train.iter().map(|w| w.weight).sum();
-    let mean_params: f64 = x
-        .architectures
-        .train
-        .iter()
-        .map(|w| w.weight / total_w * params(&w.architecture) as f64)
-        .sum();
-    let collect = x.dataset.sessions as f64
-        * session_s(x, mean_params.round() as usize, x.dataset.steps, true);
-    let rows = (x.dataset.sessions * x.dataset.steps).max(2) as f64;
-    let train: f64 = x
-        .fqi
-        .candidates
-        .iter()
-        .map(|c| c.horizon as f64 * x.fqi.trees as f64 * rows * rows.log2() * TREE_ROW_S)
-        .sum();
-    let per_arch_validation: f64 = x
-        .architectures
-        .validation
-        .iter()
-        .map(|a| {
-            let models =
-                x.fqi.candidates.len() as f64 * session_s(x, params(a), x.validation.steps, true);
-            let fixed =
-                x.test.fixed.len() as f64 * session_s(x, params(a), x.validation.steps, false);
-            models + fixed
-        })
-        .sum();
-    let validate = (x.validation.tasks * x.validation.runs) as f64 * per_arch_validation;
-    let test: f64 = x
-        .architectures
-        .test
-        .iter()
-        .map(|a| {
-            x.test
-                .methods
-                .iter()
-                .map(|m| session_s(x, params(&a.architecture), x.test.steps, *m == Method::Meta))
-                .sum::<f64>()
-                * x.test.runs as f64
-        })
-        .sum();
-    // Every replicate repeats collect, train and validate, and adds its meta sessions.
-    let r = x.replicates.max(1) as f64;
-    let extra_meta: f64 = x
-        .architectures
-        .test
-        .iter()
-        .map(|a| session_s(x, params(&a.architecture), x.test.steps, true) * x.test.runs as f64)
-        .sum::<f64>()
-        * (r - 1.0);
-    let (collect, train, validate, test) =
-        (collect * r, train * r, validate * r, test + extra_meta);
+    let cpu = [
+        jobs_cpu_s(x, &plan.collect.jobs),
+        jobs_cpu_s(x, &plan.train.jobs),
+        jobs_cpu_s(x, &plan.validate.jobs),
+        jobs_cpu_s(x, &plan.test.jobs),
+    ];
     let threads = threads.max(1) as f64;
-    [collect, train, validate, test].map(|cpu_s| StageTime {
+    cpu.map(|cpu_s| StageTime {
         cpu_s,
         wall_s: cpu_s / threads,
     })
