@@ -122,8 +122,8 @@ fn log_axis_has_decade_ticks_and_survives_non_positive_values() {
     };
     let svg = plot.to_svg().unwrap();
     assert_balanced(&svg);
-    // Decades from 10^-3 to 10^1, labelled as plain numbers.
-    for label in [">0.001<", ">0.01<", ">0.1<", ">1<", ">10<"] {
+    // The decades inside the data's range (0.002 … 9) and its margins, as plain numbers.
+    for label in [">0.01<", ">0.1<", ">1<", ">10<"] {
         assert!(svg.contains(label), "missing tick {label}");
     }
     assert!(!svg.contains("NaN"));
@@ -161,4 +161,59 @@ fn a_series_keeps_its_chosen_colour_whatever_its_position() {
         b[start..start + 7].to_string(),
         "position 0 differs from 3"
     );
+}
+
+/// The frame's top and bottom y (the black rectangle) and every y of the lines drawn.
+fn frame_and_line_ys(svg: &str) -> ((f64, f64), Vec<f64>) {
+    let num = |tag: &str, attr: &str| -> f64 {
+        let at = tag.find(&format!(" {attr}=\"")).expect(attr) + attr.len() + 3;
+        tag[at..].split('"').next().unwrap().parse().unwrap()
+    };
+    let frame = svg
+        .lines()
+        .find(|l| l.starts_with("<rect") && l.contains("stroke=\"black\""))
+        .expect("frame");
+    let (top, height) = (num(frame, "y"), num(frame, "height"));
+    let mut ys = Vec::new();
+    for l in svg
+        .lines()
+        .filter(|l| l.starts_with("<path") && l.contains("fill=\"none\""))
+    {
+        let d = l.split("d=\"").nth(1).unwrap().split('"').next().unwrap();
+        let nums: Vec<f64> = d
+            .split(|c: char| c == ' ' || c == 'M' || c == 'L')
+            .filter(|t| !t.is_empty())
+            .map(|t| t.parse().unwrap())
+            .collect();
+        ys.extend(nums.chunks(2).map(|p| p[1]));
+    }
+    ((top, top + height), ys)
+}
+
+#[test]
+fn values_at_the_data_extremes_are_drawn_inside_the_frame() {
+    // A fixed λ equal to λ_max (10, a decade) and one at λ_min (0.01), on the log axis; a
+    // return of exactly 0 and one of -50 on the linear one.
+    for (log_y, hi, lo) in [(true, 10.0, 0.01), (false, 0.0, -50.0)] {
+        let flat = |y: f64| Series {
+            name: format!("fixed:{y}"),
+            points: (0..5).map(|t| (t as f64, y)).collect(),
+            band: None,
+            colour: None,
+        };
+        let plot = LinePlot {
+            series: vec![flat(hi), flat(lo)],
+            log_y,
+            ..Default::default()
+        };
+        let svg = plot.to_svg().unwrap();
+        let ((top, bottom), ys) = frame_and_line_ys(&svg);
+        assert_eq!(ys.len(), 10, "{svg}");
+        for y in ys {
+            assert!(
+                y > top + 2.0 && y < bottom - 2.0,
+                "log_y {log_y}: line at y = {y}, frame {top}..{bottom}"
+            );
+        }
+    }
 }

@@ -1,7 +1,11 @@
 //! `figures/<arch>-return.svg` and `figures/<arch>-lambda.svg`: per test architecture, the
 //! return curves and λ_t per step of meta, the best fixed λ and the other baselines, with CI
-//! bands. With replicates, meta's curve is the mean over replicates of each replicate's mean
-//! over runs, its band the t-interval over replicates.
+//! bands. λ is drawn on a log axis as the geometric mean over runs with the band exp(m ± h)
+//! of the t-interval m ± h of ln λ (an arithmetic band would fall below λ_min there); the
+//! y labels state the level and the runs ("90% CI, n = 30 runs"). With replicates, meta's
+//! curve is the mean over replicates of each replicate's mean (of return, of ln λ) over runs,
+//! its band the t-interval over replicates. A method keeps its colour in every panel; the
+//! axes leave a margin, so a value at the data's extreme (λ_max) is not hidden by the frame.
 
 use std::collections::BTreeMap;
 
@@ -59,19 +63,37 @@ fn figure_methods<'a>(
     out
 }
 
+/// `0.9` → `90`, `0.95` → `95`, `0.999` → `99.9`: the level as a percentage, no trailing zeros.
+fn percent(level: f64) -> String {
+    let s = fmt_sig(level * 100.0, DIGITS);
+    if s.contains('.') && !s.contains('e') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// The runs per method of an architecture's test (every method has the same; the most, if
+/// a spec ever differed).
+fn arch_runs(arch: &TestArchitecture) -> usize {
+    arch.methods.iter().map(|m| m.runs.len()).max().unwrap_or(0)
+}
+
 fn series(name: &str, stats: &[StepStats], lambda: bool, colour: usize) -> Series {
     let mut points = Vec::new();
     let mut band = Vec::new();
     for s in stats {
-        let ci = if lambda { s.lambda } else { s.ret };
+        let ci = if lambda { s.log_lambda } else { s.ret };
         if lambda && ci.is_none() && s.step + 1 == stats.len() {
             continue; // no λ at the last step
         }
         let x = s.step as f64;
+        // λ: the geometric mean and the band exp(mean ± h) of ln λ.
+        let back = |v: f64| if lambda { libm::exp(v) } else { v };
         match ci {
             Some(c) => {
-                points.push((x, c.mean));
-                band.push((c.lo(), c.hi()));
+                points.push((x, back(c.mean)));
+                band.push((back(c.lo()), back(c.hi())));
             }
             None => {
                 points.push((x, f64::NAN));
@@ -101,13 +123,11 @@ pub fn figures(outcome: &Outcome) -> Result<Vec<(String, String)>, ReportError> 
         } else {
             "unseen"
         };
+        let (level, runs) = (percent(outcome.ci_level), arch_runs(arch));
         let mut ret = LinePlot {
             title: format!("{}: {} ({seen}), return", outcome.env, arch.architecture),
             x_label: "step".into(),
-            y_label: format!(
-                "mean return ({}% CI)",
-                fmt_sig(outcome.ci_level * 100.0, DIGITS)
-            ),
+            y_label: format!("mean return ({level}% CI, n = {runs} runs)"),
             series: Vec::new(),
             log_y: false,
         };
@@ -117,7 +137,7 @@ pub fn figures(outcome: &Outcome) -> Result<Vec<(String, String)>, ReportError> 
                 outcome.env, arch.architecture
             ),
             x_label: "step".into(),
-            y_label: "λ (mean over runs, log scale)".into(),
+            y_label: format!("λ (geometric mean, {level}% CI of ln λ, n = {runs} runs)"),
             series: Vec::new(),
             log_y: true,
         };
@@ -156,4 +176,40 @@ pub fn figures(outcome: &Outcome) -> Result<Vec<(String, String)>, ReportError> 
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::intervals::{ci_of_finite, logs};
+
+    #[test]
+    fn lambda_curves_are_geometric_means_with_log_bands() {
+        // Two runs at λ = 0.01 and λ = 1: arithmetic mean 0.505, geometric mean 0.1, and a
+        // band symmetric around it in log λ (so it stays positive on the log axis).
+        let lambdas = [0.01, 1.0];
+        let stats = vec![StepStats {
+            step: 0,
+            runs: 2,
+            diverged: 0,
+            ret: ci_of_finite(&[1.0, 2.0], 0.9, "r").unwrap(),
+            lambda: ci_of_finite(&lambdas, 0.9, "l").unwrap(),
+            log_lambda: ci_of_finite(&logs(&lambdas), 0.9, "l").unwrap(),
+        }];
+        let s = series("meta", &stats, true, 0);
+        let (_, mean) = s.points[0];
+        assert!((mean - 0.1).abs() < 1e-15, "{mean}");
+        let (lo, hi) = s.band.as_ref().unwrap()[0];
+        assert!(lo > 0.0 && lo < 0.01 && hi > 1.0);
+        assert!((libm::log(hi) + libm::log(lo) - 2.0 * libm::log(0.1)).abs() < 1e-12);
+        // The return curve stays arithmetic.
+        assert_eq!(series("meta", &stats, false, 0).points[0].1, 1.5);
+    }
+
+    #[test]
+    fn levels_read_as_plain_percentages() {
+        assert_eq!(percent(0.9), "90");
+        assert_eq!(percent(0.95), "95");
+        assert_eq!(percent(0.999), "99.9");
+    }
 }

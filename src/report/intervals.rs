@@ -93,6 +93,19 @@ pub struct StepStats {
     pub ret: Option<Ci>,
     /// Over the runs that chose a λ at this step (none at the last step).
     pub lambda: Option<Ci>,
+    /// The same runs' ln λ: exp of its mean is the geometric mean of λ, exp of its interval
+    /// a band that respects λ's log scale (the figures draw these; the tables keep λ's own
+    /// mean).
+    pub log_lambda: Option<Ci>,
+}
+
+/// The natural logarithms of the positive values of `xs` (λ is positive; a non-positive
+/// value would have no logarithm and is left out, as a non-finite one would be).
+pub fn logs(xs: &[f64]) -> Vec<f64> {
+    xs.iter()
+        .filter(|x| **x > 0.0)
+        .map(|x| libm::log(*x))
+        .collect()
 }
 
 /// The curve statistics of one method at steps 0..=`steps`.
@@ -120,6 +133,7 @@ pub fn curve_stats(
             diverged: method.runs.len() - rets.len(),
             ret: ci_of_finite(&rets, level, &what)?,
             lambda: ci_of_finite(&lambdas, level, &what)?,
+            log_lambda: ci_of_finite(&logs(&lambdas), level, &what)?,
         });
     }
     Ok(out)

@@ -270,6 +270,11 @@ pub fn pooled_meta_curve(
             .iter()
             .filter_map(|s| s.get(step).and_then(|s| s.lambda).map(|c| c.mean))
             .collect();
+        // Each replicate's mean ln λ: the pooled geometric mean and its band.
+        let log_lambdas: Vec<f64> = per
+            .iter()
+            .filter_map(|s| s.get(step).and_then(|s| s.log_lambda).map(|c| c.mean))
+            .collect();
         let what = format!("pooled meta step {step}");
         out.push(StepStats {
             step,
@@ -277,6 +282,7 @@ pub fn pooled_meta_curve(
             diverged: per.len() - rets.len(),
             ret: ci_of_finite(&rets, level, &what)?,
             lambda: ci_of_finite(&lambdas, level, &what)?,
+            log_lambda: ci_of_finite(&log_lambdas, level, &what)?,
         });
     }
     Ok(Some(out))

@@ -90,44 +90,56 @@ fn nice(x: f64, round: bool) -> f64 {
     nf * libm::pow(10.0, exp)
 }
 
-fn axis(mut lo: f64, mut hi: f64) -> Axis {
+/// The share of the data range added on each side, so that no value (a fixed λ at λ_max, a
+/// return of exactly 0) lies on the frame, where the clip would hide half its line.
+const MARGIN: f64 = 0.04;
+
+/// `[lo, hi]` made finite and non-empty, then widened by [`MARGIN`] on each side.
+fn padded(mut lo: f64, mut hi: f64, empty_pad: impl Fn(f64) -> f64) -> (f64, f64) {
     if !(lo.is_finite() && hi.is_finite()) {
         lo = 0.0;
         hi = 1.0;
     }
     if hi - lo <= 0.0 || hi - lo < 1e-12 * lo.abs().max(hi.abs()) {
-        let pad = if lo == 0.0 { 1.0 } else { 0.5 * lo.abs() };
+        let pad = empty_pad(lo);
         lo -= pad;
         hi += pad;
     }
-    let range = nice(hi - lo, false);
-    let step = nice(range / 4.0, true);
-    let lo_t = libm::floor(lo / step) * step;
-    let hi_t = libm::ceil(hi / step) * step;
-    let n = libm::round((hi_t - lo_t) / step) as usize;
-    let ticks = (0..=n).map(|i| lo_t + i as f64 * step).collect();
+    let m = MARGIN * (hi - lo);
+    (lo - m, hi + m)
+}
+
+/// A linear axis over the data `[lo, hi]` plus margins, with "nice" ticks inside it.
+fn axis(lo: f64, hi: f64) -> Axis {
+    let (lo, hi) = padded(lo, hi, |lo| if lo == 0.0 { 1.0 } else { 0.5 * lo.abs() });
+    let step = nice(nice(hi - lo, false) / 4.0, true);
+    let first = libm::ceil(lo / step);
+    let n = (libm::floor(hi / step) - first).max(0.0) as usize;
+    let ticks = (0..=n).map(|i| (first + i as f64) * step).collect();
     let decimals = (-libm::floor(libm::log10(step))).max(0.0) as usize;
     Axis {
-        lo: lo_t,
-        hi: hi_t,
+        lo,
+        hi,
         ticks,
         decimals,
     }
 }
 
-/// A log10 axis: integer ticks (decades) covering [lo, hi], at least one decade wide.
+/// A log10 axis over the data `[lo, hi]` (already log10) plus margins, with a tick at every
+/// decade inside; widened to the surrounding decades when fewer than two fall inside.
 fn decade_axis(lo: f64, hi: f64) -> Axis {
-    let (lo, hi) = if lo.is_finite() && hi.is_finite() {
-        (libm::floor(lo), libm::ceil(hi))
-    } else {
-        (0.0, 1.0)
-    };
-    let hi = if hi > lo { hi } else { lo + 1.0 };
-    let n = libm::round(hi - lo) as usize;
+    let (mut lo, mut hi) = padded(lo, hi, |_| 0.5);
+    if libm::floor(hi) - libm::ceil(lo) < 1.0 {
+        let m = MARGIN * (libm::ceil(hi) - libm::floor(lo));
+        lo = libm::floor(lo) - m;
+        hi = libm::ceil(hi) + m;
+    }
+    let first = libm::ceil(lo);
+    let n = (libm::floor(hi) - first).max(0.0) as usize;
     Axis {
         lo,
         hi,
-        ticks: (0..=n).map(|i| lo + i as f64).collect(),
+        ticks: (0..=n).map(|i| first + i as f64).collect(),
         decimals: 0,
     }
 }
