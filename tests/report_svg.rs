@@ -181,7 +181,7 @@ fn frame_and_line_ys(svg: &str) -> ((f64, f64), Vec<f64>) {
     {
         let d = l.split("d=\"").nth(1).unwrap().split('"').next().unwrap();
         let nums: Vec<f64> = d
-            .split(|c: char| c == ' ' || c == 'M' || c == 'L')
+            .split([' ', 'M', 'L'])
             .filter(|t| !t.is_empty())
             .map(|t| t.parse().unwrap())
             .collect();
