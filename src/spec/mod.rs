@@ -18,6 +18,7 @@ mod de;
 mod defaults;
 mod error;
 mod forms;
+mod schema;
 mod set;
 mod tree;
 pub mod types;
@@ -28,6 +29,7 @@ use std::path::Path;
 use serde::Deserialize;
 
 pub use error::{edit_distance, nearest, Diagnostic, Loc, SourceId, SpecError};
+pub use schema::{json_schema, SCHEMA_ID};
 pub use types::*;
 pub use validate::{MAX_HIDDEN_LAYERS, MAX_HIDDEN_WIDTH};
 
@@ -343,14 +345,4 @@ impl Spec {
     pub fn fqi_models(&self) -> usize {
         self.fqi.horizon.len() * self.fqi.min_split.len()
     }
-}
-
-/// The JSON Schema (draft-07) of a spec file, pretty-printed with a trailing newline.
-pub fn json_schema() -> String {
-    let settings = schemars::generate::SchemaSettings::draft07();
-    let schema = settings.into_generator().into_root_schema_for::<Spec>();
-    let mut s =
-        serde_json::to_string_pretty(&schema).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
-    s.push('\n');
-    s
 }

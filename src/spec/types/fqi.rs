@@ -30,10 +30,12 @@ impl DatasetSpec {
 pub struct FqiSpec {
     /// Grid of FQI horizons H (iterations), each ≥ 1. Default the prototype's [1, 3, 5].
     #[serde(default = "defaults::fqi_horizon")]
+    #[schemars(inner(range(min = 1)), extend("uniqueItems" = true, "minItems" = 1))]
     pub horizon: Vec<usize>,
     /// Grid of Extra Trees minimum split sizes ψ, as a fraction of the samples in (0, 1].
     /// Default the prototype's [5e-5, 1e-3, 1e-2, 5e-2].
     #[serde(default = "defaults::fqi_min_split")]
+    #[schemars(extend("uniqueItems" = true, "minItems" = 1))]
     pub min_split: Vec<f64>,
     /// Trees per Extra Trees ensemble. Default 50 (Ernst et al. 2005).
     #[serde(default = "defaults::trees")]

@@ -18,6 +18,138 @@ pub(crate) struct Problem {
     pub notes: Vec<String>,
 }
 
+/// An interval of real numbers a float field must lie in (besides being finite).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Interval {
+    pub lo: f64,
+    /// Whether `lo` itself is excluded.
+    pub lo_open: bool,
+    /// `f64::INFINITY` when unbounded above.
+    pub hi: f64,
+    pub hi_open: bool,
+    /// What the error's note calls a valid value.
+    pub expected: &'static str,
+}
+
+impl Interval {
+    pub fn contains(&self, v: f64) -> bool {
+        let above = if self.lo_open {
+            v > self.lo
+        } else {
+            v >= self.lo
+        };
+        let below = if self.hi_open {
+            v < self.hi
+        } else {
+            v <= self.hi
+        };
+        above && below
+    }
+
+    /// `> 0`, `≥ 0`, `in (0, 1]`: how the error message states the interval.
+    fn describe(&self) -> String {
+        if self.hi.is_infinite() {
+            format!("{} {}", if self.lo_open { ">" } else { "≥" }, self.lo)
+        } else {
+            format!(
+                "in {}{}, {}{}",
+                if self.lo_open { "(" } else { "[" },
+                self.lo,
+                self.hi,
+                if self.hi_open { ")" } else { "]" }
+            )
+        }
+    }
+}
+
+const POSITIVE: Interval = Interval {
+    lo: 0.0,
+    lo_open: true,
+    hi: f64::INFINITY,
+    hi_open: true,
+    expected: "a positive number",
+};
+const NON_NEGATIVE: Interval = Interval {
+    lo_open: false,
+    expected: "a non-negative number",
+    ..POSITIVE
+};
+const UNIT_OPEN_CLOSED: Interval = Interval {
+    lo: 0.0,
+    lo_open: true,
+    hi: 1.0,
+    hi_open: false,
+    expected: "a number in (0, 1]",
+};
+
+/// The interval of every float field with one, by its path (`[]` for any list index). The
+/// validator checks these fields through this table ([`Checker::field`]) and the JSON Schema
+/// states the same bounds (`minimum`, `exclusiveMinimum`, …), so an editor and `trmeta
+/// validate` agree. Fields not here are checked only for finiteness (task parameters have
+/// per-environment rules, `meta.lambda` a cross-field one).
+pub(crate) const FLOAT_RANGES: &[(&str, Interval)] = &[
+    ("env.gamma", UNIT_OPEN_CLOSED),
+    ("policy.init_std", POSITIVE),
+    ("policy.train[].weight", POSITIVE),
+    ("inner.cg_damping", NON_NEGATIVE),
+    ("inner.cg_tolerance", NON_NEGATIVE),
+    (
+        "inner.gae_lambda",
+        Interval {
+            lo_open: false,
+            expected: "a number in [0, 1]",
+            ..UNIT_OPEN_CLOSED
+        },
+    ),
+    ("meta.discount", UNIT_OPEN_CLOSED),
+    // Implied by the λ range's own check (0 < min < max), not checked through this table.
+    ("meta.lambda.uniform[]", POSITIVE),
+    ("meta.lambda.log_uniform[]", POSITIVE),
+    ("meta.grid[]", POSITIVE),
+    ("fqi.min_split[]", UNIT_OPEN_CLOSED),
+    ("test.fixed[]", POSITIVE),
+    ("test.schedule[].lambda0", POSITIVE),
+    ("test.schedule[].kappa", UNIT_OPEN_CLOSED),
+    (
+        "test.ci_level",
+        Interval {
+            hi_open: true,
+            expected: "a level such as 0.90",
+            ..UNIT_OPEN_CLOSED
+        },
+    ),
+    (
+        "claims[].delta",
+        Interval {
+            expected: "a non-negative margin",
+            ..NON_NEGATIVE
+        },
+    ),
+    (
+        "claims[].replicate_fraction",
+        Interval {
+            expected: "a fraction such as 0.8",
+            ..UNIT_OPEN_CLOSED
+        },
+    ),
+];
+
+/// `["test", "fixed", "2"]` → `test.fixed[]`: the [`FLOAT_RANGES`] key of a path.
+fn range_key(path: &[String]) -> String {
+    let mut key = String::new();
+    for seg in path {
+        if seg.parse::<usize>().is_ok() {
+            key.push_str("[]");
+        } else {
+            if !key.is_empty() {
+                key.push('.');
+            }
+            key.push_str(seg);
+        }
+    }
+    key
+}
+
 struct Checker {
     problems: Vec<Problem>,
 }
@@ -71,19 +203,20 @@ impl Checker {
         true
     }
 
-    fn positive(&mut self, path: Vec<String>, v: f64) {
-        if self.finite(path.clone(), v) && v <= 0.0 {
-            self.err(path, format!("must be > 0, found {v}"), "a positive number");
+    /// A float field: finite, and inside its [`FLOAT_RANGES`] interval when it has one.
+    fn field(&mut self, path: Vec<String>, v: f64) {
+        if !self.finite(path.clone(), v) {
+            return;
         }
-    }
-
-    fn in_unit_open_closed(&mut self, path: Vec<String>, v: f64) {
-        if self.finite(path.clone(), v) && !(v > 0.0 && v <= 1.0) {
-            self.err(
-                path,
-                format!("must be in (0, 1], found {v}"),
-                "a number in (0, 1]",
-            );
+        let key = range_key(&path);
+        if let Some((_, range)) = FLOAT_RANGES.iter().find(|(k, _)| *k == key) {
+            if !range.contains(v) {
+                self.err(
+                    path,
+                    format!("must be {}, found {v}", range.describe()),
+                    range.expected,
+                );
+            }
         }
     }
 
@@ -115,7 +248,7 @@ impl Checker {
             return;
         }
         for (i, v) in values.iter().enumerate() {
-            self.positive(with(&path, i), *v);
+            self.field(with(&path, i), *v);
         }
         for (i, j) in repeats(values.iter().map(|v| float_key(*v))) {
             self.err(
@@ -194,7 +327,7 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
     // [env]
     let env = &spec.env;
     c.positive_size(&["env", "horizon"], env.horizon);
-    c.in_unit_open_closed(p(&["env", "gamma"]), env.gamma);
+    c.field(p(&["env", "gamma"]), env.gamma);
     c.task(env.kind, "task", &env.task);
     if let Some(t) = &env.validation_task {
         c.task(env.kind, "validation_task", t);
@@ -206,7 +339,7 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
     // [policy]
     let pol = &spec.policy;
     c.finite(p(&["policy", "init_mean"]), pol.init_mean);
-    c.positive(p(&["policy", "init_std"]), pol.init_std);
+    c.field(p(&["policy", "init_std"]), pol.init_std);
     if pol.train.is_empty() {
         c.err(
             p(&["policy", "train"]),
@@ -217,7 +350,7 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
     for (i, w) in pol.train.iter().enumerate() {
         let at = p(&["policy", "train", &i.to_string()]);
         c.architecture(at.clone(), &w.hidden);
-        c.positive(with(&at, "weight"), w.weight);
+        c.field(with(&at, "weight"), w.weight);
     }
     for (i, j) in repeats(pol.train.iter().map(|w| w.architecture().label())) {
         c.err(
@@ -297,29 +430,9 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
             "a few halvings (the customary 10)",
         );
     }
-    if c.finite(p(&["inner", "cg_damping"]), inner.cg_damping) && inner.cg_damping < 0.0 {
-        c.err(
-            p(&["inner", "cg_damping"]),
-            format!("must be ≥ 0, found {}", inner.cg_damping),
-            "a non-negative number",
-        );
-    }
-    if c.finite(p(&["inner", "cg_tolerance"]), inner.cg_tolerance) && inner.cg_tolerance < 0.0 {
-        c.err(
-            p(&["inner", "cg_tolerance"]),
-            format!("must be ≥ 0, found {}", inner.cg_tolerance),
-            "a non-negative number",
-        );
-    }
-    if c.finite(p(&["inner", "gae_lambda"]), inner.gae_lambda)
-        && !(0.0..=1.0).contains(&inner.gae_lambda)
-    {
-        c.err(
-            p(&["inner", "gae_lambda"]),
-            format!("must be in [0, 1], found {}", inner.gae_lambda),
-            "a number in [0, 1]",
-        );
-    }
+    c.field(p(&["inner", "cg_damping"]), inner.cg_damping);
+    c.field(p(&["inner", "cg_tolerance"]), inner.cg_tolerance);
+    c.field(p(&["inner", "gae_lambda"]), inner.gae_lambda);
 
     // [meta]
     let meta = &spec.meta;
@@ -404,7 +517,7 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
             "more samples than neighbours",
         );
     }
-    c.in_unit_open_closed(p(&["meta", "discount"]), meta.discount);
+    c.field(p(&["meta", "discount"]), meta.discount);
 
     // [dataset]
     c.positive_size(&["dataset", "sessions"], spec.dataset.sessions);
@@ -443,7 +556,7 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
         );
     }
     for (i, m) in fqi.min_split.iter().enumerate() {
-        c.in_unit_open_closed(p(&["fqi", "min_split", &i.to_string()]), *m);
+        c.field(p(&["fqi", "min_split", &i.to_string()]), *m);
     }
     for (i, _) in repeats(fqi.min_split.iter().map(|m| float_key(*m))) {
         c.err(
@@ -489,7 +602,7 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
         );
     }
     for (i, v) in test.fixed.iter().enumerate() {
-        c.positive(p(&["test", "fixed", &i.to_string()]), *v);
+        c.field(p(&["test", "fixed", &i.to_string()]), *v);
     }
     for (i, _) in repeats(test.fixed.iter().map(|v| float_key(*v))) {
         c.err(
@@ -500,8 +613,8 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
     }
     for (i, s) in test.schedule.iter().enumerate() {
         let at = p(&["test", "schedule", &i.to_string()]);
-        c.positive(with(&at, "lambda0"), s.lambda0);
-        c.in_unit_open_closed(with(&at, "kappa"), s.kappa);
+        c.field(with(&at, "lambda0"), s.lambda0);
+        c.field(with(&at, "kappa"), s.kappa);
     }
     for (i, j) in repeats(
         test.schedule
@@ -514,15 +627,7 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
             "distinct schedules",
         );
     }
-    if c.finite(p(&["test", "ci_level"]), test.ci_level)
-        && !(test.ci_level > 0.0 && test.ci_level < 1.0)
-    {
-        c.err(
-            p(&["test", "ci_level"]),
-            format!("must be in (0, 1), found {}", test.ci_level),
-            "a level such as 0.90",
-        );
-    }
+    c.field(p(&["test", "ci_level"]), test.ci_level);
 
     // [[claims]]
     for (i, j) in repeats(
@@ -556,26 +661,10 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
                 ),
                 "no `delta` (or a `meta_ge_*` kind)",
             ),
-            (_, Some(Delta::Absolute(d) | Delta::Relative(d))) => {
-                if c.finite(delta_at.clone(), d) && d < 0.0 {
-                    c.err(
-                        delta_at,
-                        format!("must be ≥ 0, found {d}"),
-                        "a non-negative margin",
-                    );
-                }
-            }
+            (_, Some(Delta::Absolute(d) | Delta::Relative(d))) => c.field(delta_at, d),
             (false, None) => {}
         }
-        if c.finite(with(&at, "replicate_fraction"), claim.replicate_fraction)
-            && !(claim.replicate_fraction > 0.0 && claim.replicate_fraction <= 1.0)
-        {
-            c.err(
-                with(&at, "replicate_fraction"),
-                format!("must be in (0, 1], found {}", claim.replicate_fraction),
-                "a fraction such as 0.8",
-            );
-        }
+        c.field(with(&at, "replicate_fraction"), claim.replicate_fraction);
         if claim.kind.against_random() && !test.random {
             c.err(
                 with(&at, "kind"),
@@ -704,6 +793,72 @@ fn job_count_fits(spec: &Spec, c: &mut Checker) {
 #[cfg(test)]
 mod tests {
     use std::path::Path;
+
+    /// The `--set`s that put `v` into the field of `key` of the Minigolf spec (every list
+    /// replaced by a one-element list; a claim by a full one).
+    fn sets_for(key: &str, v: f64) -> Vec<String> {
+        let claim = |field: &str| {
+            format!(
+                "claims=[{{ kind = \"meta_ge_best_fixed\", best_by = \"test\", delta = 0.1, {field} }}]"
+            )
+        };
+        let one = match key {
+            "policy.train[].weight" => format!("policy.train=[{{ hidden = [], weight = {v:?} }}]"),
+            "meta.grid[]" => {
+                return vec![
+                    "meta.lambda={ log_uniform = [1e-9, 1e9] }".into(),
+                    format!("meta.grid=[{v:?}]"),
+                ]
+            }
+            "meta.lambda.uniform[]" => format!("meta.lambda={{ uniform = [{v:?}, 1e9] }}"),
+            "meta.lambda.log_uniform[]" => format!("meta.lambda={{ log_uniform = [{v:?}, 1e9] }}"),
+            "fqi.min_split[]" => format!("fqi.min_split=[{v:?}]"),
+            "test.fixed[]" => format!("test.fixed=[{v:?}]"),
+            "test.schedule[].lambda0" => {
+                format!("test.schedule=[{{ lambda0 = {v:?}, kappa = 0.9 }}]")
+            }
+            "test.schedule[].kappa" => {
+                format!("test.schedule=[{{ lambda0 = 1.0, kappa = {v:?} }}]")
+            }
+            "claims[].delta" => {
+                format!("claims=[{{ kind = \"meta_ge_best_fixed\", best_by = \"test\", delta = {v:?} }}]")
+            }
+            "claims[].replicate_fraction" => claim(&format!("replicate_fraction = {v:?}")),
+            plain if !plain.contains("[]") => format!("{plain}={v:?}"),
+            other => panic!("no --set for {other}: add it here"),
+        };
+        vec![one]
+    }
+
+    /// The schema states each bound of [`FLOAT_RANGES`]; here the validator is shown to
+    /// enforce exactly it: a value at an open end or just outside a closed one is refused, a
+    /// value just inside (and the closed end itself) is accepted.
+    #[test]
+    fn the_validator_enforces_every_bound_the_schema_states() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/minigolf.toml");
+        let verdict = |key: &str, v: f64| -> Option<String> {
+            crate::spec::load(&path, None, &sets_for(key, v))
+                .err()
+                .map(|e| e.to_string())
+        };
+        for (key, r) in super::FLOAT_RANGES {
+            let out_lo = if r.lo_open { r.lo } else { r.lo - 1e-3 };
+            let e = verdict(key, out_lo).unwrap_or_else(|| panic!("{key} = {out_lo} accepted"));
+            assert!(
+                e.contains("must be") || e.contains("min must"),
+                "{key} = {out_lo}: {e}"
+            );
+            let in_lo = if r.lo_open { r.lo + 1e-3 } else { r.lo };
+            assert_eq!(verdict(key, in_lo), None, "{key} = {in_lo} refused");
+            if r.hi.is_finite() {
+                let out_hi = if r.hi_open { r.hi } else { r.hi + 1e-3 };
+                let e = verdict(key, out_hi).unwrap_or_else(|| panic!("{key} = {out_hi} accepted"));
+                assert!(e.contains("must be"), "{key} = {out_hi}: {e}");
+                let in_hi = if r.hi_open { r.hi - 1e-3 } else { r.hi };
+                assert_eq!(verdict(key, in_hi), None, "{key} = {in_hi} refused");
+            }
+        }
+    }
 
     fn error_of(sets: &[&str]) -> String {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
