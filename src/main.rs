@@ -42,6 +42,14 @@ enum Command {
     },
     /// Print the JSON Schema (draft-07) of spec files.
     Schema,
+    /// Print the column dictionary of the result tables (every CSV, or one).
+    Columns {
+        /// One table (`runs.csv`, …).
+        table: Option<String>,
+        /// As the book's Markdown page.
+        #[arg(long)]
+        markdown: bool,
+    },
     /// Run a whole experiment (collect, train, validate, test) and write its tables.
     Run(RunArgs),
     /// Print the resolved spec's stages, job counts and work estimates.
@@ -346,6 +354,28 @@ fn dispatch(command: Command) -> Result<(), Failure> {
         Command::Schema => {
             print!("{}", spec::json_schema());
             Ok(())
+        }
+        Command::Columns { table, markdown } => {
+            use trmeta::report::columns;
+            if markdown {
+                print!("{}", columns::render_markdown());
+                return Ok(());
+            }
+            match columns::render_text(table.as_deref()) {
+                Some(text) => {
+                    print!("{text}");
+                    Ok(())
+                }
+                None => Err(Failure::Usage(format!(
+                    "no table `{}`; the tables are {}",
+                    table.unwrap_or_default(),
+                    columns::TABLES
+                        .iter()
+                        .map(|t| t.file)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))),
+            }
         }
         Command::Plan(a) => {
             let x = a.spec.load()?;

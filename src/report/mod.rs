@@ -29,6 +29,7 @@
 //! a writer, and nothing here imports `write`.
 
 pub mod claims;
+pub mod columns;
 pub mod error;
 pub mod figures;
 pub mod fmt;

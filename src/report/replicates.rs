@@ -56,7 +56,7 @@ impl Baselines {
     }
 
     /// The claim baselines `m` is, `;`-separated (`best_fixed_validation;best_fixed_test`),
-    /// `meta` for meta's own row.
+    /// `meta` for meta's own row, `none` when it is no baseline (text cells are never empty).
     fn roles(&self, m: &Method) -> String {
         if *m == Method::Meta {
             return "meta".into();
@@ -73,6 +73,9 @@ impl Baselines {
         }
         if self.schedule_test.as_ref() == Some(m) {
             r.push("best_schedule_test");
+        }
+        if r.is_empty() {
+            return "none".into();
         }
         r.join(";")
     }

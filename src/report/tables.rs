@@ -80,10 +80,11 @@ pub fn curves_table(outcome: &Outcome) -> Result<Table, ReportError> {
 // ---------------------------------------------------------------------------------------
 
 /// The per-step columns of the session tables (after the identifying ones).
-pub const STEP_COLUMNS: [&str; 10] = [
+pub const STEP_COLUMNS: [&str; 11] = [
     "step",
     "return_mean",
     "return_var",
+    "update",
     "lambda",
     "kl",
     "surrogate_change",
@@ -92,6 +93,9 @@ pub const STEP_COLUMNS: [&str; 10] = [
     "non_finite",
     "stopped",
 ];
+
+/// The `stopped` cell of a session that did not stop.
+pub const NOT_STOPPED: &str = "no";
 
 /// Sorted union of the task parameter names.
 fn task_names<'a>(tasks: impl Iterator<Item = &'a [(String, f64)]>) -> Vec<String> {
@@ -111,8 +115,10 @@ fn task_cells(names: &[String], task: &[(String, f64)]) -> Vec<Cell> {
         .collect()
 }
 
-/// Rows `step = 0..=steps.len()` of one session: the last row is B_T (no update, so its
-/// update cells are empty) and carries the stop reason, if any.
+/// Rows `step = 0..=steps.len()` of one session: the last row is B_T (no update: `update` is
+/// false, its float update cells empty, `halvings` 0, `accepted` and `non_finite` false) and
+/// carries the stop reason (`stopped`, [`NOT_STOPPED`] otherwise). No integer, boolean or
+/// text cell is ever empty, so pandas reads each column with one dtype.
 fn session_rows(prefix: &[Cell], log: &SessionLog, task: &[Cell]) -> Vec<Vec<Cell>> {
     let mut rows = Vec::with_capacity(log.steps.len() + 1);
     for s in &log.steps {
@@ -121,13 +127,14 @@ fn session_rows(prefix: &[Cell], log: &SessionLog, task: &[Cell]) -> Vec<Vec<Cel
             Cell::from(s.t),
             Cell::Float(s.return_mean),
             Cell::Float(s.return_var),
+            Cell::from(true),
             Cell::Float(s.lambda),
             Cell::Float(s.kl),
             Cell::Float(s.surrogate_change),
             Cell::from(s.halvings),
             Cell::from(s.accepted),
             Cell::from(s.non_finite),
-            empty(),
+            Cell::from(NOT_STOPPED),
         ]);
         row.extend_from_slice(task);
         rows.push(row);
@@ -137,17 +144,18 @@ fn session_rows(prefix: &[Cell], log: &SessionLog, task: &[Cell]) -> Vec<Vec<Cel
         Cell::from(log.steps.len()),
         Cell::Float(log.final_return_mean),
         Cell::Float(log.final_return_var),
+        Cell::from(false),
         empty(),
         empty(),
         empty(),
-        empty(),
-        empty(),
-        empty(),
+        Cell::from(0usize),
+        Cell::from(false),
+        Cell::from(false),
         Cell::Text(
             log.stopped
                 .as_ref()
                 .map(|s| format!("step {}: {}", s.step, s.reason))
-                .unwrap_or_default(),
+                .unwrap_or_else(|| NOT_STOPPED.to_string()),
         ),
     ]);
     row.extend_from_slice(task);
@@ -258,7 +266,8 @@ pub fn validation_table(outcome: &Outcome, level: f64) -> Result<Table, ReportEr
                 opt(Some(fqi.min_split)),
                 empty(),
             ),
-            Candidate::Fixed(l) => ("fixed", empty(), empty(), opt(Some(l))),
+            // H = 0: no model (a horizon is ≥ 1), so the column stays integer.
+            Candidate::Fixed(l) => ("fixed", Cell::from(0usize), empty(), opt(Some(l))),
         };
         push(
             &mut t,
