@@ -427,11 +427,27 @@ fn print_stats(run: &engine::Run, quiet: bool) {
     }
 }
 
+/// On a terminal, asks whether to run a plan over the budget (`what` says why); off one (a
+/// script, Slurm, CI) the answer is no, and the error says to pass `--yes`.
+fn ask_on_terminal(what: &str) -> bool {
+    use std::io::{BufRead, IsTerminal, Write};
+    if !(std::io::stdin().is_terminal() && std::io::stderr().is_terminal()) {
+        return false;
+    }
+    eprint!("{what}.\nRun it anyway? [y/N] ");
+    let _ = std::io::stderr().flush();
+    let mut answer = String::new();
+    if std::io::stdin().lock().read_line(&mut answer).is_err() {
+        return false;
+    }
+    matches!(answer.trim(), "y" | "Y" | "yes" | "Yes")
+}
+
 /// `trmeta run`.
 fn run(a: RunArgs) -> Result<(), Failure> {
     let x = a.spec.load()?;
     let plan = trmeta::plan::build(&x);
-    app::check_budget(&plan, a.yes)?;
+    app::check_budget(&plan, a.yes, ask_on_terminal)?;
     let profile = a.spec.profile.as_deref();
     let results = a
         .results

@@ -134,23 +134,33 @@ pub fn parse_stage(s: &str) -> Result<Stage, String> {
         })
 }
 
-/// Refuses a plan estimated above [`BUDGET_CPU_S`] of CPU unless `yes`.
-pub fn check_budget(plan: &Plan, yes: bool) -> Result<(), AppError> {
+/// Refuses a plan estimated above [`BUDGET_CPU_S`] of CPU unless `yes` or `ask` (given what
+/// the plan costs) says to go on.
+pub fn check_budget(
+    plan: &Plan,
+    yes: bool,
+    ask: impl FnOnce(&str) -> bool,
+) -> Result<(), AppError> {
     let cpu = total_cpu_s(plan);
-    if cpu > BUDGET_CPU_S && !yes {
-        return Err(AppError::Other(format!(
-            "the plan is estimated at {:.1} CPU-hours ({} jobs, {:.3e} environment steps, {} \
-             TRPO updates, {} forests), over the budget of {:.0} CPU-hour; check `trmeta plan` \
-             and rerun with --yes to run it anyway",
-            cpu / 3600.0,
-            plan.job_count(),
-            plan.total().env_steps as f64,
-            plan.total().trpo_updates,
-            plan.total().forests,
-            BUDGET_CPU_S / 3600.0,
-        )));
+    if cpu <= BUDGET_CPU_S || yes {
+        return Ok(());
     }
-    Ok(())
+    let what = format!(
+        "the plan is estimated at {:.1} CPU-hours ({} jobs, {:.3e} environment steps, {} TRPO \
+         updates, {} forests), over the budget of {:.0} CPU-hour",
+        cpu / 3600.0,
+        plan.job_count(),
+        plan.total().env_steps as f64,
+        plan.total().trpo_updates,
+        plan.total().forests,
+        BUDGET_CPU_S / 3600.0,
+    );
+    if ask(&what) {
+        return Ok(());
+    }
+    Err(AppError::Other(format!(
+        "{what}; check `trmeta plan` and rerun with --yes to run it anyway"
+    )))
 }
 
 /// The manifest's facts: provenance fixed when trmeta was built (commit, dirty flag, rustc,

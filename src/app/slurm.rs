@@ -8,6 +8,7 @@
 //! its absolute path (a `cargo build` binary is not on the nodes' PATH); every job logs to
 //! `<logs>/%x-%A_%a.out`; the script prints every job id.
 
+use crate::plan::estimate::{human_duration as duration, stage_times};
 use crate::plan::{Plan, VERSION};
 
 /// What `trmeta slurm` needs besides the plan: how the command line reproduces the spec.
@@ -66,14 +67,17 @@ pub fn render_slurm(plan: &Plan, o: &SlurmOptions) -> String {
     );
     let mut prev: Option<&str> = None;
     let mut stages = Vec::new();
+    let times = stage_times(plan, 1);
     for sp in plan.stages() {
         let stage = sp.stage.name();
         let n = o.tasks.min(sp.jobs.len()).max(1);
+        // The plan's estimate, so that `--time` can be chosen (and `--cpus` divides it).
+        let per_task_s = times[sp.stage as usize].cpu_s / n as f64;
         let dep = prev
             .map(|p| format!(" --dependency=afterok:\"${p}\" --kill-on-invalid-dep=yes"))
             .unwrap_or_default();
         out.push_str(&format!(
-            "\n# {stage}: {} jobs in {n} array tasks\n\
+            "\n# {stage}: {} jobs in {n} array tasks, each ≈ {} of CPU, {} wall on {cpus} CPU(s) (the plan's estimate)\n\
              {stage}=$(sbatch --parsable --job-name={} --array=0-{}{dep} --output={logs}/%x-%A_%a.out <<'SBATCH'\n\
              #!/usr/bin/env bash\n\
              {header}\
@@ -81,6 +85,8 @@ pub fn render_slurm(plan: &Plan, o: &SlurmOptions) -> String {
              SBATCH\n\
              )\n",
             sp.jobs.len(),
+            duration(per_task_s),
+            duration(per_task_s / cpus as f64),
             sh_quote(&format!("trmeta-{name}-{stage}")),
             n - 1,
         ));

@@ -33,14 +33,7 @@ pub(super) fn units(cost_s: f64) -> u64 {
 
 /// `42 s`, `3.4 min`, `1.2 h`.
 fn human(d: Duration) -> String {
-    let s = d.as_secs_f64();
-    if s < 120.0 {
-        format!("{s:.0} s")
-    } else if s < 7200.0 {
-        format!("{:.1} min", s / 60.0)
-    } else {
-        format!("{:.1} h", s / 3600.0)
-    }
+    crate::plan::estimate::human_duration(d.as_secs_f64())
 }
 
 /// How progress is shown.

@@ -185,3 +185,16 @@ pub fn stage_times(plan: &Plan, threads: usize) -> [StageTime; 4] {
         wall_s: cpu_s / threads,
     })
 }
+
+/// `42 s`, `3.2 min`, `1 h 05 min`: a duration in seconds as the plan, the progress lines
+/// and the Slurm script print it.
+pub fn human_duration(s: f64) -> String {
+    if s >= 3600.0 {
+        let m = (s / 60.0).round() as u64;
+        format!("{} h {:02} min", m / 60, m % 60)
+    } else if s >= 120.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{:.0} s", s.max(0.0))
+    }
+}

@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use super::estimate::{stage_times, BUDGET_CPU_S};
+use super::estimate::{human_duration as duration, stage_times, BUDGET_CPU_S};
 use super::{Estimate, Plan, Stage, VERSION};
 
 #[derive(Serialize)]
@@ -68,18 +68,6 @@ fn row(out: &mut String, name: &str, jobs: usize, e: &Estimate) {
         grouped(e.trpo_updates),
         e.forests
     ));
-}
-
-/// `1 h 05 min`, `3.2 min`, `42 s`.
-fn duration(s: f64) -> String {
-    if s >= 3600.0 {
-        let m = (s / 60.0).round() as u64;
-        format!("{} h {:02} min", m / 60, m % 60)
-    } else if s >= 120.0 {
-        format!("{:.1} min", s / 60.0)
-    } else {
-        format!("{:.0} s", s.max(0.0))
-    }
 }
 
 /// The `trmeta plan` output: stages, job counts and estimates (work, then the estimated time
