@@ -42,6 +42,14 @@ enum Command {
     },
     /// Print the JSON Schema (draft-07) of spec files.
     Schema,
+    /// Render the SVG figures from a results (or golden) directory's figures.csv alone.
+    Figures {
+        /// The directory holding figures.csv.
+        dir: PathBuf,
+        /// Where the SVGs go (default: DIR/figures/).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
     /// Print the column dictionary of the result tables (every CSV, or one).
     Columns {
         /// One table (`runs.csv`, …).
@@ -355,6 +363,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             print!("{}", spec::json_schema());
             Ok(())
         }
+        Command::Figures { dir, out } => render_figures(&dir, out.as_deref()),
         Command::Columns { table, markdown } => {
             use trmeta::report::columns;
             if markdown {
@@ -425,6 +434,30 @@ fn print_stats(run: &engine::Run, quiet: bool) {
     if !quiet {
         eprint!("{}", engine::render_stats(&run.stats));
     }
+}
+
+/// `trmeta figures`: the SVGs of `dir/figures.csv`, written into `out` (default
+/// `dir/figures/`), each file atomically.
+fn render_figures(dir: &Path, out: Option<&Path>) -> Result<(), Failure> {
+    let csv = dir.join("figures.csv");
+    let text = std::fs::read_to_string(&csv)
+        .map_err(|e| Failure::Other(format!("cannot read {}: {e}", csv.display())))?;
+    let plots = trmeta::report::figures::plots_from_csv(&text).map_err(Failure::Other)?;
+    let svgs =
+        trmeta::report::figures::render(&plots).map_err(|e| Failure::Other(e.to_string()))?;
+    let out = out
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| dir.join("figures"));
+    std::fs::create_dir_all(&out)
+        .map_err(|e| Failure::Other(format!("cannot create {}: {e}", out.display())))?;
+    for (file, svg) in &svgs {
+        let name = Path::new(file).file_name().unwrap_or(file.as_ref());
+        let path = out.join(name);
+        trmeta::store::write_atomic(&path, svg.as_bytes())
+            .map_err(|e| Failure::Other(format!("cannot write {}: {e}", path.display())))?;
+    }
+    eprintln!("wrote {} figures to {}", svgs.len(), out.display());
+    Ok(())
 }
 
 /// On a terminal, asks whether to run a plan over the budget (`what` says why); off one (a

@@ -51,6 +51,7 @@ pub use crate::plan::estimate::BUDGET_CPU_S;
 pub const GOLDEN_COPY: &[&str] = &[
     "claims.md",
     "curves.csv",
+    "figures.csv",
     "replicates.csv",
     "summary.md",
     "validation.csv",

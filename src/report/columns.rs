@@ -163,6 +163,24 @@ pub const TABLES: &[TableDoc] = &[
         ],
     },
     TableDoc {
+        file: "figures.csv",
+        doc: "Every point the figures draw, one row per (figure, series, point): `trmeta figures DIR` \
+              renders the SVGs from this table alone.",
+        columns: &[
+            c("figure", Text, "the SVG's path in the results directory (`figures/<arch>-return.svg`, `…-lambda.svg`)"),
+            c("title", Text, "the figure's title"),
+            c("x_label", Text, "the x axis label"),
+            c("y_label", Text, "the y axis label (with the CI level and the runs behind each curve)"),
+            c("log_y", Bool, "whether the y axis is logarithmic (λ)"),
+            c("series", Text, "the legend entry (method, and for meta with replicates how it is pooled)"),
+            c("colour", Int, "the palette index (one per method, the same in every figure)"),
+            c("x", Float, "the step"),
+            c("y", Float, "the curve: mean return, or the geometric mean of λ (empty: no value)"),
+            c("lo", Float, "the band's lower edge (CI of the mean return, exp of the CI of ln λ)"),
+            c("hi", Float, "the band's upper edge"),
+        ],
+    },
+    TableDoc {
         file: "dataset.csv",
         doc: "The meta-dataset of replicate 0: one row per tuple ⟨φ_t, λ_t, l_t, φ_{t+1}, last⟩ in (session, step) order.",
         columns: &[

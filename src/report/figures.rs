@@ -18,6 +18,8 @@ use super::fmt::{fmt_sig, DIGITS};
 use super::intervals::{curve_stats, StepStats};
 use super::replicates::pooled_meta_curve;
 use super::svg::{LinePlot, Series};
+use super::table::{parse_csv, Cell, Record, Table};
+use super::tables::push;
 
 /// `mlp(2,32)` → `mlp-2-32`: lowercase ASCII letters and digits, runs of anything else as
 /// one `-`.
@@ -109,8 +111,9 @@ fn series(name: &str, stats: &[StepStats], lambda: bool, colour: usize) -> Serie
     }
 }
 
-/// Every figure: `(file name, SVG)`, two per test architecture.
-pub fn figures(outcome: &Outcome) -> Result<Vec<(String, String)>, ReportError> {
+/// Every figure's plot: `(file name, plot)`, two per test architecture
+/// (`figures/<arch>-return.svg`, `figures/<arch>-lambda.svg`).
+pub fn plots(outcome: &Outcome) -> Result<Vec<(String, LinePlot)>, ReportError> {
     let mut out = Vec::new();
     let mut used: BTreeMap<String, usize> = BTreeMap::new();
     for (a, arch) in outcome.test.iter().enumerate() {
@@ -167,12 +170,151 @@ pub fn figures(outcome: &Outcome) -> Result<Vec<(String, String)>, ReportError> 
             lam.series.push(series(&legend, &stats, true, colour));
         }
         for (suffix, plot) in [("return", ret), ("lambda", lam)] {
-            let file = format!("figures/{name}-{suffix}.svg");
+            out.push((format!("figures/{name}-{suffix}.svg"), plot));
+        }
+    }
+    Ok(out)
+}
+
+/// Every figure: `(file name, SVG)`, two per test architecture.
+pub fn figures(outcome: &Outcome) -> Result<Vec<(String, String)>, ReportError> {
+    render(&plots(outcome)?)
+}
+
+/// The SVG of each plot.
+pub fn render(plots: &[(String, LinePlot)]) -> Result<Vec<(String, String)>, ReportError> {
+    plots
+        .iter()
+        .map(|(file, plot)| {
             let svg = plot.to_svg().map_err(|source| ReportError::Plot {
                 file: file.clone(),
                 source,
             })?;
-            out.push((file, svg));
+            Ok((file.clone(), svg))
+        })
+        .collect()
+}
+
+/// The columns of `figures.csv`.
+pub const FIGURE_COLUMNS: [&str; 11] = [
+    "figure", "title", "x_label", "y_label", "log_y", "series", "colour", "x", "y", "lo", "hi",
+];
+
+/// `figures.csv`: every point the figures draw, one row per (figure, series, point), so that
+/// `trmeta figures` renders the same SVGs from the table alone (a golden or an old results
+/// directory). Missing values (a diverged step, λ at the last step) are empty.
+pub fn figures_table(plots: &[(String, LinePlot)]) -> Result<Table, ReportError> {
+    let mut t = Table::new(&FIGURE_COLUMNS);
+    let opt = |v: f64| {
+        if v.is_finite() {
+            Cell::Float(v)
+        } else {
+            Cell::Text(String::new())
+        }
+    };
+    for (file, plot) in plots {
+        for s in &plot.series {
+            for (i, &(x, y)) in s.points.iter().enumerate() {
+                let (lo, hi) = s
+                    .band
+                    .as_ref()
+                    .and_then(|b| b.get(i).copied())
+                    .unwrap_or((f64::NAN, f64::NAN));
+                push(
+                    &mut t,
+                    "figures.csv",
+                    vec![
+                        Cell::from(file.as_str()),
+                        Cell::from(plot.title.as_str()),
+                        Cell::from(plot.x_label.as_str()),
+                        Cell::from(plot.y_label.as_str()),
+                        Cell::from(plot.log_y),
+                        Cell::from(s.name.as_str()),
+                        Cell::from(s.colour.unwrap_or(0)),
+                        Cell::Float(x),
+                        opt(y),
+                        opt(lo),
+                        opt(hi),
+                    ],
+                )?;
+            }
+        }
+    }
+    Ok(t)
+}
+
+/// The plots of a `figures.csv` text, in its order (the inverse of [`figures_table`]).
+pub fn plots_from_csv(text: &str) -> Result<Vec<(String, LinePlot)>, String> {
+    let records = parse_csv(text).map_err(|e| format!("figures.csv: {e}"))?;
+    let Some((header, rows)) = records.split_first() else {
+        return Err("figures.csv is empty".into());
+    };
+    if header.fields != FIGURE_COLUMNS {
+        return Err(format!(
+            "figures.csv: expected the columns {}, found {}",
+            FIGURE_COLUMNS.join(","),
+            header.fields.join(",")
+        ));
+    }
+    let num = |r: &Record, i: usize| -> Result<f64, String> {
+        let v = &r.fields[i];
+        if v.is_empty() {
+            return Ok(f64::NAN);
+        }
+        v.parse::<f64>().map_err(|_| {
+            format!(
+                "figures.csv line {}: `{v}` in `{}` is not a number",
+                r.line, FIGURE_COLUMNS[i]
+            )
+        })
+    };
+    let mut out: Vec<(String, LinePlot)> = Vec::new();
+    for r in rows {
+        if r.fields.len() != FIGURE_COLUMNS.len() {
+            return Err(format!(
+                "figures.csv line {}: {} fields, expected {}",
+                r.line,
+                r.fields.len(),
+                FIGURE_COLUMNS.len()
+            ));
+        }
+        let f = &r.fields;
+        let log_y = match f[4].as_str() {
+            "true" => true,
+            "false" => false,
+            other => return Err(format!("figures.csv line {}: log_y `{other}`", r.line)),
+        };
+        let colour: usize = f[6]
+            .parse()
+            .map_err(|_| format!("figures.csv line {}: colour `{}`", r.line, f[6]))?;
+        if out.last().is_none_or(|(file, _)| *file != f[0]) {
+            out.push((
+                f[0].clone(),
+                LinePlot {
+                    title: f[1].clone(),
+                    x_label: f[2].clone(),
+                    y_label: f[3].clone(),
+                    series: Vec::new(),
+                    log_y,
+                },
+            ));
+        }
+        let Some((_, plot)) = out.last_mut() else {
+            continue;
+        };
+        if plot.series.last().is_none_or(|s| s.name != f[5]) {
+            plot.series.push(Series {
+                name: f[5].clone(),
+                points: Vec::new(),
+                band: Some(Vec::new()),
+                colour: Some(colour),
+            });
+        }
+        if let Some(s) = plot.series.last_mut() {
+            s.points.push((num(r, 7)?, num(r, 8)?));
+            if let Some(b) = s.band.as_mut() {
+                b.push((num(r, 9)?, num(r, 10)?));
+            }
         }
     }
     Ok(out)

@@ -12,6 +12,7 @@
 //! | `summary.md` | per architecture and method: mean and final return with CI, best fixed λ, paired meta − best fixed |
 //! | `claims.md` | each `[[claims]]` entry evaluated (see [`super::claims`]) |
 //! | `figures/<arch>-return.svg`, `figures/<arch>-lambda.svg` | return curves and λ_t per step with CI bands |
+//! | `figures.csv` | every point the figures draw (`trmeta figures` renders them from it alone) |
 //! | `manifest.json` | resolved spec, hashes, versions, machine facts, SHA-256 of every other file |
 //!
 //! The tables are rendered by [`super::tables`], the summary by [`super::summary`], the figures
@@ -39,7 +40,7 @@ use crate::store::sha256_hex;
 
 use super::claims::{self, ClaimVerdict};
 use super::error::ReportError;
-use super::figures::figures;
+use super::figures::{figures_table, plots, render};
 use super::manifest::{manifest_json, RunFacts};
 use super::replicates::replicates_table;
 use super::summary::summary_markdown;
@@ -103,7 +104,11 @@ pub fn render_results(outcome: &Outcome, facts: &RunFacts) -> Result<Rendered, R
     put("summary.md", summary_markdown(outcome)?);
     let verdicts = claims::evaluate(outcome)?;
     put("claims.md", claims::render(outcome, &verdicts));
-    for (name, svg) in figures(outcome)? {
+    // The figures and the table of what they draw, from one set of plots: `trmeta figures`
+    // renders the same SVGs from figures.csv alone.
+    let plots = plots(outcome)?;
+    put("figures.csv", figures_table(&plots)?.to_csv());
+    for (name, svg) in render(&plots)? {
         put(&name, svg);
     }
     let manifest = manifest_json(outcome, facts, &files);
