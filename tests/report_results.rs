@@ -310,6 +310,7 @@ const FILES: [&str; 13] = [
     "summary.md",
     "claims.md",
     "manifest.json",
+    "figures.csv",
     "figures/linear-return.svg",
     "figures/linear-lambda.svg",
     "figures/mlp-2-3-return.svg",
