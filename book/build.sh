@@ -1,20 +1,16 @@
 #!/usr/bin/env bash
-# Regenerates the book's figures from the specs' `ci` profiles and builds the book.
-# Installs mdbook (from crates.io) when it is missing. Usage: bash book/build.sh [PROFILE]
+# Builds the book: renders its figures and status table from the committed paper golden
+# (book/render.sh; no run) and runs mdbook, installing it (from crates.io, pinned, into
+# target/ci-tools) when missing. Usage: bash book/build.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-profile="${1:-ci}"
-cargo build --release --locked
-for spec in elikoeidis minigolf cartpole; do
-  # Exit 1 only says a required claim failed; the tables and figures are written anyway.
-  target/release/trmeta run "specs/$spec.toml" --profile "$profile" --quiet >/dev/null || [ $? -eq 1 ]
-  mkdir -p "book/src/figures/$spec"
-  rm -f "book/src/figures/$spec"/*.svg
-  cp "results/$spec/$profile/figures/"*.svg "book/src/figures/$spec/"
-  cp "results/$spec/$profile/summary.md" "book/src/figures/$spec/summary.md"
-done
-if ! command -v mdbook >/dev/null 2>&1; then
-  cargo install mdbook --locked
+bash book/render.sh
+mdbook=$(command -v mdbook || true)
+if [ -z "$mdbook" ]; then
+  mdbook="$(pwd)/target/ci-tools/bin/mdbook"
+  if [ ! -x "$mdbook" ]; then
+    cargo install mdbook --locked --version 0.4.52 --root target/ci-tools --quiet
+  fi
 fi
-mdbook build book
+"$mdbook" build book
 echo "book written to book/book/index.html"

@@ -65,7 +65,7 @@ enum Command {
     /// Run in a fresh store and compare every table with golden/<spec>/<profile>/.
     Check(CheckArgs),
     /// Write the golden tables of a spec and print what changed.
-    Bless(GoldenArgs),
+    Bless(BlessArgs),
     /// Roll out one policy on one task and print the returns.
     Rollout(RolloutArgs),
     /// Rewrite the result tables and figures from the cached artifacts.
@@ -170,13 +170,24 @@ impl GoldenArgs {
         Ok((x, golden))
     }
 
-    /// Runs the spec in a fresh temporary store, printing the stage stats.
-    fn run(&self, x: &Experiment) -> Result<app::GoldenRun, Failure> {
+    /// Runs the spec in a fresh temporary store (or, for `bless --store`, in `store`),
+    /// printing the stage stats.
+    fn run(&self, x: &Experiment, store: Option<&Path>) -> Result<app::GoldenRun, Failure> {
         let facts = app::gather_facts(self.spec.profile.as_deref(), &self.spec.sets, self.threads);
-        let run = app::golden_run(x, self.threads, self.quiet, &facts)?;
+        let run = app::golden_run(x, self.threads, self.quiet, &facts, store)?;
         print_stats(&run.run, self.quiet);
         Ok(run)
     }
+}
+
+#[derive(Args, Debug)]
+struct BlessArgs {
+    #[command(flatten)]
+    golden: GoldenArgs,
+    /// Reuse this store's cached artifacts (e.g. of a measured paper-scale run) instead of a
+    /// fresh one; `trmeta check` always computes in a fresh store.
+    #[arg(long, value_name = "DIR")]
+    store: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -548,7 +559,7 @@ fn check(a: CheckArgs) -> Result<(), Failure> {
     if !app::has_golden(&golden)? {
         return no_golden(&golden);
     }
-    let run = a.golden.run(&x)?;
+    let run = a.golden.run(&x, None)?;
     match app::check(&golden, &run, a.tolerance)? {
         app::CheckResult::NoGolden(dir) => no_golden(&dir),
         app::CheckResult::Compared(cmp) if cmp.is_match() => {
@@ -563,9 +574,10 @@ fn check(a: CheckArgs) -> Result<(), Failure> {
 }
 
 /// `trmeta bless`.
-fn bless(a: GoldenArgs) -> Result<(), Failure> {
+fn bless(b: BlessArgs) -> Result<(), Failure> {
+    let a = &b.golden;
     let (x, golden) = a.resolve()?;
-    let run = a.run(&x)?;
+    let run = a.run(&x, b.store.as_deref())?;
     let diff = app::bless(&golden, &run)?;
     print!("{diff}");
     if !diff.ends_with('\n') {

@@ -273,17 +273,19 @@ fn temp_dir(what: &str) -> Result<tempfile::TempDir, AppError> {
         .map_err(|e| AppError::Other(format!("cannot create a temporary {what} directory: {e}")))
 }
 
-/// Runs `spec` in a fresh temporary store and builds its golden view.
+/// Runs `spec` in a fresh temporary store (or in `reuse`, a store whose artifacts it may
+/// reuse) and builds its golden view.
 pub fn golden_run(
     x: &Experiment,
     threads: Option<usize>,
     quiet: bool,
     facts: &RunFacts,
+    reuse: Option<&Path>,
 ) -> Result<GoldenRun, AppError> {
     let store = temp_dir("store")?;
     let results = temp_dir("results")?;
     let view = temp_dir("golden view")?;
-    let mut opts = Options::new(store.path());
+    let mut opts = Options::new(reuse.unwrap_or(store.path()));
     opts.threads = threads;
     opts.quiet = quiet;
     let r = run_and_write(x, &opts, results.path(), facts)?;
