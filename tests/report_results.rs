@@ -300,7 +300,7 @@ fn col(header: &[String], name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
 }
 
-const FILES: [&str; 13] = [
+const FILES: [&str; 14] = [
     "curves.csv",
     "runs.csv",
     "validation.csv",
