@@ -856,7 +856,7 @@ fn replicates_that_disagree_follow_the_stated_rule() {
     let summary = std::str::from_utf8(r.file("summary.md").unwrap()).unwrap();
     assert!(summary.contains("## Replicates"), "{summary}");
     let svg = std::str::from_utf8(r.file("figures/linear-return.svg").unwrap()).unwrap();
-    assert!(svg.contains("meta (mean of 4 replicates"), "{svg}");
+    assert!(svg.contains("meta (pooled over 4 replicates)"), "{svg}");
 }
 
 #[test]

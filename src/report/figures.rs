@@ -81,6 +81,37 @@ fn arch_runs(arch: &TestArchitecture) -> usize {
     arch.methods.iter().map(|m| m.runs.len()).max().unwrap_or(0)
 }
 
+/// Palette indices by role: meta blue, random black, the schedules green, pink and yellow,
+/// the fixed λ the rest (ordered so that the middle of a grid, where the best fixed λ usually
+/// lies, gets the colours farthest from meta's and the schedules').
+const META_COLOUR: usize = 0;
+const RANDOM_COLOUR: usize = 7;
+const SCHEDULE_COLOURS: [usize; 3] = [2, 3, 6];
+const FIXED_COLOURS: [usize; 7] = [1, 4, 8, 10, 5, 9, 11];
+
+/// A method's palette index: by its role and its position among the methods of that role in
+/// the experiment's list (the same for every architecture), so that a method has one colour
+/// in every panel and meta, random, a schedule and up to seven fixed λ never share one.
+fn method_colour(methods: &[Method], m: &Method) -> usize {
+    let nth = |same: fn(&Method) -> bool| {
+        methods
+            .iter()
+            .filter(|x| same(x))
+            .position(|x| x == m)
+            .unwrap_or(0)
+    };
+    match m {
+        Method::Meta => META_COLOUR,
+        Method::Random => RANDOM_COLOUR,
+        Method::Fixed(_) => {
+            FIXED_COLOURS[nth(|x| matches!(x, Method::Fixed(_))) % FIXED_COLOURS.len()]
+        }
+        Method::Schedule { .. } => {
+            SCHEDULE_COLOURS[nth(|x| matches!(x, Method::Schedule { .. })) % SCHEDULE_COLOURS.len()]
+        }
+    }
+}
+
 fn series(name: &str, stats: &[StepStats], lambda: bool, colour: usize) -> Series {
     let mut points = Vec::new();
     let mut band = Vec::new();
@@ -145,18 +176,13 @@ pub fn plots(outcome: &Outcome) -> Result<Vec<(String, LinePlot)>, ReportError> 
             log_y: true,
         };
         let pooled = pooled_meta_curve(outcome, a)?;
+        let methods: Vec<Method> = arch.methods.iter().map(|x| x.method.clone()).collect();
         for (m, legend) in figure_methods(outcome, arch) {
-            // A method's colour is its position in the experiment's method list (the same
-            // for every architecture), so fixed:1 has one colour in every panel.
-            let colour = arch
-                .methods
-                .iter()
-                .position(|x| x.method == m.method)
-                .unwrap_or(0);
+            let colour = method_colour(&methods, &m.method);
             let (legend, stats) = match (&pooled, &m.method) {
                 (Some(p), Method::Meta) => (
                     format!(
-                        "meta (mean of {} replicates, CI over them)",
+                        "meta (pooled over {} replicates)",
                         outcome.replicate_count()
                     ),
                     p.clone(),
@@ -346,6 +372,37 @@ mod tests {
         assert!((libm::log(hi) + libm::log(lo) - 2.0 * libm::log(0.1)).abs() < 1e-12);
         // The return curve stays arithmetic.
         assert_eq!(series("meta", &stats, false, 0).points[0].1, 1.5);
+    }
+
+    #[test]
+    fn meta_random_schedules_and_seven_fixed_lambdas_never_share_a_colour() {
+        // Cartpole's paper list: meta, 7 fixed λ, random, 2 schedules (11 methods, more than
+        // the 8 colours a position-cycled palette of Okabe & Ito gives).
+        let mut methods = vec![Method::Meta];
+        methods.extend([1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0].map(Method::Fixed));
+        methods.push(Method::Random);
+        methods.push(Method::Schedule {
+            lambda0: 0.3,
+            kappa: 0.9,
+        });
+        methods.push(Method::Schedule {
+            lambda0: 0.1,
+            kappa: 0.95,
+        });
+        let colours: Vec<usize> = methods.iter().map(|m| method_colour(&methods, m)).collect();
+        let mut distinct = colours.clone();
+        distinct.sort_unstable();
+        distinct.dedup();
+        assert_eq!(distinct.len(), methods.len(), "{colours:?}");
+        assert!(colours
+            .iter()
+            .all(|&c| c < crate::report::svg::PALETTE.len()));
+        // A method's colour depends on the list, not on which methods a panel shows.
+        assert_eq!(
+            method_colour(&methods, &Method::Fixed(0.1)),
+            FIXED_COLOURS[4]
+        );
+        assert_eq!(colours[0], META_COLOUR);
     }
 
     #[test]

@@ -8,9 +8,11 @@
 
 use std::fmt::{self, Write};
 
-/// Okabe & Ito (2008) colour-blind-safe palette, cycled over the series.
-const PALETTE: [&str; 8] = [
+/// Okabe & Ito's (2008) colour-blind-safe palette (0–7), then wine, grey, brown and indigo
+/// (8–11), cycled over the series.
+pub const PALETTE: [&str; 12] = [
     "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442", "#000000",
+    "#882255", "#999999", "#8B4513", "#332288",
 ];
 
 const WIDTH: f64 = 820.0;
