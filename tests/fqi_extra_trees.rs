@@ -349,3 +349,135 @@ fn corrupt_serialised_forest_is_rejected() {
     let forest: ExtraTrees = serde_json::from_str(ok).unwrap();
     assert_eq!(forest.predict(&[0.0, 0.4, 0.0, 0.6]), vec![1.0, 2.0]);
 }
+
+/// The sum of squared deviations from their mean of `ys`, two-pass.
+fn sse_of(ys: &[f64]) -> f64 {
+    if ys.is_empty() {
+        return 0.0;
+    }
+    let m = ys.iter().sum::<f64>() / ys.len() as f64;
+    ys.iter().map(|y| (y - m) * (y - m)).sum()
+}
+
+/// scikit-learn's impurity importances from the definition, recursively from the public node
+/// API: a node's samples are its parent's filtered by `x[f] ≤ threshold` (left) or `>`
+/// (right); each split adds its weighted impurity decrease to its feature; per tree
+/// normalised, averaged, normalised.
+fn importances_by_definition(forest: &ExtraTrees, x: &[f64], d: usize, y: &[f64]) -> Vec<f64> {
+    fn walk(
+        tree: &Tree,
+        k: usize,
+        rows: Vec<usize>,
+        x: &[f64],
+        d: usize,
+        y: &[f64],
+        imp: &mut [f64],
+    ) {
+        if let Node::Split {
+            feature,
+            threshold,
+            left,
+            right,
+        } = tree.node(k)
+        {
+            let (l, r): (Vec<usize>, Vec<usize>) =
+                rows.iter().partition(|&&i| x[i * d + feature] <= threshold);
+            let ys = |idx: &[usize]| idx.iter().map(|&i| y[i]).collect::<Vec<_>>();
+            imp[feature] += sse_of(&ys(&rows)) - sse_of(&ys(&l)) - sse_of(&ys(&r));
+            walk(tree, left, l, x, d, y, imp);
+            walk(tree, right, r, x, d, y, imp);
+        }
+    }
+    let mut forest_imp = vec![0.0; d];
+    for tree in forest.trees() {
+        let mut imp = vec![0.0; d];
+        walk(tree, 0, (0..y.len()).collect(), x, d, y, &mut imp);
+        let t: f64 = imp.iter().sum();
+        if t > 0.0 {
+            for (f, v) in forest_imp.iter_mut().zip(&imp) {
+                *f += v / t;
+            }
+        }
+    }
+    let n = forest.trees().len() as f64;
+    let mean: Vec<f64> = forest_imp.iter().map(|v| v / n).collect();
+    let t: f64 = mean.iter().sum();
+    mean.iter().map(|v| v / t).collect()
+}
+
+#[test]
+fn impurity_importances_follow_scikit_learns_definition() {
+    // y depends on feature 0 strongly, on feature 1 weakly, not at all on feature 2.
+    let (n, d) = (300, 3);
+    let mut rng = Rng::new(42);
+    let x: Vec<f64> = (0..n * d).map(|_| rng.uniform(-1.0, 1.0)).collect();
+    let y: Vec<f64> = (0..n)
+        .map(|i| 3.0 * x[i * d] + 0.3 * x[i * d + 1] + 0.01 * rng.normal())
+        .collect();
+    let forest = config(20, 0.02, 0).fit(&x, d, &y, 7).expect("fit");
+    // Routing the training set again reproduces growth: every leaf holds the mean of the
+    // training targets that reach it.
+    for tree in forest.trees() {
+        let mut at: Vec<Vec<f64>> = vec![Vec::new(); tree.node_count()];
+        for i in 0..n {
+            let path = tree.path(&x[i * d..(i + 1) * d]);
+            at[*path.last().expect("a leaf")].push(y[i]);
+        }
+        for (k, ys) in at.iter().enumerate() {
+            if let Node::Leaf { value } = tree.node(k) {
+                let mean = ys.iter().sum::<f64>() / ys.len() as f64;
+                assert!(
+                    (value - mean).abs() <= 1e-12 * mean.abs().max(1.0),
+                    "leaf {k}"
+                );
+            }
+        }
+    }
+    let got = forest.impurity_importances(&x, &y).expect("importances");
+    let want = importances_by_definition(&forest, &x, d, &y);
+    for (g, w) in got.iter().zip(&want) {
+        assert!((g - w).abs() < 1e-12, "{got:?} vs {want:?}");
+    }
+    assert!((got.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    // Var(3·x0) = 3, Var(0.3·x1) = 0.03 of the signal: feature 0 carries nearly all of it.
+    assert!(got[0] > 0.9 && got[1] > got[2], "{got:?}");
+    // Bad shapes are errors, not panics.
+    assert!(forest.impurity_importances(&x[..10], &y).is_err());
+}
+
+#[test]
+fn impurity_importances_of_a_hand_sized_case() {
+    // Two points per side of x0 = 0 with y = 0 or 10, x1 constant: x1 has no range, so every
+    // split of every tree is on x0 (wherever its random threshold falls) and all of the
+    // decrease — in total the root's SSE, 4 values {0, 0, 10, 10} around 5: 100, since the
+    // leaves (ψ = 0) end pure — goes to feature 0.
+    let x = vec![-1.0, 5.0, -0.5, 5.0, 0.5, 5.0, 1.0, 5.0];
+    let y = vec![0.0, 0.0, 10.0, 10.0];
+    let forest = config(5, 0.0, 0).fit(&x, 2, &y, 3).expect("fit");
+    let imp = forest.impurity_importances(&x, &y).expect("importances");
+    assert_eq!(imp, vec![1.0, 0.0]);
+    for tree in forest.trees() {
+        let mut total = vec![0.0; 2];
+        // The tree's unnormalised decreases sum to the root's SSE (pure leaves).
+        fn walk(t: &Tree, k: usize, rows: Vec<usize>, x: &[f64], y: &[f64], out: &mut [f64]) {
+            if let Node::Split {
+                feature,
+                threshold,
+                left,
+                right,
+            } = t.node(k)
+            {
+                let (l, r): (Vec<usize>, Vec<usize>) =
+                    rows.iter().partition(|&&i| x[i * 2 + feature] <= threshold);
+                let ys = |idx: &[usize]| idx.iter().map(|&i| y[i]).collect::<Vec<_>>();
+                out[feature] += sse_of(&ys(&rows)) - sse_of(&ys(&l)) - sse_of(&ys(&r));
+                walk(t, left, l, x, y, out);
+                walk(t, right, r, x, y, out);
+            }
+        }
+        walk(tree, 0, (0..4).collect(), &x, &y, &mut total);
+        assert_eq!(total, vec![100.0, 0.0]);
+    }
+    let by_def = importances_by_definition(&forest, &x, 2, &y);
+    assert_eq!(by_def, vec![1.0, 0.0]);
+}

@@ -238,6 +238,69 @@ impl ExtraTrees {
         Ok(self.predict(rows))
     }
 
+    /// Impurity (mean decrease of variance) importances of each feature, as scikit-learn's
+    /// `feature_importances_` defines them for a forest grown on `rows`/`y` (the training set:
+    /// Extra Trees grow on all of it, so routing it again reproduces every node's samples):
+    /// for each tree, every split node k adds n_k·Var_k − n_l·Var_l − n_r·Var_r (its sum of
+    /// squared deviations less its children's) to its feature; the tree's vector is
+    /// normalised to sum 1 (left at 0 if the tree never split), the forest's is the mean of
+    /// the trees' vectors, normalised to sum 1 again. Sequential, in tree and row order.
+    pub fn impurity_importances(&self, rows: &[f64], y: &[f64]) -> Result<Vec<f64>, FitError> {
+        let d = self.n_features;
+        if d == 0 || !rows.len().is_multiple_of(d) || rows.len() / d != y.len() {
+            return Err(FitError::Shape(format!(
+                "importances: {} values are not {} rows of {} features",
+                rows.len(),
+                y.len(),
+                d
+            )));
+        }
+        let sse = |idx: &[usize]| -> f64 {
+            if idx.is_empty() {
+                return 0.0;
+            }
+            let mean = idx.iter().map(|&i| y[i]).sum::<f64>() / idx.len() as f64;
+            idx.iter().map(|&i| (y[i] - mean) * (y[i] - mean)).sum()
+        };
+        let mut forest = vec![0.0; d];
+        for tree in &self.trees {
+            // The training rows reaching every node.
+            let mut at: Vec<Vec<usize>> = vec![Vec::new(); tree.node_count()];
+            for i in 0..y.len() {
+                for k in tree.path(&rows[i * d..(i + 1) * d]) {
+                    at[k].push(i);
+                }
+            }
+            let mut imp = vec![0.0; d];
+            for (k, here) in at.iter().enumerate() {
+                if let Node::Split {
+                    feature,
+                    left,
+                    right,
+                    ..
+                } = tree.node(k)
+                {
+                    imp[feature] += sse(here) - sse(&at[left]) - sse(&at[right]);
+                }
+            }
+            let total: f64 = imp.iter().sum();
+            if total > 0.0 {
+                for (f, v) in forest.iter_mut().zip(&imp) {
+                    *f += v / total;
+                }
+            }
+        }
+        let n = self.trees.len() as f64;
+        let mut out: Vec<f64> = forest.iter().map(|v| v / n).collect();
+        let total: f64 = out.iter().sum();
+        if total > 0.0 {
+            for v in &mut out {
+                *v /= total;
+            }
+        }
+        Ok(out)
+    }
+
     /// The prediction for one row of `n_features` values.
     ///
     /// # Panics
