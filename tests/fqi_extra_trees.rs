@@ -359,39 +359,37 @@ fn sse_of(ys: &[f64]) -> f64 {
     ys.iter().map(|y| (y - m) * (y - m)).sum()
 }
 
-/// scikit-learn's impurity importances from the definition, recursively from the public node
-/// API: a node's samples are its parent's filtered by `x[f] ≤ threshold` (left) or `>`
-/// (right); each split adds its weighted impurity decrease to its feature; per tree
-/// normalised, averaged, normalised.
-fn importances_by_definition(forest: &ExtraTrees, x: &[f64], d: usize, y: &[f64]) -> Vec<f64> {
-    fn walk(
-        tree: &Tree,
-        k: usize,
-        rows: Vec<usize>,
-        x: &[f64],
-        d: usize,
-        y: &[f64],
-        imp: &mut [f64],
-    ) {
+/// One tree's impurity decreases per feature from the definition, recursively from the
+/// public node API: a node's samples are its parent's filtered by `x[f] ≤ threshold` (left)
+/// or `>` (right); each split adds its SSE less its children's to its feature.
+fn decreases_by_definition(tree: &Tree, x: &[f64], d: usize, y: &[f64]) -> Vec<f64> {
+    fn walk(t: &Tree, k: usize, rows: Vec<usize>, x: &[f64], d: usize, y: &[f64], out: &mut [f64]) {
         if let Node::Split {
             feature,
             threshold,
             left,
             right,
-        } = tree.node(k)
+        } = t.node(k)
         {
             let (l, r): (Vec<usize>, Vec<usize>) =
                 rows.iter().partition(|&&i| x[i * d + feature] <= threshold);
             let ys = |idx: &[usize]| idx.iter().map(|&i| y[i]).collect::<Vec<_>>();
-            imp[feature] += sse_of(&ys(&rows)) - sse_of(&ys(&l)) - sse_of(&ys(&r));
-            walk(tree, left, l, x, d, y, imp);
-            walk(tree, right, r, x, d, y, imp);
+            out[feature] += sse_of(&ys(&rows)) - sse_of(&ys(&l)) - sse_of(&ys(&r));
+            walk(t, left, l, x, d, y, out);
+            walk(t, right, r, x, d, y, out);
         }
     }
+    let mut out = vec![0.0; d];
+    walk(tree, 0, (0..y.len()).collect(), x, d, y, &mut out);
+    out
+}
+
+/// scikit-learn's impurity importances from the definition: each tree's decreases
+/// normalised, averaged over trees, normalised.
+fn importances_by_definition(forest: &ExtraTrees, x: &[f64], d: usize, y: &[f64]) -> Vec<f64> {
     let mut forest_imp = vec![0.0; d];
     for tree in forest.trees() {
-        let mut imp = vec![0.0; d];
-        walk(tree, 0, (0..y.len()).collect(), x, d, y, &mut imp);
+        let imp = decreases_by_definition(tree, x, d, y);
         let t: f64 = imp.iter().sum();
         if t > 0.0 {
             for (f, v) in forest_imp.iter_mut().zip(&imp) {
@@ -456,27 +454,9 @@ fn impurity_importances_of_a_hand_sized_case() {
     let forest = config(5, 0.0, 0).fit(&x, 2, &y, 3).expect("fit");
     let imp = forest.impurity_importances(&x, &y).expect("importances");
     assert_eq!(imp, vec![1.0, 0.0]);
+    // Every tree's unnormalised decreases sum to the root's SSE (pure leaves).
     for tree in forest.trees() {
-        let mut total = vec![0.0; 2];
-        // The tree's unnormalised decreases sum to the root's SSE (pure leaves).
-        fn walk(t: &Tree, k: usize, rows: Vec<usize>, x: &[f64], y: &[f64], out: &mut [f64]) {
-            if let Node::Split {
-                feature,
-                threshold,
-                left,
-                right,
-            } = t.node(k)
-            {
-                let (l, r): (Vec<usize>, Vec<usize>) =
-                    rows.iter().partition(|&&i| x[i * 2 + feature] <= threshold);
-                let ys = |idx: &[usize]| idx.iter().map(|&i| y[i]).collect::<Vec<_>>();
-                out[feature] += sse_of(&ys(&rows)) - sse_of(&ys(&l)) - sse_of(&ys(&r));
-                walk(t, left, l, x, y, out);
-                walk(t, right, r, x, y, out);
-            }
-        }
-        walk(tree, 0, (0..4).collect(), &x, &y, &mut total);
-        assert_eq!(total, vec![100.0, 0.0]);
+        assert_eq!(decreases_by_definition(tree, &x, 2, &y), vec![100.0, 0.0]);
     }
     let by_def = importances_by_definition(&forest, &x, 2, &y);
     assert_eq!(by_def, vec![1.0, 0.0]);
