@@ -4,15 +4,20 @@
 //!
 //! `cargo bench --bench kernels`
 //!
-//! The peak is a register-blocked loop of 8 independent multiply chains and 8 independent add
-//! chains of the widest vectors the CPU has (`_mm512_mul_pd` / `_mm512_add_pd` with AVX-512),
-//! each mul or add counted as one flop per lane; a product counts 2·m·k·n flops. Peak and
+//! The peak is a register-blocked loop of independent multiply chains and as many independent
+//! add chains of the widest vectors the CPU has (`_mm512_mul_pd` / `_mm512_add_pd` with
+//! AVX-512), each mul or add counted as one flop per lane; a product counts 2·m·k·n flops.
+//! The chains must all live in registers: 8 + 8 with AVX-512's 32, 6 + 6 with the 16 of AVX2
+//! and SSE2 (8 + 8 there spilled three chains to the stack, and the store-to-load latency
+//! capped the "peak" at a third of what the kernels reach on an AMD EPYC). Six chains per
+//! operation cover a 3-cycle latency on two pipes (AMD Zen) and, with both on two shared
+//! ports, a 4-cycle one (Intel). The bench also prints the hidden layers' tanh per value. Peak and
 //! kernel runs alternate, each taken as the best of many short runs, so that a shared,
 //! busy machine slows both alike. One thread throughout.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use std::time::Instant;
-use trmeta::numeric::{matmul_acc, matmul_t_acc, Simd};
+use trmeta::numeric::{matmul_acc, matmul_t_acc, tanh_in_place, Simd};
 use trmeta::rng::Rng;
 
 const M: usize = 10_000;
@@ -31,19 +36,19 @@ fn peak_loop(simd: Simd, iters: usize) -> (f64, f64) {
     {
         use std::arch::x86_64::*;
         macro_rules! chains {
-            ($iters:ident, $set1:ident, $mul:ident, $add:ident, $lanes:expr, $vec:ty) => {{
+            ($iters:ident, $set1:ident, $mul:ident, $add:ident, $lanes:expr, $vec:ty, $chains:expr) => {{
                 let c_mul = $set1(1.000_000_001);
                 let c_add = $set1(1e-9);
-                let mut prods: [$vec; 8] = [$set1(1.0); 8];
-                let mut sums: [$vec; 8] = [$set1(1.0); 8];
+                let mut prods: [$vec; $chains] = [$set1(1.0); $chains];
+                let mut sums: [$vec; $chains] = [$set1(1.0); $chains];
                 for _ in 0..$iters {
-                    for q in 0..8 {
+                    for q in 0..$chains {
                         prods[q] = $mul(prods[q], c_mul);
                         sums[q] = $add(sums[q], c_add);
                     }
                 }
                 let mut keep = 0.0;
-                for q in 0..8 {
+                for q in 0..$chains {
                     let mut lanes = [0.0f64; $lanes];
                     std::ptr::copy_nonoverlapping(
                         &$add(prods[q], sums[q]) as *const $vec as *const f64,
@@ -52,7 +57,7 @@ fn peak_loop(simd: Simd, iters: usize) -> (f64, f64) {
                     );
                     keep += lanes.iter().sum::<f64>();
                 }
-                (16.0 * $lanes as f64 * $iters as f64, keep)
+                (2.0 * $chains as f64 * $lanes as f64 * $iters as f64, keep)
             }};
         }
         #[target_feature(enable = "avx512f")]
@@ -63,7 +68,8 @@ fn peak_loop(simd: Simd, iters: usize) -> (f64, f64) {
                 _mm512_mul_pd,
                 _mm512_add_pd,
                 8,
-                __m512d
+                __m512d,
+                8
             )
         }
         #[target_feature(enable = "avx2")]
@@ -74,11 +80,12 @@ fn peak_loop(simd: Simd, iters: usize) -> (f64, f64) {
                 _mm256_mul_pd,
                 _mm256_add_pd,
                 4,
-                __m256d
+                __m256d,
+                6
             )
         }
         unsafe fn sse2(iters: usize) -> (f64, f64) {
-            chains!(iters, _mm_set1_pd, _mm_mul_pd, _mm_add_pd, 2, __m128d)
+            chains!(iters, _mm_set1_pd, _mm_mul_pd, _mm_add_pd, 2, __m128d, 6)
         }
         // SAFETY: `simd` comes from `Simd::detected`, so the CPU has its instruction set.
         unsafe {
@@ -134,9 +141,37 @@ fn report_gflops() {
     }
     black_box((&y, &c));
     eprintln!(
-        "no-FMA peak of one core ({}, 8 mul + 8 add chains): {peak:.1} GFLOP/s",
-        widest.name()
+        "no-FMA peak of one core ({}, {c} mul + {c} add chains): {peak:.1} GFLOP/s",
+        widest.name(),
+        c = if widest == Simd::Avx512 { 8 } else { 6 }
     );
+    let z0 = normals(M * N, 6);
+    let mut tanh_ns = vec![0.0f64; 3];
+    for _round in 0..10 {
+        for simd in Simd::supported() {
+            let mut z = z0.clone();
+            let t = best_seconds(3, || {
+                z.copy_from_slice(&z0);
+                tanh_in_place(simd, &mut z);
+            });
+            let i = simd as usize;
+            let ns = 1e9 * t / z.len() as f64;
+            tanh_ns[i] = if tanh_ns[i] == 0.0 {
+                ns
+            } else {
+                tanh_ns[i].min(ns)
+            };
+        }
+    }
+    for simd in Simd::supported() {
+        let i = simd as usize;
+        eprintln!(
+            "{:>8}: tanh {:.2} ns per value ({} values, copy of the input included), 1 thread",
+            simd.name(),
+            tanh_ns[i],
+            M * N
+        );
+    }
     for simd in Simd::supported() {
         let i = simd as usize;
         eprintln!(

@@ -15,7 +15,9 @@
 //! environments or sessions.
 
 use crate::batch::Batch;
-use crate::policy::{diag_gaussian_kl, diag_gaussian_log_prob, ForwardCache, Policy};
+use crate::policy::{
+    diag_gaussian_log_probs as log_probs, diag_gaussian_mean_kl as mean_kl, ForwardCache, Policy,
+};
 
 /// TRPO shrinks the step until KL ≤ λ *and* the surrogate improves; xTRPO only needs KL ≤ λ.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -222,8 +224,12 @@ pub fn gae(batch: &Batch, gamma: f64, gae_lambda: f64, baseline: Baseline) -> Ve
         Baseline::None => None,
         Baseline::Linear => fit_linear_baseline(batch, gamma),
     };
-    let value = |obs: &[f64], t: usize| match &weights {
-        Some(w) => dot(w, &features(obs, t, batch.horizon)),
+    let mut phi = Vec::with_capacity(2 * batch.obs_dim + 4);
+    let mut value = |obs: &[f64], t: usize| match &weights {
+        Some(w) => {
+            features_into(obs, t, batch.horizon, &mut phi);
+            dot(w, &phi)
+        }
         None => 0.0,
     };
     let mut advantages = vec![0.0; n];
@@ -264,12 +270,13 @@ fn normalise(advantages: &[f64]) -> Vec<f64> {
 
 /// Baseline features [o, o², t/T, (t/T)², (t/T)³, 1] (rllab's `LinearFeatureBaseline`, with
 /// time measured in horizons).
-fn features(obs: &[f64], t: usize, horizon: usize) -> Vec<f64> {
+/// Written into `phi` (cleared first), so that the per-sample loops allocate nothing.
+fn features_into(obs: &[f64], t: usize, horizon: usize, phi: &mut Vec<f64>) {
     let tau = t as f64 / horizon.max(1) as f64;
-    let mut phi: Vec<f64> = obs.to_vec();
+    phi.clear();
+    phi.extend_from_slice(obs);
     phi.extend(obs.iter().map(|o| o * o));
     phi.extend([tau, tau * tau, tau * tau * tau, 1.0]);
-    phi
 }
 
 /// Ridge regression of the discounted returns-to-go on the features: the weights w solving
@@ -286,15 +293,29 @@ fn fit_linear_baseline(batch: &Batch, gamma: f64) -> Option<Vec<f64>> {
             returns_to_go[i] = g;
         }
     }
+    // ΦᵀΦ on and above the diagonal, then mirrored: entry (b, a) would add the same products
+    // φ_b·φ_a = φ_a·φ_b (IEEE multiplication commutes exactly) in the same sample order, so
+    // the mirror has the bits a full accumulation would give, at half the work.
     let mut gram = vec![0.0; d * d];
     let mut rhs = vec![0.0; d];
+    let mut phi = Vec::with_capacity(d);
     for (i, &g) in returns_to_go.iter().enumerate() {
-        let phi = features(batch.obs_row(i), batch.timesteps[i], batch.horizon);
+        features_into(
+            batch.obs_row(i),
+            batch.timesteps[i],
+            batch.horizon,
+            &mut phi,
+        );
         for a in 0..d {
             rhs[a] += phi[a] * g;
-            for b in 0..d {
+            for b in a..d {
                 gram[a * d + b] += phi[a] * phi[b];
             }
+        }
+    }
+    for a in 0..d {
+        for b in 0..a {
+            gram[a * d + b] = gram[b * d + a];
         }
     }
     let mut ridge = 1e-5;
@@ -363,42 +384,6 @@ fn surrogate(new_log_prob: &[f64], old_log_prob: &[f64], advantages: &[f64]) -> 
         sum += libm::exp(lp_new - lp_old) * a;
     }
     sum / advantages.len() as f64
-}
-
-/// log π(a_s|s_s) of n samples from the means and the log-std.
-fn log_probs(actions: &[f64], means: &[f64], log_std: &[f64], n: usize) -> Vec<f64> {
-    let d_a = log_std.len();
-    (0..n)
-        .map(|s| {
-            diag_gaussian_log_prob(
-                &actions[s * d_a..(s + 1) * d_a],
-                &means[s * d_a..(s + 1) * d_a],
-                log_std,
-            )
-        })
-        .collect()
-}
-
-/// Mean over the n states of D_KL(π_old(·|s) ‖ π_new(·|s)), the constraint of eq. (3).
-fn mean_kl(
-    old_means: &[f64],
-    old_log_std: &[f64],
-    new_means: &[f64],
-    new_log_std: &[f64],
-    n: usize,
-) -> f64 {
-    let d_a = old_log_std.len();
-    let mut sum = 0.0;
-    for s in 0..n {
-        let row = s * d_a..(s + 1) * d_a;
-        sum += diag_gaussian_kl(
-            &old_means[row.clone()],
-            old_log_std,
-            &new_means[row],
-            new_log_std,
-        );
-    }
-    sum / n as f64
 }
 
 // ---------------------------------------------------------------------------------------
@@ -681,10 +666,14 @@ mod tests {
         }
         let w = fit_linear_baseline(&b, b.gamma).unwrap();
         let last = b.len() - 1;
-        let v_next = dot(
-            &w,
-            &features(b.next_obs_row(last), b.timesteps[last] + 1, b.horizon),
+        let mut phi = Vec::new();
+        features_into(
+            b.next_obs_row(last),
+            b.timesteps[last] + 1,
+            b.horizon,
+            &mut phi,
         );
+        let v_next = dot(&w, &phi);
         assert!(v_next.abs() > 1e-3);
         let cut = gae(&b, b.gamma, 0.9, Baseline::Linear);
         b.terminal[last] = true;

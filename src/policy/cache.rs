@@ -62,7 +62,10 @@ impl ForwardCache<'_> {
     pub fn grad_log_prob(&self, actions: &[f64], weights: &[f64]) -> Vec<f64> {
         let p = self.policy;
         let d_a = p.act_dim();
-        let log_std = p.log_std();
+        // e^{−log σ_j} and e^{−2 log σ_j} once per dimension (the same values every sample's
+        // expression used when it computed them itself).
+        let inv_std: Vec<f64> = p.log_std().iter().map(|&ls| libm::exp(-ls)).collect();
+        let precision: Vec<f64> = p.log_std().iter().map(|&ls| libm::exp(-2.0 * ls)).collect();
         let partials: Vec<(Vec<f64>, Vec<f64>)> = map_chunks(self.chunks.len(), |c| {
             let acts = &self.chunks[c];
             let start = c * CHUNK;
@@ -78,8 +81,8 @@ impl ForwardCache<'_> {
                         .copied()
                         .unwrap_or(f64::NAN);
                     let diff = a - mu[s * d_a + j];
-                    let z = diff * libm::exp(-log_std[j]);
-                    g[s * d_a + j] = w_s * diff * libm::exp(-2.0 * log_std[j]);
+                    let z = diff * inv_std[j];
+                    g[s * d_a + j] = w_s * diff * precision[j];
                     grad_log_std[j] += w_s * (z * z - 1.0);
                 }
             }

@@ -35,7 +35,9 @@ mod gaussian;
 mod network;
 
 pub use cache::ForwardCache;
-pub use gaussian::{diag_gaussian_kl, diag_gaussian_log_prob};
+pub use gaussian::{
+    diag_gaussian_kl, diag_gaussian_log_prob, diag_gaussian_log_probs, diag_gaussian_mean_kl,
+};
 
 use crate::rng::Rng;
 use rayon::prelude::*;
@@ -276,12 +278,7 @@ impl Policy {
         let d_a = self.act_dim();
         let means = self.means(obs);
         let n = self.samples(obs.len(), actions.len(), d_a);
-        (0..n)
-            .map(|s| {
-                let row = s * d_a..(s + 1) * d_a;
-                diag_gaussian_log_prob(&actions[row.clone()], &means[row], self.log_std())
-            })
-            .collect()
+        diag_gaussian_log_probs(actions, &means, self.log_std(), n)
     }
 
     /// (1/n) Σ_s w_s ∇θ log π(a_s|s_s): with w = advantages this is the policy gradient of
@@ -299,17 +296,7 @@ impl Policy {
         if n == 0 || other.act_dim() != d_a {
             return 0.0;
         }
-        let mut sum = 0.0;
-        for s in 0..n {
-            let row = s * d_a..(s + 1) * d_a;
-            sum += diag_gaussian_kl(
-                &mu_p[row.clone()],
-                self.log_std(),
-                &mu_q[row],
-                other.log_std(),
-            );
-        }
-        sum / n as f64
+        diag_gaussian_mean_kl(&mu_p, self.log_std(), &mu_q, other.log_std(), n)
     }
 
     /// F·v, the Fisher information of π averaged over `obs`, times v (see [`ForwardCache`]).
