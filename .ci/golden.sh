@@ -15,4 +15,16 @@ for spec in specs/*.toml; do
     fi
   done
 done
+# The sweep golden (issue 15): the comparison table of Minigolf ci's λ-range sweep × two
+# meta-dataset sizes (6 points, one fresh store), byte for byte.
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+if "$bin" run specs/minigolf.toml --profile ci --sweep lambda-range --sweep 'dataset.sessions=[8, 16]' \
+    --store "$tmp/store" --results "$tmp/results" --quiet >/dev/null &&
+  diff golden/minigolf/ci/sweep-lambda-range/compare.csv "$tmp/results/sweep-lambda-range/compare.csv"; then
+  echo "ok: golden/minigolf/ci/sweep-lambda-range/compare.csv matches"
+else
+  echo "golden check FAILED: minigolf ci sweep lambda-range (compare.csv)" >&2
+  status=1
+fi
 exit "$status"

@@ -146,7 +146,7 @@ fn report_gflops() {
         c = if widest == Simd::Avx512 { 8 } else { 6 }
     );
     let z0 = normals(M * N, 6);
-    let mut tanh_ns = vec![0.0f64; 3];
+    let mut tanh_ns = [0.0f64; 3];
     for _round in 0..10 {
         for simd in Simd::supported() {
             let mut z = z0.clone();

@@ -50,6 +50,16 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
     },
+    /// Put result directories side by side: the spec values that differ, each claim's key
+    /// numbers (compare.md on stdout; compare.csv and compare.md into --out).
+    Compare {
+        /// Results directories (each with manifest.json and claims.csv).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Also write compare.csv and compare.md here.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
     /// Print the column dictionary of the result tables (every CSV, or one).
     Columns {
         /// One table (`runs.csv`, …).
@@ -98,10 +108,34 @@ impl SpecArgs {
     }
 }
 
+/// `--sweep`: run a set of experiments instead of one.
+#[derive(Args, Debug, Clone, Default)]
+struct SweepArgs {
+    /// A sweep of the spec (`[sweeps.NAME]`), or an axis `path=[v1, v2, …]` (repeatable; axes
+    /// multiply): every point is the spec with those overrides after the profile and `--set`.
+    /// Results go to <results>/sweep-<name>/<point>/ with compare.csv and compare.md.
+    #[arg(long = "sweep", value_name = "NAME|PATH=[VALUES]")]
+    sweep: Vec<String>,
+}
+
+impl SweepArgs {
+    /// The resolved sweep, when `--sweep` was given.
+    fn load(&self, spec: &SpecArgs) -> Result<Option<trmeta::spec::Sweep>, Failure> {
+        if self.sweep.is_empty() {
+            return Ok(None);
+        }
+        trmeta::spec::load_sweep(&spec.spec, spec.profile.as_deref(), &spec.sets, &self.sweep)
+            .map(Some)
+            .map_err(Failure::Spec)
+    }
+}
+
 #[derive(Args, Debug)]
 struct RunArgs {
     #[command(flatten)]
     spec: SpecArgs,
+    #[command(flatten)]
+    sweep: SweepArgs,
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, value_parser = parse_threads)]
     threads: Option<usize>,
@@ -132,6 +166,8 @@ struct RunArgs {
 struct PlanArgs {
     #[command(flatten)]
     spec: SpecArgs,
+    #[command(flatten)]
+    sweep: SweepArgs,
     /// List every job with its key and seed.
     #[arg(long)]
     jobs: bool,
@@ -375,6 +411,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             Ok(())
         }
         Command::Figures { dir, out } => render_figures(&dir, out.as_deref()),
+        Command::Compare { dirs, out } => compare(&dirs, out.as_deref()),
         Command::Columns { table, markdown } => {
             use trmeta::report::columns;
             if markdown {
@@ -398,6 +435,11 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             }
         }
         Command::Plan(a) => {
+            if let Some(sweep) = a.sweep.load(&a.spec)? {
+                let xs = app::sweep_experiments(&sweep);
+                print!("{}", app::render_sharing(&sweep, &app::sharing(&xs)));
+                return Ok(());
+            }
             let x = a.spec.load()?;
             let plan = trmeta::plan::build(&x);
             print!(
@@ -488,7 +530,73 @@ fn ask_on_terminal(what: &str) -> bool {
 }
 
 /// `trmeta run`.
+/// `trmeta compare`.
+fn compare(dirs: &[PathBuf], out: Option<&Path>) -> Result<(), Failure> {
+    use trmeta::report::compare::{compare_markdown, compare_table, read_entry};
+    let entries = dirs
+        .iter()
+        .map(|d| read_entry(&d.display().to_string(), d))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| Failure::Other(e.to_string()))?;
+    let table = compare_table(&entries, &[]);
+    let md = compare_markdown("Comparison", &table);
+    print!("{md}");
+    if let Some(out) = out {
+        std::fs::create_dir_all(out)
+            .map_err(|e| Failure::Other(format!("cannot create {}: {e}", out.display())))?;
+        for (name, bytes) in [("compare.csv", table.to_csv()), ("compare.md", md)] {
+            trmeta::store::write_atomic(&out.join(name), bytes.as_bytes())
+                .map_err(|e| Failure::Other(e.to_string()))?;
+        }
+    }
+    Ok(())
+}
+
+/// `trmeta run --sweep …`.
+fn run_sweep(a: &RunArgs, sweep: &trmeta::spec::Sweep) -> Result<(), Failure> {
+    let xs = app::sweep_experiments(sweep);
+    for x in &xs {
+        app::check_budget(&trmeta::plan::build(x), a.yes, ask_on_terminal)?;
+    }
+    let profile = a.spec.profile.as_deref();
+    let name = xs.first().map(|x| x.name.clone()).unwrap_or_default();
+    let results = a
+        .results
+        .clone()
+        .unwrap_or_else(|| app::default_results_dir(&name, profile, &a.spec.sets));
+    if !a.quiet {
+        eprint!("{}", app::render_sharing(sweep, &app::sharing(&xs)));
+    }
+    let mut opts = Options::new(&a.store);
+    opts.threads = a.threads;
+    opts.fresh = a.fresh;
+    opts.shard = a.shard;
+    opts.quiet = a.quiet;
+    opts.last_stage = a.stage;
+    let r = app::run_sweep(sweep, &opts, &results, profile)?;
+    for (p, run) in sweep.points.iter().zip(&r.points) {
+        if let Some(w) = &run.written {
+            for c in &w.claims {
+                println!("{} {}", p.label, c.line());
+            }
+        }
+    }
+    if r.compared {
+        match std::fs::read_to_string(r.dir.join("compare.md")) {
+            Ok(md) => print!("{md}"),
+            Err(e) => return Err(Failure::Other(format!("cannot read back compare.md: {e}"))),
+        }
+        eprintln!("sweep results written to {}", r.dir.display());
+    } else {
+        println!("partial sweep: run it again without --shard/--stage to write the tables");
+    }
+    Ok(())
+}
+
 fn run(a: RunArgs) -> Result<(), Failure> {
+    if let Some(sweep) = a.sweep.load(&a.spec)? {
+        return run_sweep(&a, &sweep);
+    }
     let x = a.spec.load()?;
     let plan = trmeta::plan::build(&x);
     app::check_budget(&plan, a.yes, ask_on_terminal)?;
@@ -732,6 +840,21 @@ fn validate_one(path: &Path) -> usize {
                 };
                 match r {
                     Ok(_) => println!("ok {label}"),
+                    Err(e) => {
+                        eprint!("{e}");
+                        bad += 1;
+                    }
+                }
+            }
+            // Every named sweep, each point a whole spec (under no profile).
+            let names = spec::sweep_names(path).unwrap_or_default();
+            for name in names {
+                match spec::load_sweep(path, None, &[], std::slice::from_ref(&name)) {
+                    Ok(s) => println!(
+                        "ok {} --sweep {name} ({} points)",
+                        path.display(),
+                        s.points.len()
+                    ),
                     Err(e) => {
                         eprint!("{e}");
                         bad += 1;

@@ -300,7 +300,7 @@ fn col(header: &[String], name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
 }
 
-const FILES: [&str; 14] = [
+const FILES: [&str; 15] = [
     "curves.csv",
     "runs.csv",
     "validation.csv",
@@ -309,6 +309,7 @@ const FILES: [&str; 14] = [
     "replicates.csv",
     "summary.md",
     "claims.md",
+    "claims.csv",
     "manifest.json",
     "figures.csv",
     "figures/linear-return.svg",

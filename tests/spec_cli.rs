@@ -33,7 +33,11 @@ fn validate_accepts_every_spec_and_profile_with_ok_lines() {
         stdout.contains("ok specs/elikoeidis.toml --profile extended"),
         "{stdout}"
     );
-    assert_eq!(stdout.lines().count(), 4 + 5 + 4, "{stdout}");
+    assert!(
+        stdout.contains("ok specs/minigolf.toml --sweep lambda-range (3 points)"),
+        "{stdout}"
+    );
+    assert_eq!(stdout.lines().count(), 4 + 5 + 4 + 1, "{stdout}");
 }
 
 #[test]

@@ -26,8 +26,13 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 mod slurm;
+mod sweep;
 
 pub use slurm::{render_slurm, SlurmOptions};
+pub use sweep::{
+    experiments as sweep_experiments, render_sharing, run_sweep, sharing, sweep_dir,
+    write_comparison, StageSharing, SweepRun,
+};
 
 use crate::coords;
 use crate::engine::{self, Options, Run};

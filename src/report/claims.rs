@@ -165,6 +165,105 @@ impl ClaimVerdict {
     }
 }
 
+/// One row a verdict rests on: (architecture, baseline label, paired test, δ, holds).
+type BasisRow<'a> = (&'a str, Option<&'a str>, Option<&'a Paired>, f64, bool);
+
+/// `claims.csv`: per claim, the rows its verdict rests on — replicate 0's architectures with
+/// one replicate, the pooled test per architecture with several — each with meta − baseline,
+/// its interval and the bound its lower end must clear. `trmeta compare` reads it.
+pub fn claims_table(verdicts: &[ClaimVerdict]) -> Result<Table, ReportError> {
+    let mut t = Table::new(&[
+        "claim",
+        "kind",
+        "required",
+        "claim_holds",
+        "basis",
+        "architecture",
+        "baseline",
+        "pairs",
+        "meta_minus_baseline",
+        "ci",
+        "lower",
+        "bound",
+        "holds",
+    ]);
+    for v in verdicts {
+        let pooled = v.replicates.len() >= 2;
+        let rows: Vec<BasisRow<'_>> = if pooled {
+            v.pooled
+                .iter()
+                .map(|p| {
+                    (
+                        p.architecture.as_str(),
+                        None,
+                        p.paired.as_ref(),
+                        p.delta,
+                        p.holds,
+                    )
+                })
+                .collect()
+        } else {
+            v.architectures()
+                .iter()
+                .map(|a| {
+                    (
+                        a.architecture.as_str(),
+                        a.baseline.as_deref(),
+                        a.paired.as_ref(),
+                        a.delta,
+                        a.holds,
+                    )
+                })
+                .collect()
+        };
+        let basis = if pooled {
+            format!("pooled over {} replicates", v.replicates.len())
+        } else {
+            "replicate 0".to_string()
+        };
+        for (arch, baseline, paired, delta, holds) in rows {
+            let baseline = match (pooled, baseline) {
+                (true, _) => "per replicate".to_string(),
+                (false, Some(b)) => b.to_string(),
+                (false, None) => "none".to_string(),
+            };
+            let (pairs, diff, ci, lower) = match paired {
+                Some(p) => (
+                    p.n,
+                    Cell::from(p.mean_diff),
+                    Cell::from(p.half_width),
+                    Cell::from(p.mean_diff - p.half_width),
+                ),
+                None => (0, empty(), empty(), empty()),
+            };
+            t.push(vec![
+                v.number.into(),
+                v.claim.kind.name().into(),
+                v.required.into(),
+                v.holds.into(),
+                basis.as_str().into(),
+                arch.into(),
+                baseline.into(),
+                pairs.into(),
+                diff,
+                ci,
+                lower,
+                (0.0 - delta).into(),
+                holds.into(),
+            ])
+            .map_err(|source| ReportError::Table {
+                file: "claims.csv".into(),
+                source,
+            })?;
+        }
+    }
+    Ok(t)
+}
+
+fn empty() -> Cell {
+    Cell::Text(String::new())
+}
+
 /// The bound a claim's test puts on the lower end of the paired interval, in words.
 fn bound_text(claim: &Claim) -> String {
     match (claim.kind.test(), claim.delta) {

@@ -116,6 +116,26 @@ pub const TABLES: &[TableDoc] = &[
         ],
     },
     TableDoc {
+        file: "claims.csv",
+        doc: "The rows each claim's verdict rests on: replicate 0's test per selected architecture with one \
+              replicate, the pooled test per architecture with several (claims.md has every replicate).",
+        columns: &[
+            c("claim", Int, "the claim's 1-based position in `[[claims]]`"),
+            c("kind", Text, "the claim's kind (`meta_ge_best_fixed`, …)"),
+            c("required", Bool, "whether a failing verdict fails the run"),
+            c("claim_holds", Bool, "the claim's verdict under its `holds_if`"),
+            c("basis", Text, "`replicate 0` or `pooled over <R> replicates`"),
+            c("architecture", Text, "the test architecture"),
+            c("baseline", Text, "the compared method (`fixed:0.3`, `random`); `per replicate` when pooled; `none` if there is none"),
+            c("pairs", Int, "pairs of the paired test (test runs, or replicates when pooled); 0 if none"),
+            c("meta_minus_baseline", Float, "mean paired difference meta − baseline of the claim's metric"),
+            c("ci", Float, "half-width of its two-sided t-interval at test.ci_level"),
+            c("lower", Float, "the interval's lower end"),
+            c("bound", Float, "what the lower end must exceed: −δ (non-inferiority) or 0 (superiority)"),
+            c("holds", Bool, "whether the test holds on this architecture"),
+        ],
+    },
+    TableDoc {
         file: "replicates.csv",
         doc: "One row per (replicate, test architecture, method): the method's score over the test runs \
               and meta's paired difference with it, the units the claims test.",

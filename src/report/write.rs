@@ -11,6 +11,7 @@
 //! | `replicates.csv` | per (replicate, architecture, method): score mean and CI, meta − method paired over runs, which claim baseline it is (see [`super::replicates`]) |
 //! | `summary.md` | per architecture and method: mean and final return with CI, best fixed λ, paired meta − best fixed |
 //! | `claims.md` | each `[[claims]]` entry evaluated (see [`super::claims`]) |
+//! | `claims.csv` | the rows each claim's verdict rests on, with their numbers (`trmeta compare` reads it) |
 //! | `figures/<arch>-return.svg`, `figures/<arch>-lambda.svg` | return curves and λ_t per step with CI bands |
 //! | `figures.csv` | every point the figures draw (`trmeta figures` renders them from it alone) |
 //! | `manifest.json` | resolved spec, hashes, versions, machine facts, SHA-256 of every other file |
@@ -104,6 +105,7 @@ pub fn render_results(outcome: &Outcome, facts: &RunFacts) -> Result<Rendered, R
     put("summary.md", summary_markdown(outcome)?);
     let verdicts = claims::evaluate(outcome)?;
     put("claims.md", claims::render(outcome, &verdicts));
+    put("claims.csv", claims::claims_table(&verdicts)?.to_csv());
     // The figures and the table of what they draw, from one set of plots: `trmeta figures`
     // renders the same SVGs from figures.csv alone.
     let plots = plots(outcome)?;

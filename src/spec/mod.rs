@@ -20,6 +20,7 @@ mod error;
 mod forms;
 mod schema;
 mod set;
+mod sweep;
 mod tree;
 pub mod types;
 mod validate;
@@ -30,6 +31,9 @@ use serde::Deserialize;
 
 pub use error::{edit_distance, nearest, Diagnostic, Loc, SourceId, SpecError};
 pub use schema::{json_schema, SCHEMA_ID};
+pub use sweep::{
+    describe as describe_overrides, load_sweep, sweep_names, sweep_of_text, Sweep, SweepPoint,
+};
 pub use types::*;
 pub use validate::{MAX_HIDDEN_LAYERS, MAX_HIDDEN_WIDTH};
 
@@ -236,6 +240,8 @@ fn split_profiles(
     mut root: Node,
     sources: &Sources,
 ) -> Result<(Node, Option<tree::Entry>, Vec<String>), SpecError> {
+    // `[sweeps.NAME]` describe sets of experiments, not one: `sweep` reads them.
+    root.remove("sweeps");
     let profiles = root.remove("profiles");
     let mut names: Vec<String> = Vec::new();
     if let Some(p) = &profiles {

@@ -7,7 +7,7 @@
 //!   `maximum`, `exclusiveMaximum`); integer ranges come from the types' `range` attributes;
 //!   enumerations are the types' (every string choice is a `const` of a `oneOf`);
 //! - **typed profiles**: `profiles.NAME` is a partial spec — every key of the top level but
-//!   `profiles`, nothing required, and every table a partial table (profiles deep-merge tables
+//!   `profiles` and `sweeps`, nothing required, and every table a partial table (profiles deep-merge tables
 //!   key by key), while arrays and other values are whole values (they replace);
 //! - an **`$id`** ([`SCHEMA_ID`]).
 
@@ -192,7 +192,7 @@ fn profiles(root: &mut Value) {
     let mut defs_to_add: Vec<(String, Value)> = Vec::new();
     let mut partial_props = Map::new();
     for (key, schema) in props {
-        if key == "profiles" {
+        if key == "profiles" || key == "sweeps" {
             continue;
         }
         partial_props.insert(key, partial_of(root, schema, &mut defs_to_add));
@@ -204,7 +204,7 @@ fn profiles(root: &mut Value) {
         defs.insert(
             "Profile".into(),
             json!({
-                "description": "A partial spec: any top-level key but `profiles`, nothing required; tables merge key by key over the spec, arrays and other values replace.",
+                "description": "A partial spec: any top-level key but `profiles` and `sweeps`, nothing required; tables merge key by key over the spec, arrays and other values replace.",
                 "type": "object",
                 "properties": Value::Object(partial_props),
                 "additionalProperties": false,

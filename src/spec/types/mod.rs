@@ -74,6 +74,26 @@ pub struct Spec {
     #[serde(default, skip_serializing)]
     #[schemars(schema_with = "profiles_schema")]
     pub profiles: BTreeMap<String, serde_json::Value>,
+    /// Named sweeps (`[sweeps.NAME]`, run with `--sweep NAME`): sets of experiments, each
+    /// point this spec with overrides. A resolved spec has this table removed (it is empty).
+    #[serde(default, skip_serializing)]
+    #[schemars(schema_with = "sweeps_schema")]
+    pub sweeps: BTreeMap<String, serde_json::Value>,
+}
+
+fn sweeps_schema(_: &mut SchemaGenerator) -> Schema {
+    json_schema!({
+        "description": "Named sweeps, run with `--sweep NAME`: `axes = { \"path\" = [v1, v2] }` (their product, first axis outermost) or `points = [{ \"path\" = value }]`; each point is the spec with these overrides applied after the profile and `--set`.",
+        "type": "object",
+        "additionalProperties": {
+            "type": "object",
+            "properties": {
+                "axes": { "type": "object", "additionalProperties": { "type": "array", "minItems": 1 } },
+                "points": { "type": "array", "minItems": 1, "items": { "type": "object" } }
+            },
+            "additionalProperties": false
+        }
+    })
 }
 
 fn profiles_schema(_: &mut SchemaGenerator) -> Schema {

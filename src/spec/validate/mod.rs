@@ -307,6 +307,16 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
         );
     }
 
+    // Top-level `[sweeps]` are taken out before this point: one here came from a profile or
+    // a `--set`, where it would silently do nothing.
+    if !spec.sweeps.is_empty() {
+        c.err(
+            p(&["sweeps"]),
+            "sweeps belong at the top level of the spec file, not in a profile or a --set",
+            "a `[sweeps.NAME]` table beside `[profiles]`, run with `--sweep NAME`",
+        );
+    }
+
     if spec.replicates == 0 {
         c.err(
             p(&["replicates"]),

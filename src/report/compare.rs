@@ -1,0 +1,460 @@
+//! Result directories side by side (`trmeta compare`, and every sweep's `compare.csv` /
+//! `compare.md`): one row per directory, a column for every spec value that differs between
+//! them (read from each `manifest.json`'s resolved spec), and each claim's key numbers (read
+//! from `claims.csv`).
+//!
+//! **A claim's key numbers.** Per claim number k: its verdict (`claim<k>_verdict`, `holds` or
+//! `fails`), and the row its verdict is closest to losing on, the *binding* architecture: the
+//! one whose interval's lower end clears its bound by the least (`claim<k>_architecture`),
+//! with meta − baseline there (`claim<k>_diff`), the interval's half-width (`claim<k>_ci`)
+//! and the margin lower − bound (`claim<k>_margin`, negative where the claim fails). A row
+//! without a paired test (no pairs) binds first. Cells of a claim a directory does not have
+//! are empty.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use super::error::ReportError;
+use super::fmt::DIGITS;
+use super::table::{parse_csv, Cell, Record, Table};
+
+/// What one results directory contributes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Entry {
+    /// The row's name (a sweep point's label, or the directory).
+    pub label: String,
+    /// Every leaf of the resolved spec: dotted path (array entries as `[i]`) → TOML text.
+    pub spec: BTreeMap<String, String>,
+    /// Per claim number, its verdict and its binding row.
+    pub claims: BTreeMap<usize, ClaimKey>,
+    /// Replicate 0's meta − best fixed λ and meta − best schedule (both chosen on test) per
+    /// test architecture, from `replicates.csv`, in its order.
+    pub headline: Vec<Headline>,
+}
+
+/// Meta against the best baselines on one architecture (replicate 0).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Headline {
+    pub architecture: String,
+    /// meta − best fixed λ on test: (mean paired difference, CI half-width).
+    pub vs_best_fixed: (Option<f64>, Option<f64>),
+    /// meta − best schedule on test, when the spec has schedules.
+    pub vs_best_schedule: (Option<f64>, Option<f64>),
+}
+
+/// A claim's key numbers in one directory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClaimKey {
+    pub holds: bool,
+    pub architecture: String,
+    pub diff: Option<f64>,
+    pub ci: Option<f64>,
+    pub margin: Option<f64>,
+}
+
+/// Reads `manifest.json` and `claims.csv` of the results directory `dir`.
+pub fn read_entry(label: &str, dir: &Path) -> Result<Entry, ReportError> {
+    let bad = |what: &str, m: String| {
+        ReportError::Inconsistent(format!("{}: {what}: {m}", dir.join(what).display()))
+    };
+    let read =
+        |name: &str| std::fs::read_to_string(dir.join(name)).map_err(|e| bad(name, e.to_string()));
+    let manifest: serde_json::Value = serde_json::from_str(&read("manifest.json")?)
+        .map_err(|e| bad("manifest.json", e.to_string()))?;
+    let spec_text = manifest
+        .get("spec_toml")
+        .and_then(|v| v.as_str())
+        .ok_or_else(|| bad("manifest.json", "no `spec_toml`".into()))?;
+    let spec: toml::Table = spec_text
+        .parse()
+        .map_err(|e: toml::de::Error| bad("manifest.json", format!("spec_toml: {e}")))?;
+    let mut leaves = BTreeMap::new();
+    flatten("", &toml::Value::Table(spec), &mut leaves);
+    let claims = claim_keys(&read("claims.csv")?).map_err(|m| bad("claims.csv", m))?;
+    let headline = headlines(&read("replicates.csv")?).map_err(|m| bad("replicates.csv", m))?;
+    Ok(Entry {
+        label: label.to_string(),
+        spec: leaves,
+        claims,
+        headline,
+    })
+}
+
+/// A float cell of a CSV record: empty is `None`; `inf`, `-inf` as written by `fmt_f64`.
+fn number(r: &Record, c: usize) -> Result<Option<f64>, String> {
+    let s = r.fields.get(c).map(String::as_str).unwrap_or("");
+    match s {
+        "" => Ok(None),
+        "inf" => Ok(Some(f64::INFINITY)),
+        "-inf" => Ok(Some(f64::NEG_INFINITY)),
+        _ => s
+            .parse()
+            .map(Some)
+            .map_err(|_| format!("line {}: `{s}` is not a number", r.line)),
+    }
+}
+
+/// The header and rows of a CSV text, and a column finder.
+fn records(text: &str) -> Result<(Record, Vec<Record>), String> {
+    let mut records = parse_csv(text).map_err(|e| e.to_string())?;
+    if records.is_empty() {
+        return Err("empty file".into());
+    }
+    let header = records.remove(0);
+    Ok((header, records))
+}
+
+fn column(header: &Record, name: &str) -> Result<usize, String> {
+    header
+        .fields
+        .iter()
+        .position(|f| f == name)
+        .ok_or_else(|| format!("no column `{name}`"))
+}
+
+/// Per architecture of replicate 0, meta − best fixed and meta − best schedule on test.
+fn headlines(text: &str) -> Result<Vec<Headline>, String> {
+    let (header, rows) = records(text)?;
+    let (c_rep, c_arch, c_role) = (
+        column(&header, "replicate")?,
+        column(&header, "architecture")?,
+        column(&header, "baseline_of")?,
+    );
+    let (c_diff, c_ci) = (
+        column(&header, "meta_minus_method")?,
+        column(&header, "meta_minus_method_ci")?,
+    );
+    let mut out: Vec<Headline> = Vec::new();
+    for r in rows
+        .iter()
+        .filter(|r| r.fields.get(c_rep).map(String::as_str) == Some("0"))
+    {
+        let arch = r.fields.get(c_arch).cloned().unwrap_or_default();
+        if !out.iter().any(|h| h.architecture == arch) {
+            out.push(Headline {
+                architecture: arch.clone(),
+                vs_best_fixed: (None, None),
+                vs_best_schedule: (None, None),
+            });
+        }
+        let roles = r.fields.get(c_role).cloned().unwrap_or_default();
+        let value = (number(r, c_diff)?, number(r, c_ci)?);
+        if let Some(h) = out.iter_mut().find(|h| h.architecture == arch) {
+            for role in roles.split(';') {
+                match role {
+                    "best_fixed_test" => h.vs_best_fixed = value,
+                    "best_schedule_test" => h.vs_best_schedule = value,
+                    _ => {}
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn flatten(path: &str, v: &toml::Value, out: &mut BTreeMap<String, String>) {
+    let join = |k: &str| {
+        if path.is_empty() {
+            k.to_string()
+        } else {
+            format!("{path}.{k}")
+        }
+    };
+    match v {
+        toml::Value::Table(t) => {
+            for (k, v) in t {
+                flatten(&join(k), v, out);
+            }
+        }
+        toml::Value::Array(a) if a.iter().any(|x| x.is_table()) => {
+            for (i, x) in a.iter().enumerate() {
+                flatten(&format!("{path}[{i}]"), x, out);
+            }
+        }
+        other => {
+            out.insert(path.to_string(), other.to_string());
+        }
+    }
+}
+
+/// Per claim, its verdict and binding row, from `claims.csv`'s text.
+fn claim_keys(text: &str) -> Result<BTreeMap<usize, ClaimKey>, String> {
+    let (header, rows) = records(text)?;
+    let col = |name: &str| column(&header, name);
+    let (c_claim, c_holds, c_arch) = (col("claim")?, col("claim_holds")?, col("architecture")?);
+    let (c_diff, c_ci, c_lower, c_bound) = (
+        col("meta_minus_baseline")?,
+        col("ci")?,
+        col("lower")?,
+        col("bound")?,
+    );
+    let mut out: BTreeMap<usize, ClaimKey> = BTreeMap::new();
+    for r in rows {
+        let field = |c: usize| r.fields.get(c).cloned().unwrap_or_default();
+        let k: usize = field(c_claim)
+            .parse()
+            .map_err(|_| format!("line {}: bad claim number", r.line))?;
+        let lower = number(&r, c_lower)?;
+        let bound = number(&r, c_bound)?;
+        let margin = match (lower, bound) {
+            (Some(l), Some(b)) => Some(l - b),
+            _ => None,
+        };
+        let key = ClaimKey {
+            holds: field(c_holds) == "true",
+            architecture: field(c_arch),
+            diff: number(&r, c_diff)?,
+            ci: number(&r, c_ci)?,
+            margin,
+        };
+        // The binding row: no test at all first, then the smallest margin (first on ties).
+        let binds_more = |old: &ClaimKey| match (key.margin, old.margin) {
+            (None, Some(_)) => true,
+            (Some(m), Some(o)) => m < o,
+            _ => false,
+        };
+        match out.get(&k) {
+            Some(old) if !binds_more(old) => {}
+            _ => {
+                out.insert(k, key);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The comparison table of `entries`: `point`, then the spec values that differ (`first`
+/// paths in that order, then the others in path order), then every claim's key numbers.
+pub fn compare_table(entries: &[Entry], first: &[String]) -> Table {
+    let mut paths: Vec<String> = Vec::new();
+    let all: std::collections::BTreeSet<&String> =
+        entries.iter().flat_map(|e| e.spec.keys()).collect();
+    let differs = |p: &String| {
+        let v0 = entries.first().and_then(|e| e.spec.get(p));
+        entries.iter().any(|e| e.spec.get(p) != v0)
+    };
+    for p in first {
+        if !paths.contains(p) && (differs(p) || entries.len() < 2) {
+            paths.push(p.clone());
+        }
+    }
+    for p in all {
+        if !paths.contains(p) && differs(p) && !first.iter().any(|f| covers(f, p)) {
+            paths.push(p.clone());
+        }
+    }
+    let claims: std::collections::BTreeSet<usize> = entries
+        .iter()
+        .flat_map(|e| e.claims.keys().copied())
+        .collect();
+    let mut columns: Vec<String> = vec!["point".into()];
+    columns.extend(paths.iter().cloned());
+    let mut archs: Vec<&str> = Vec::new();
+    for h in entries.iter().flat_map(|e| &e.headline) {
+        if !archs.contains(&h.architecture.as_str()) {
+            archs.push(&h.architecture);
+        }
+    }
+    let schedules = entries
+        .iter()
+        .flat_map(|e| &e.headline)
+        .any(|h| h.vs_best_schedule.0.is_some());
+    for a in &archs {
+        columns.push(format!("{a}_vs_best_fixed"));
+        columns.push(format!("{a}_vs_best_fixed_ci"));
+        if schedules {
+            columns.push(format!("{a}_vs_best_schedule"));
+            columns.push(format!("{a}_vs_best_schedule_ci"));
+        }
+    }
+    for k in &claims {
+        for part in ["verdict", "architecture", "diff", "ci", "margin"] {
+            columns.push(format!("claim{k}_{part}"));
+        }
+    }
+    let mut t = Table::new(&columns);
+    let opt = |x: Option<f64>| {
+        x.map(|v| Cell::Rounded(v, DIGITS))
+            .unwrap_or(Cell::Text(String::new()))
+    };
+    for e in entries {
+        let mut row: Vec<Cell> = vec![e.label.as_str().into()];
+        for p in &paths {
+            row.push(e.spec.get(p).cloned().unwrap_or_default().into());
+        }
+        for a in &archs {
+            let h = e.headline.iter().find(|h| h.architecture == *a);
+            let fixed = h.map_or((None, None), |h| h.vs_best_fixed);
+            row.push(opt(fixed.0));
+            row.push(opt(fixed.1));
+            if schedules {
+                let sched = h.map_or((None, None), |h| h.vs_best_schedule);
+                row.push(opt(sched.0));
+                row.push(opt(sched.1));
+            }
+        }
+        for k in &claims {
+            match e.claims.get(k) {
+                Some(c) => {
+                    row.push(if c.holds { "holds" } else { "fails" }.into());
+                    row.push(c.architecture.as_str().into());
+                    row.push(opt(c.diff));
+                    row.push(opt(c.ci));
+                    row.push(opt(c.margin));
+                }
+                None => row.extend((0..5).map(|_| Cell::Text(String::new()))),
+            }
+        }
+        // Every row has the header's width by construction.
+        let _ = t.push(row);
+    }
+    t
+}
+
+/// Whether the swept path `axis` is `leaf` or a table above it (sweeping `meta.lambda`
+/// moves `meta.lambda.log_uniform`: the axis column says it already).
+fn covers(axis: &str, leaf: &str) -> bool {
+    leaf == axis || leaf.starts_with(&format!("{axis}.")) || leaf.starts_with(&format!("{axis}["))
+}
+
+/// `compare.md`: a title, what the columns mean, and the table.
+pub fn compare_markdown(title: &str, table: &Table) -> String {
+    format!(
+        "# {title}\n\nOne row per results directory: the spec values that differ between them, then per \
+         claim k its verdict and the architecture it is closest to failing on (the smallest margin = \
+         lower end of the paired interval of meta − baseline less the claim's bound), with meta − \
+         baseline there, the interval's half-width and the margin.\n\n{}",
+        table.to_markdown()
+    )
+}
+
+/// The x value of every entry for the swept path `axis`: its number, or, when every value is
+/// an array of numbers of one length that differ in exactly one position, that position's
+/// number (a λ range swept at its upper end plots against the upper end). `None` when the
+/// axis is not numeric. Returns the axis label with it.
+fn numeric_axis(entries: &[Entry], axis: &str) -> Option<(String, Vec<f64>)> {
+    let texts: Vec<&str> = entries
+        .iter()
+        .map(|e| e.spec.get(axis).map(String::as_str))
+        .collect::<Option<_>>()?;
+    if let Ok(xs) = texts
+        .iter()
+        .map(|t| t.parse::<f64>())
+        .collect::<Result<Vec<_>, _>>()
+    {
+        return Some((axis.to_string(), xs));
+    }
+    let arrays: Vec<Vec<f64>> = texts
+        .iter()
+        .map(|t| {
+            let v: toml::Value = format!("v = {t}")
+                .parse::<toml::Table>()
+                .ok()?
+                .remove("v")?;
+            v.as_array()?
+                .iter()
+                .map(|x| x.as_float().or_else(|| x.as_integer().map(|i| i as f64)))
+                .collect()
+        })
+        .collect::<Option<_>>()?;
+    let len = arrays.first()?.len();
+    if arrays.iter().any(|a| a.len() != len) {
+        return None;
+    }
+    let moving: Vec<usize> = (0..len)
+        .filter(|&i| arrays.iter().any(|a| a[i] != arrays[0][i]))
+        .collect();
+    match moving.as_slice() {
+        [i] => Some((
+            format!("{axis}[{i}]"),
+            arrays.iter().map(|a| a[*i]).collect(),
+        )),
+        _ => None,
+    }
+}
+
+/// One figure per numeric swept axis: meta − best fixed λ (on test, replicate 0, paired over
+/// the test runs, with its interval as a band) against the axis, one series per test
+/// architecture and combination of the other axes' values. `(file name, plot)` pairs.
+pub fn compare_plots(
+    entries: &[Entry],
+    axes: &[String],
+    ci_label: &str,
+) -> Vec<(String, super::svg::LinePlot)> {
+    use super::svg::{LinePlot, Series};
+    let mut out = Vec::new();
+    for axis in axes {
+        let Some((label, xs)) = numeric_axis(entries, axis) else {
+            continue;
+        };
+        let others: Vec<&String> = axes.iter().filter(|a| *a != axis).collect();
+        let mut series: Vec<Series> = Vec::new();
+        let mut keys: Vec<String> = Vec::new();
+        for (e, &x) in entries.iter().zip(&xs) {
+            let rest: Vec<String> = others
+                .iter()
+                .map(|o| format!("{o} = {}", e.spec.get(*o).map_or("", String::as_str)))
+                .collect();
+            for h in &e.headline {
+                let (Some(d), ci) = h.vs_best_fixed else {
+                    continue;
+                };
+                let mut key = h.architecture.clone();
+                if !rest.is_empty() {
+                    key.push_str(&format!(" ({})", rest.join(", ")));
+                }
+                let i = match keys.iter().position(|k| *k == key) {
+                    Some(i) => i,
+                    None => {
+                        keys.push(key.clone());
+                        series.push(Series {
+                            name: key,
+                            points: Vec::new(),
+                            band: Some(Vec::new()),
+                            colour: None,
+                        });
+                        series.len() - 1
+                    }
+                };
+                let h = ci.unwrap_or(0.0);
+                series[i].points.push((x, d));
+                if let Some(b) = series[i].band.as_mut() {
+                    b.push((d - h, d + h));
+                }
+            }
+        }
+        for s in &mut series {
+            // Points in x order (bands with them).
+            let mut idx: Vec<usize> = (0..s.points.len()).collect();
+            idx.sort_by(|&a, &b| s.points[a].0.total_cmp(&s.points[b].0));
+            s.points = idx.iter().map(|&i| s.points[i]).collect();
+            if let Some(b) = &s.band {
+                s.band = Some(idx.iter().map(|&i| b[i]).collect());
+            }
+        }
+        if series.is_empty() {
+            continue;
+        }
+        let file: String = label
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        out.push((
+            format!("figures/{file}.svg"),
+            LinePlot {
+                title: format!("meta − best fixed λ against {label}"),
+                x_label: label.clone(),
+                y_label: format!("meta − best fixed λ on test (paired, {ci_label})"),
+                series,
+                log_y: false,
+            },
+        ));
+    }
+    out
+}

@@ -1,0 +1,266 @@
+//! Sweeps (`--sweep`) and `trmeta compare`: the 3 × 2 sweep of Minigolf's `ci`
+//! profile gives, point by point, the same bytes as the six points run one by one with
+//! `--set` in stores of their own; `plan` counts the jobs the points share; the comparison
+//! names the swept values and each claim's numbers; bad sweeps are clear errors (exit 2),
+//! before anything runs.
+
+mod cli_common;
+
+use std::fs;
+use std::path::Path;
+
+use cli_common::*;
+
+const LAMBDA: &str = "meta.lambda.log_uniform=[[1e-2, 0.3], [1e-2, 1.0], [1e-2, 3.0]]";
+const SESSIONS: &str = "dataset.sessions=[8, 16]";
+
+/// Every file under `dir` (relative paths, sorted), but the manifest.
+fn files(dir: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in fs::read_dir(&d).expect("read_dir") {
+            let p = e.expect("entry").path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p
+                    .strip_prefix(dir)
+                    .expect("under dir")
+                    .to_string_lossy()
+                    .into_owned();
+                if rel != "manifest.json" {
+                    out.push(rel);
+                }
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn sweep_points_equal_their_set_runs_and_share_jobs() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let s = spec("minigolf");
+    let plan = stdout(&ok_in(
+        d,
+        &[
+            "plan",
+            &s,
+            "--profile",
+            "ci",
+            "--sweep",
+            LAMBDA,
+            "--sweep",
+            SESSIONS,
+        ],
+    ));
+    assert!(plan.contains("6 points"), "{plan}");
+    // The sessions axis shares the 8 first sessions of each λ range; the baselines' test
+    // sessions do not depend on the λ range or the meta-dataset at all.
+    let total = plan
+        .lines()
+        .find(|l| l.starts_with("total"))
+        .expect("total line");
+    let cols: Vec<usize> = total
+        .split_whitespace()
+        .skip(1)
+        .map(|c| c.parse().expect("number"))
+        .collect();
+    assert_eq!(cols.len(), 3, "{total}");
+    assert!(cols[2] > 0 && cols[0] == cols[1] + cols[2], "{total}");
+    let collect = plan
+        .lines()
+        .find(|l| l.starts_with("collect"))
+        .expect("collect line");
+    assert!(
+        collect.split_whitespace().eq(["collect", "72", "48", "24"]),
+        "{collect}"
+    );
+
+    ok_in(
+        d,
+        &[
+            "run",
+            &s,
+            "--profile",
+            "ci",
+            "--sweep",
+            LAMBDA,
+            "--sweep",
+            SESSIONS,
+            "--store",
+            "sweep-store",
+            "--results",
+            "sw",
+            "--quiet",
+        ],
+    );
+    let root = d.join("sw/sweep-cli");
+    let ranges = ["[1e-2, 0.3]", "[1e-2, 1.0]", "[1e-2, 3.0]"];
+    let mut i = 0;
+    for range in ranges {
+        for sessions in ["8", "16"] {
+            let label = format!("p{i:02}");
+            let alone = d.join(format!("alone-{label}"));
+            ok_in(
+                d,
+                &[
+                    "run",
+                    &s,
+                    "--profile",
+                    "ci",
+                    "--set",
+                    &format!("meta.lambda.log_uniform={range}"),
+                    "--set",
+                    &format!("dataset.sessions={sessions}"),
+                    "--store",
+                    &format!("store-{label}"),
+                    "--results",
+                    &alone.to_string_lossy(),
+                    "--quiet",
+                ],
+            );
+            let point = root.join(&label);
+            let names = files(&point);
+            assert_eq!(names, files(&alone), "{label}: the same files");
+            assert!(
+                names.iter().any(|n| n == "claims.csv") && names.len() >= 10,
+                "{names:?}"
+            );
+            for n in &names {
+                assert!(
+                    fs::read(point.join(n)).expect("sweep file")
+                        == fs::read(alone.join(n)).expect("alone file"),
+                    "{label}/{n} differs from the --set run"
+                );
+            }
+            // The point's overrides are in its manifest.
+            let manifest = fs::read_to_string(point.join("manifest.json")).expect("manifest");
+            assert!(
+                manifest.contains(&format!("dataset.sessions={sessions}")),
+                "{label}"
+            );
+            i += 1;
+        }
+    }
+    let csv = fs::read_to_string(root.join("compare.csv")).expect("compare.csv");
+    let rows = parse_rows(&csv);
+    assert_eq!(rows.len(), 7, "header + 6 points:\n{csv}");
+    assert_eq!(
+        rows[0][..3],
+        ["point", "meta.lambda.log_uniform", "dataset.sessions"]
+    );
+    assert_eq!(rows[1][..3], ["p00", "[0.01, 0.3]", "8"]);
+    assert_eq!(rows[6][..3], ["p05", "[0.01, 3.0]", "16"]);
+    // The claim columns agree with the point's own claims.csv: p03 is the ci profile itself.
+    let claims = fs::read_to_string(root.join("p03/claims.csv")).expect("claims.csv");
+    let verdict = rows[0]
+        .iter()
+        .position(|c| c == "claim1_verdict")
+        .expect("claim1");
+    let holds = parse_rows(&claims)[1][3].clone();
+    assert_eq!(
+        rows[4][verdict],
+        if holds == "true" { "holds" } else { "fails" }
+    );
+    for f in [
+        "compare.md",
+        "figures/dataset.sessions.svg",
+        "figures/meta.lambda.log_uniform_1_.svg",
+    ] {
+        assert!(root.join(f).is_file(), "{f}");
+    }
+
+    // `trmeta compare` on two of the points (not made by one sweep as far as it knows).
+    let out = stdout(&ok_in(
+        d,
+        &[
+            "compare",
+            &root.join("p00").to_string_lossy(),
+            &root.join("p03").to_string_lossy(),
+            "--out",
+            "cmp",
+        ],
+    ));
+    assert!(
+        out.contains("meta.lambda.log_uniform") && out.contains("dataset.sessions"),
+        "{out}"
+    );
+    let two = parse_rows(&fs::read_to_string(d.join("cmp/compare.csv")).expect("csv"));
+    assert_eq!(two.len(), 3);
+    assert_eq!(
+        two[0][1..3],
+        ["dataset.sessions", "meta.lambda.log_uniform"],
+        "differing values, path order"
+    );
+}
+
+fn parse_rows(csv: &str) -> Vec<Vec<String>> {
+    trmeta::report::parse_csv(csv)
+        .expect("csv")
+        .into_iter()
+        .map(|r| r.fields)
+        .collect()
+}
+
+#[test]
+fn a_named_sweep_runs_from_the_spec() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = stdout(&ok_in(
+        dir.path(),
+        &[
+            "plan",
+            &spec("minigolf"),
+            "--profile",
+            "ci",
+            "--sweep",
+            "lambda-range",
+        ],
+    ));
+    assert!(out.contains("sweep `lambda-range`: 3 points"), "{out}");
+    assert!(
+        out.contains("p02  meta.lambda.log_uniform = [0.01, 3.0]"),
+        "{out}"
+    );
+}
+
+#[test]
+fn bad_sweeps_are_clear_errors_before_anything_runs() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let s = spec("minigolf");
+    let cases: [(&[&str], &str); 6] = [
+        (&["--sweep", "lambda-rnge"], "unknown sweep `lambda-rnge`"),
+        (&["--sweep", "dataset.sessions=8"], "must be an array"),
+        (&["--sweep", "dataset.sessions=[]"], "empty"),
+        (&["--sweep", "dataset.sessions=[8, 8]"], "repeated"),
+        (&["--sweep", "dataset.sessions=[8, 0]"], "point p01"),
+        (
+            &["--sweep", "lambda-range", "--sweep", "lambda-range"],
+            "only one named sweep",
+        ),
+    ];
+    for (args, expected) in cases {
+        let mut a = vec!["run", s.as_str(), "--profile", "ci", "--quiet"];
+        a.extend_from_slice(args);
+        let out = run_in(dir.path(), &a);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
+        assert!(
+            stderr(&out).contains(expected),
+            "{args:?}: {}",
+            stderr(&out)
+        );
+    }
+    assert!(!dir.path().join("results").exists(), "nothing ran");
+    assert!(!dir.path().join("runs").exists(), "nothing ran");
+}
+
+#[test]
+fn compare_reports_a_missing_or_damaged_directory() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = run_in(dir.path(), &["compare", "nowhere", "nowhere-else"]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(stderr(&out).contains("manifest.json"), "{}", stderr(&out));
+}
