@@ -21,8 +21,8 @@ tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 if "$bin" run specs/minigolf.toml --profile ci --sweep lambda-range --sweep 'dataset.sessions=[8, 16]' \
     --store "$tmp/store" --results "$tmp/results" --quiet >/dev/null &&
-  diff golden/minigolf/ci/sweep-lambda-range/compare.csv "$tmp/results/sweep-lambda-range/compare.csv"; then
-  echo "ok: golden/minigolf/ci/sweep-lambda-range/compare.csv matches"
+  diff golden/sweeps/minigolf/ci/lambda-range/compare.csv "$tmp/results/sweep-lambda-range/compare.csv"; then
+  echo "ok: golden/sweeps/minigolf/ci/lambda-range/compare.csv matches"
 else
   echo "golden check FAILED: minigolf ci sweep lambda-range (compare.csv)" >&2
   status=1

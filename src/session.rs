@@ -139,12 +139,24 @@ impl<F: FnMut(&Features) -> f64> Chooser for Greedy<F> {
 }
 
 /// The meta-model's greedy choice λ̂_t = argmax_{λ∈Λ} Q̂(φ_t, λ) (§4.2), ties to the smallest λ.
-/// A φ the model cannot take (wrong length) yields NaN, which stops the session cleanly.
-pub struct Meta<'a>(pub &'a FqiModel);
+/// The model sees φ_t whole, or (`Some(inputs)`) only those components, in that order (an
+/// ablation). A φ the model cannot take (wrong length) yields NaN, which stops the session
+/// cleanly.
+pub struct Meta<'a>(pub &'a FqiModel, pub Option<&'a [usize]>);
 
 impl Chooser for Meta<'_> {
     fn choose(&mut self, phi: &Features, _t: usize) -> f64 {
-        self.0.try_greedy(phi).unwrap_or(f64::NAN)
+        let chosen = match self.1 {
+            None => self.0.try_greedy(phi),
+            Some(inputs) => {
+                let seen: Vec<f64> = inputs
+                    .iter()
+                    .map(|&i| phi.get(i).copied().unwrap_or(f64::NAN))
+                    .collect();
+                self.0.try_greedy(&seen)
+            }
+        };
+        chosen.unwrap_or(f64::NAN)
     }
 }
 

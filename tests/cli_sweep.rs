@@ -264,3 +264,88 @@ fn compare_reports_a_missing_or_damaged_directory() {
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     assert!(stderr(&out).contains("manifest.json"), "{}", stderr(&out));
 }
+
+#[test]
+fn an_ablation_sweep_shares_the_meta_dataset_and_moves_only_what_the_model_sees() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let s = spec("minigolf");
+    let axis = r#"fqi.exclude_features=[[], ["h_s_t"], ["return_mean", "return_var"]]"#;
+    let plan = stdout(&ok_in(d, &["plan", &s, "--profile", "ci", "--sweep", axis]));
+    let line = |stage: &str| -> Vec<String> {
+        plan.lines()
+            .find(|l| l.starts_with(stage))
+            .unwrap_or_else(|| panic!("{stage}: {plan}"))
+            .split_whitespace()
+            .map(str::to_string)
+            .collect()
+    };
+    // One meta-dataset for the three points; three sets of models.
+    let collect = line("collect");
+    assert_eq!(
+        collect[2].parse::<usize>().unwrap() * 3,
+        collect[1].parse::<usize>().unwrap(),
+        "{plan}"
+    );
+    let train = line("train");
+    assert_eq!(train[1], train[2], "no model is shared: {plan}");
+    ok_in(
+        d,
+        &[
+            "run",
+            &s,
+            "--profile",
+            "ci",
+            "--sweep",
+            axis,
+            "--results",
+            "ab",
+            "--quiet",
+        ],
+    );
+    let root = d.join("ab/sweep-cli");
+    // The point without exclusions is the ci profile itself.
+    ok_in(
+        d,
+        &["run", &s, "--profile", "ci", "--results", "base", "--quiet"],
+    );
+    for f in ["curves.csv", "validation.csv", "dataset.csv", "claims.csv"] {
+        assert!(
+            fs::read(root.join("p00").join(f)).unwrap()
+                == fs::read(d.join("base").join(f)).unwrap(),
+            "p00/{f}"
+        );
+    }
+    // The meta-dataset is the same for all; the models' validation is not.
+    let data = fs::read(root.join("p00/dataset.csv")).unwrap();
+    for p in ["p01", "p02"] {
+        assert!(
+            fs::read(root.join(p).join("dataset.csv")).unwrap() == data,
+            "{p} dataset"
+        );
+        assert!(
+            fs::read(root.join(p).join("validation.csv")).unwrap()
+                != fs::read(root.join("p00/validation.csv")).unwrap(),
+            "{p}: the models see fewer metafeatures, so they score differently"
+        );
+    }
+    let bad = run_in(
+        d,
+        &[
+            "run",
+            &s,
+            "--profile",
+            "ci",
+            "--set",
+            r#"fqi.exclude_features=["h_s"]"#,
+            "--quiet",
+        ],
+    );
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(
+        stderr(&bad).contains("not a Table 1 metafeature")
+            && stderr(&bad).contains("expected one of `h_s_t`"),
+        "{}",
+        stderr(&bad)
+    );
+}

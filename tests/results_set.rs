@@ -9,7 +9,6 @@ use std::collections::BTreeMap;
 use std::fs;
 use std::path::Path;
 use std::process::Command;
-use std::time::Duration;
 
 use cli_common::*;
 use trmeta::dirset::{recover, replace_dir};
@@ -162,11 +161,25 @@ fn a_kill_during_the_writes_leaves_the_old_or_the_new_set_whole() {
     );
     let results = smoke_results(dir.path());
     whole_set(&results).expect("the first set is whole");
-    // `report` from a warm store takes about 50 ms here: kills every 2 ms from 0 to 80 ms
-    // land before, during and after its writes.
+    // How long one `report` from the warm store takes on this machine, now (about 50 ms on
+    // an idle one, several times that on a busy one): the kills are spread from 0 to 1.6
+    // times it, so they land before, during and after its writes however fast it runs.
+    let started = std::time::Instant::now();
+    ok_in(
+        dir.path(),
+        &[
+            "report",
+            s.as_str(),
+            "--profile",
+            "smoke",
+            "--results",
+            "results/minigolf/smoke",
+        ],
+    );
+    let step = started.elapsed() / 25;
     let (mut killed, mut finished) = (0, 0);
     let mut sets = std::collections::BTreeSet::new();
-    for i in 0..40u64 {
+    for i in 0..40u32 {
         let level = if i % 2 == 0 {
             "test.ci_level=0.8"
         } else {
@@ -180,7 +193,7 @@ fn a_kill_during_the_writes_leaves_the_old_or_the_new_set_whole() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .expect("trmeta starts");
-        std::thread::sleep(Duration::from_millis(2 * i));
+        std::thread::sleep(step * i);
         let _ = child.kill();
         let status = child.wait().expect("wait");
         if status.success() {
@@ -192,7 +205,7 @@ fn a_kill_during_the_writes_leaves_the_old_or_the_new_set_whole() {
             Ok(summary) => {
                 sets.insert(summary);
             }
-            Err(e) => panic!("after a kill at {} ms: {e}", 2 * i),
+            Err(e) => panic!("after a kill at {:?}: {e}", step * i),
         }
     }
     eprintln!(

@@ -15,6 +15,16 @@ pub fn lower(spec: &Spec) -> Experiment {
         kind,
         params: flat.into_iter().map(|(n, d)| (n, param_dist(&d))).collect(),
     };
+    // Validation guarantees every excluded name is a metafeature and some remain.
+    let inputs: Vec<usize> = (0..crate::metafeatures::COUNT)
+        .filter(|&i| {
+            !spec
+                .fqi
+                .exclude_features
+                .iter()
+                .any(|n| n == crate::metafeatures::NAMES[i])
+        })
+        .collect();
     let mut methods = vec![Method::Meta];
     methods.extend(spec.test.fixed.iter().map(|&l| Method::Fixed(l)));
     if spec.test.random {
@@ -93,10 +103,8 @@ pub fn lower(spec: &Spec) -> Experiment {
                 .map(|(horizon, min_split)| FqiCandidate { horizon, min_split })
                 .collect(),
             trees: spec.fqi.trees,
-            max_features: spec
-                .fqi
-                .max_features
-                .resolve(crate::metafeatures::COUNT + 1),
+            max_features: spec.fqi.max_features.resolve(inputs.len() + 1),
+            inputs,
             discount: spec.meta.discount,
         },
         validation: ValidationSettings {

@@ -198,13 +198,30 @@ pub struct FqiSettings {
     pub candidates: Vec<FqiCandidate>,
     /// Trees per forest.
     pub trees: usize,
-    /// Features tried per split (resolved against the 21 inputs: 20 metafeatures + log λ).
+    /// Features tried per split (resolved against the model's inputs: the metafeatures it
+    /// sees + log λ).
     pub max_features: usize,
+    /// Indices (into Table 1's 20) of the metafeatures the meta-model sees, ascending; all
+    /// 20 unless `fqi.exclude_features` drops some.
+    pub inputs: Vec<usize>,
     /// Meta-discount γ̃.
     pub discount: f64,
 }
 
 impl FqiSettings {
+    /// φ restricted to the model's inputs.
+    pub fn project(&self, phi: &[f64]) -> Vec<f64> {
+        self.inputs
+            .iter()
+            .map(|&i| phi.get(i).copied().unwrap_or(f64::NAN))
+            .collect()
+    }
+
+    /// Whether the model sees every metafeature (nothing to project).
+    pub fn sees_all(&self) -> bool {
+        self.inputs.len() == crate::metafeatures::COUNT
+    }
+
     /// The FQI room's configuration of `candidate`.
     pub fn config(&self, candidate: &FqiCandidate) -> FqiConfig {
         FqiConfig {

@@ -221,6 +221,10 @@ struct TrainFragment<'a> {
     max_features: usize,
     grid: &'a [f64],
     discount: f64,
+    /// The metafeatures the model sees, when not all 20 (absent otherwise, so that the keys
+    /// of every spec without `fqi.exclude_features` are what they were before it existed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    inputs: Option<&'a [usize]>,
 }
 
 /// What an FQI fit reads (besides the meta-dataset, its input).
@@ -233,6 +237,7 @@ pub(super) fn train_fragment(x: &Experiment, c: &FqiCandidate) -> String {
         max_features: x.fqi.max_features,
         grid: &x.grid,
         discount: x.fqi.discount,
+        inputs: (!x.fqi.sees_all()).then_some(x.fqi.inputs.as_slice()),
     })
 }
 

@@ -34,7 +34,11 @@ pub fn session(
     let mut schedule;
     let chooser: &mut dyn Chooser = match &w.method {
         Method::Meta => {
-            meta = Meta(model.ok_or("the meta method needs the chosen FQI model")?);
+            let inputs = (!x.fqi.sees_all()).then_some(x.fqi.inputs.as_slice());
+            meta = Meta(
+                model.ok_or("the meta method needs the chosen FQI model")?,
+                inputs,
+            );
             &mut meta
         }
         Method::Fixed(l) => {

@@ -30,6 +30,20 @@ pub fn stops(records: &[CollectRecord]) -> String {
 /// Fits the model of `job` on `data` over the grid Λ, with the job's seed.
 pub fn fit(x: &Experiment, job: &Job<Train>, data: &[Transition]) -> Result<FqiModel, String> {
     let c = &job.work.candidate;
+    let projected: Vec<Transition>;
+    let data = if x.fqi.sees_all() {
+        data
+    } else {
+        projected = data
+            .iter()
+            .map(|t| Transition {
+                phi: x.fqi.project(&t.phi),
+                next_phi: x.fqi.project(&t.next_phi),
+                ..t.clone()
+            })
+            .collect();
+        &projected
+    };
     x.fqi
         .config(c)
         .fit(data, &x.grid, job.id.seed)

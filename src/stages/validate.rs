@@ -33,7 +33,8 @@ pub fn session(
         Candidate::Model { index, .. } => {
             let model = model
                 .ok_or_else(|| format!("validation of model {index} needs its fitted model"))?;
-            session::run(&env, policy, &cfg, &mut Meta(model), w.rollout_seed)
+            let inputs = (!x.fqi.sees_all()).then_some(x.fqi.inputs.as_slice());
+            session::run(&env, policy, &cfg, &mut Meta(model, inputs), w.rollout_seed)
         }
         Candidate::Fixed(l) => session::run(&env, policy, &cfg, &mut Fixed(l), w.rollout_seed),
     };

@@ -45,6 +45,13 @@ pub struct FqiSpec {
     /// and scikit-learn's), `"sqrt"`, or a count.
     #[serde(default)]
     pub max_features: MaxFeatures,
+    /// Table 1 metafeatures the meta-model does not see (names as in `dataset.csv`, e.g.
+    /// `"h_s_t"`): the FQI models are fitted, and the meta-model chooses λ, on the others.
+    /// The meta-dataset still records all 20, so an ablation sweep (`"fqi.exclude_features" =
+    /// [["h_s_t"], ["return_var"], …]`) shares it. Default none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[schemars(extend("uniqueItems" = true))]
+    pub exclude_features: Vec<String>,
 }
 
 impl Default for FqiSpec {
@@ -55,6 +62,7 @@ impl Default for FqiSpec {
             min_split: defaults::fqi_min_split(),
             trees: defaults::trees(),
             max_features: MaxFeatures::default(),
+            exclude_features: Vec::new(),
         }
     }
 }

@@ -584,6 +584,32 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
         );
     }
 
+    let names = &crate::metafeatures::NAMES;
+    for (i, name) in fqi.exclude_features.iter().enumerate() {
+        let at = p(&["fqi", "exclude_features", &i.to_string()]);
+        if !names.contains(&name.as_str()) {
+            c.problems.push(Problem {
+                path: at,
+                at_key: false,
+                message: format!("`{name}` is not a Table 1 metafeature"),
+                notes: unknown_name_notes(name, names),
+            });
+        } else if fqi.exclude_features[..i].contains(name) {
+            c.err(at, format!("`{name}` is excluded twice"), "each name once");
+        }
+    }
+    if fqi.exclude_features.len() >= names.len()
+        && names
+            .iter()
+            .all(|n| fqi.exclude_features.iter().any(|e| e == n))
+    {
+        c.err(
+            p(&["fqi", "exclude_features"]),
+            "excludes every metafeature: the meta-model would see only λ",
+            "at most 19 of the 20 names",
+        );
+    }
+
     // [validation]
     c.positive_size(&["validation", "tasks"], spec.validation.tasks);
     c.positive_size(&["validation", "runs"], spec.validation.runs);
