@@ -272,6 +272,8 @@ struct ReportArgs {
 struct SlurmArgs {
     #[command(flatten)]
     spec: SpecArgs,
+    #[command(flatten)]
+    sweep: SweepArgs,
     /// Array tasks per stage.
     #[arg(long, default_value_t = 16)]
     shards: usize,
@@ -724,7 +726,13 @@ fn slurm(a: SlurmArgs) -> Result<(), Failure> {
             "--shards and --cpus must be at least 1".into(),
         ));
     }
-    let plan = trmeta::plan::build(&x);
+    let plans = match a.sweep.load(&a.spec)? {
+        Some(sweep) => app::sweep_experiments(&sweep)
+            .iter()
+            .map(trmeta::plan::build)
+            .collect(),
+        None => vec![trmeta::plan::build(&x)],
+    };
     let binary = match &a.binary {
         Some(b) => b.clone(),
         None => std::env::current_exe()
@@ -764,12 +772,13 @@ fn slurm(a: SlurmArgs) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| Path::new("slurm-logs").join(&x.name));
     let script = app::render_slurm(
-        &plan,
+        &plans,
         &app::SlurmOptions {
             binary: binary.display().to_string(),
             spec_path: a.spec.spec.display().to_string(),
             profile: a.spec.profile.clone(),
             sets: a.spec.sets.clone(),
+            sweep: a.sweep.sweep.clone(),
             tasks: a.shards,
             cpus: a.cpus,
             logs: logs.display().to_string(),

@@ -349,3 +349,55 @@ fn an_ablation_sweep_shares_the_meta_dataset_and_moves_only_what_the_model_sees(
         stderr(&bad)
     );
 }
+
+#[test]
+fn a_sharded_sweep_stage_by_stage_ends_with_the_same_bytes() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let s = spec("minigolf");
+    let base = [
+        "run",
+        s.as_str(),
+        "--profile",
+        "ci",
+        "--sweep",
+        "lambda-range",
+        "--quiet",
+    ];
+    let mut whole = base.to_vec();
+    whole.extend(["--store", "s1", "--results", "whole"]);
+    ok_in(d, &whole);
+    // As the Slurm script does it: every stage in two shards, each shard over every point.
+    for stage in ["collect", "train", "validate", "test"] {
+        for shard in ["0/2", "1/2"] {
+            let mut a = base.to_vec();
+            a.extend([
+                "--store",
+                "s2",
+                "--results",
+                "sharded",
+                "--shard",
+                shard,
+                "--stage",
+                stage,
+            ]);
+            let out = stdout(&ok_in(d, &a));
+            assert!(out.contains("partial sweep"), "{out}");
+        }
+    }
+    let mut last = base.to_vec();
+    last.extend(["--store", "s2", "--results", "sharded"]);
+    ok_in(d, &last);
+    let (a, b) = (
+        d.join("whole/sweep-lambda-range"),
+        d.join("sharded/sweep-lambda-range"),
+    );
+    let names = files(&a);
+    assert_eq!(names, files(&b));
+    for n in names.iter().filter(|n| !n.ends_with("manifest.json")) {
+        assert!(
+            fs::read(a.join(n)).unwrap() == fs::read(b.join(n)).unwrap(),
+            "{n}"
+        );
+    }
+}

@@ -182,12 +182,13 @@ fn render_lists_stages_and_jobs_as_text_and_json() {
 fn slurm_script_chains_one_array_per_stage_with_afterok() {
     let p = common::tiny_plan(&[]);
     let script = trmeta::app::render_slurm(
-        &p,
+        std::slice::from_ref(&p),
         &trmeta::app::SlurmOptions {
             binary: "trmeta".into(),
             spec_path: "specs/it's tiny.toml".into(),
             profile: Some("smoke".into()),
             sets: vec!["test.runs=2".into()],
+            sweep: Vec::new(),
             tasks: 3,
             cpus: 2,
             logs: "logs dir".into(),

@@ -22,6 +22,9 @@ pub struct SlurmOptions {
     pub profile: Option<String>,
     /// The `--set` overrides, in order.
     pub sets: Vec<String>,
+    /// The `--sweep` arguments, in order (empty: one experiment). Every task then runs every
+    /// point's share of its stage.
+    pub sweep: Vec<String>,
     /// Array tasks per stage (capped at the stage's job count).
     pub tasks: usize,
     /// CPUs per array task (`--cpus-per-task`, also `--threads`).
@@ -38,14 +41,24 @@ fn sh_quote(s: &str) -> String {
     format!("'{}'", s.replace('\'', "'\\''"))
 }
 
-/// The submission script of `plan`.
-pub fn render_slurm(plan: &Plan, o: &SlurmOptions) -> String {
+/// The submission script of `plans`: one experiment's plan, or every point's of a sweep (the
+/// stages' job counts are the largest point's, their estimates the sum over points).
+pub fn render_slurm(plans: &[Plan], o: &SlurmOptions) -> String {
+    let Some(plan) = plans.first() else {
+        return "#!/usr/bin/env bash
+# nothing to run
+"
+        .to_string();
+    };
     let mut base = format!("{} run {}", sh_quote(&o.binary), sh_quote(&o.spec_path));
     if let Some(p) = &o.profile {
         base.push_str(&format!(" --profile {}", sh_quote(p)));
     }
     for s in &o.sets {
         base.push_str(&format!(" --set {}", sh_quote(s)));
+    }
+    for s in &o.sweep {
+        base.push_str(&format!(" --sweep {}", sh_quote(s)));
     }
     let cpus = o.cpus.max(1);
     // Writing the script is the decision to run the plan: its tasks do not ask again.
@@ -67,10 +80,24 @@ pub fn render_slurm(plan: &Plan, o: &SlurmOptions) -> String {
     );
     let mut prev: Option<&str> = None;
     let mut stages = Vec::new();
-    let times = stage_times(plan, 1);
+    let mut times = stage_times(plan, 1);
+    for other in &plans[1..] {
+        for (t, u) in times.iter_mut().zip(stage_times(other, 1)) {
+            t.cpu_s += u.cpu_s;
+        }
+    }
     for sp in plan.stages() {
         let stage = sp.stage.name();
-        let n = o.tasks.min(sp.jobs.len()).max(1);
+        let jobs = plans
+            .iter()
+            .map(|p| p.stages()[sp.stage as usize].jobs.len())
+            .max()
+            .unwrap_or(0);
+        let n = o.tasks.min(jobs).max(1);
+        let total: usize = plans
+            .iter()
+            .map(|p| p.stages()[sp.stage as usize].jobs.len())
+            .sum();
         // The plan's estimate, so that `--time` can be chosen (and `--cpus` divides it).
         let per_task_s = times[sp.stage as usize].cpu_s / n as f64;
         let dep = prev
@@ -84,7 +111,7 @@ pub fn render_slurm(plan: &Plan, o: &SlurmOptions) -> String {
              exec {base} --shard \"$SLURM_ARRAY_TASK_ID/{n}\" --stage {stage}\n\
              SBATCH\n\
              )\n",
-            sp.jobs.len(),
+            total,
             duration(per_task_s),
             duration(per_task_s / cpus as f64),
             sh_quote(&format!("trmeta-{name}-{stage}")),
