@@ -42,7 +42,8 @@ enum Command {
     },
     /// Print the JSON Schema (draft-07) of spec files.
     Schema,
-    /// Render the SVG figures from a results (or golden) directory's figures.csv alone.
+    /// Render the SVG figures from a results (or golden) directory's figures.csv alone (a
+    /// sweep's: from its compare.csv).
     Figures {
         /// The directory holding figures.csv.
         dir: PathBuf,
@@ -494,12 +495,28 @@ fn print_stats(run: &engine::Run, quiet: bool) {
 /// `trmeta figures`: the SVGs of `dir/figures.csv`, written into `out` (default
 /// `dir/figures/`), each file atomically.
 fn render_figures(dir: &Path, out: Option<&Path>) -> Result<(), Failure> {
-    let csv = dir.join("figures.csv");
-    let text = std::fs::read_to_string(&csv)
-        .map_err(|e| Failure::Other(format!("cannot read {}: {e}", csv.display())))?;
-    let plots = trmeta::report::figures::plots_from_csv(&text).map_err(Failure::Other)?;
-    let svgs =
-        trmeta::report::figures::render(&plots).map_err(|e| Failure::Other(e.to_string()))?;
+    let read = |name: &str| {
+        let csv = dir.join(name);
+        std::fs::read_to_string(&csv)
+            .map_err(|e| Failure::Other(format!("cannot read {}: {e}", csv.display())))
+    };
+    // A sweep's directory (or its golden) holds compare.csv instead of figures.csv.
+    let svgs: Vec<(String, String)> = if dir.join("compare.csv").is_file() {
+        let plots = trmeta::report::compare::compare_plots(&read("compare.csv")?)
+            .map_err(Failure::Other)?;
+        plots
+            .into_iter()
+            .map(|(name, plot)| {
+                plot.to_svg()
+                    .map(|svg| (name, svg))
+                    .map_err(|e| Failure::Other(e.to_string()))
+            })
+            .collect::<Result<_, _>>()?
+    } else {
+        let plots = trmeta::report::figures::plots_from_csv(&read("figures.csv")?)
+            .map_err(Failure::Other)?;
+        trmeta::report::figures::render(&plots).map_err(|e| Failure::Other(e.to_string()))?
+    };
     let out = out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| dir.join("figures"));

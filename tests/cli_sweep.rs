@@ -174,6 +174,16 @@ fn sweep_points_equal_their_set_runs_and_share_jobs() {
         assert!(root.join(f).is_file(), "{f}");
     }
 
+    // The figures again from compare.csv alone (as the book renders a committed one).
+    ok_in(d, &["figures", &root.to_string_lossy(), "--out", "refig"]);
+    for f in ["dataset.sessions.svg", "meta.lambda.log_uniform_1_.svg"] {
+        assert!(
+            fs::read(root.join("figures").join(f)).unwrap()
+                == fs::read(d.join("refig").join(f)).unwrap(),
+            "{f} differs when rendered from compare.csv"
+        );
+    }
+
     // `trmeta compare` on two of the points (not made by one sweep as far as it knows).
     let out = stdout(&ok_in(
         d,

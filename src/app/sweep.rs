@@ -168,13 +168,7 @@ pub fn write_comparison(sweep: &Sweep, dir: &Path) -> Result<(), AppError> {
         &dir.join("compare.md"),
         compare_markdown(&title, &table).as_bytes(),
     )?;
-    let level = entries
-        .first()
-        .and_then(|e| e.spec.get("test.ci_level"))
-        .and_then(|t| t.parse::<f64>().ok())
-        .unwrap_or(0.9);
-    let ci = format!("{:.0}% CI", 100.0 * level);
-    let plots = compare_plots(&entries, &sweep.axes, &ci);
+    let plots = compare_plots(&table.to_csv()).map_err(AppError::Other)?;
     if !plots.is_empty() {
         std::fs::create_dir_all(dir.join("figures")).map_err(|e| {
             AppError::Other(format!("cannot create {}/figures: {e}", dir.display()))

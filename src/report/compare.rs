@@ -16,6 +16,7 @@ use std::path::Path;
 
 use super::error::ReportError;
 use super::fmt::DIGITS;
+use super::svg::{LinePlot, Series};
 use super::table::{parse_csv, Cell, Record, Table};
 
 /// What one results directory contributes.
@@ -328,21 +329,21 @@ pub fn compare_markdown(title: &str, table: &Table) -> String {
     )
 }
 
-/// The x value of every entry for the swept path `axis`: its number, or, when every value is
-/// an array of numbers of one length that differ in exactly one position, that position's
-/// number (a λ range swept at its upper end plots against the upper end). `None` when the
-/// axis is not numeric. Returns the axis label with it.
-fn numeric_axis(entries: &[Entry], axis: &str) -> Option<(String, Vec<f64>)> {
-    let texts: Vec<&str> = entries
-        .iter()
-        .map(|e| e.spec.get(axis).map(String::as_str))
-        .collect::<Option<_>>()?;
+/// The x value of every row for a spec-value column: its number, or, when every value is an
+/// array of numbers of one length that differ in exactly one position, that position's number
+/// (a λ range swept at its upper end plots against the upper end). `None` when the column is
+/// not numeric. Returns the axis label with it.
+fn cell(r: &Record, i: usize) -> &str {
+    r.fields.get(i).map(String::as_str).unwrap_or("")
+}
+
+fn numeric_axis(name: &str, texts: &[&str]) -> Option<(String, Vec<f64>)> {
     if let Ok(xs) = texts
         .iter()
         .map(|t| t.parse::<f64>())
         .collect::<Result<Vec<_>, _>>()
     {
-        return Some((axis.to_string(), xs));
+        return Some((name.to_string(), xs));
     }
     let arrays: Vec<Vec<f64>> = texts
         .iter()
@@ -366,47 +367,63 @@ fn numeric_axis(entries: &[Entry], axis: &str) -> Option<(String, Vec<f64>)> {
         .collect();
     match moving.as_slice() {
         [i] => Some((
-            format!("{axis}[{i}]"),
+            format!("{name}[{i}]"),
             arrays.iter().map(|a| a[*i]).collect(),
         )),
         _ => None,
     }
 }
 
-/// One figure per numeric swept axis: meta − best fixed λ (on test, replicate 0, paired over
-/// the test runs, with its interval as a band) against the axis, one series per test
-/// architecture and combination of the other axes' values. `(file name, plot)` pairs.
-pub fn compare_plots(
-    entries: &[Entry],
-    axes: &[String],
-    ci_label: &str,
-) -> Vec<(String, super::svg::LinePlot)> {
-    use super::svg::{LinePlot, Series};
+/// The figures of a comparison, from `compare.csv` alone (so `trmeta figures` renders them
+/// from a committed table): one per numeric spec-value column (those between `point` and the
+/// first `<arch>_vs_best_fixed`), meta − best fixed λ on test (replicate 0, the mean paired
+/// difference over the test runs with its interval as a band) against it, one series per
+/// test architecture and combination of the other spec values. `(file name, plot)` pairs.
+pub fn compare_plots(csv: &str) -> Result<Vec<(String, LinePlot)>, String> {
+    let (header, rows) = records(csv)?;
+    let cols = &header.fields;
+    let first_arch = cols
+        .iter()
+        .position(|c| c.ends_with("_vs_best_fixed"))
+        .unwrap_or(cols.len());
+    let values: Vec<usize> = (1..first_arch).collect();
+    let archs: Vec<(String, usize, Option<usize>)> = cols
+        .iter()
+        .enumerate()
+        .filter_map(|(i, c)| {
+            let a = c.strip_suffix("_vs_best_fixed")?;
+            let ci = column(&header, &format!("{c}_ci")).ok();
+            Some((a.to_string(), i, ci))
+        })
+        .collect();
     let mut out = Vec::new();
-    for axis in axes {
-        let Some((label, xs)) = numeric_axis(entries, axis) else {
+    for &v in &values {
+        let texts: Vec<&str> = rows.iter().map(|r| cell(r, v)).collect();
+        let Some((label, xs)) = numeric_axis(&cols[v], &texts) else {
             continue;
         };
-        let others: Vec<&String> = axes.iter().filter(|a| *a != axis).collect();
         let mut series: Vec<Series> = Vec::new();
-        let mut keys: Vec<String> = Vec::new();
-        for (e, &x) in entries.iter().zip(&xs) {
-            let rest: Vec<String> = others
+        for (r, &x) in rows.iter().zip(&xs) {
+            let rest: Vec<String> = values
                 .iter()
-                .map(|o| format!("{o} = {}", e.spec.get(*o).map_or("", String::as_str)))
+                .filter(|&&o| o != v)
+                .map(|&o| format!("{} = {}", cols[o], cell(r, o)))
                 .collect();
-            for h in &e.headline {
-                let (Some(d), ci) = h.vs_best_fixed else {
+            for (arch, c, ci) in &archs {
+                let Some(d) = number(r, *c)? else {
                     continue;
                 };
-                let mut key = h.architecture.clone();
+                let h = match ci {
+                    Some(ci) => number(r, *ci)?.unwrap_or(0.0),
+                    None => 0.0,
+                };
+                let mut key = arch.clone();
                 if !rest.is_empty() {
                     key.push_str(&format!(" ({})", rest.join(", ")));
                 }
-                let i = match keys.iter().position(|k| *k == key) {
+                let i = match series.iter().position(|s| s.name == key) {
                     Some(i) => i,
                     None => {
-                        keys.push(key.clone());
                         series.push(Series {
                             name: key,
                             points: Vec::new(),
@@ -416,7 +433,6 @@ pub fn compare_plots(
                         series.len() - 1
                     }
                 };
-                let h = ci.unwrap_or(0.0);
                 series[i].points.push((x, d));
                 if let Some(b) = series[i].band.as_mut() {
                     b.push((d - h, d + h));
@@ -424,7 +440,7 @@ pub fn compare_plots(
             }
         }
         for s in &mut series {
-            // Points in x order (bands with them).
+            // Points in x order, bands with them.
             let mut idx: Vec<usize> = (0..s.points.len()).collect();
             idx.sort_by(|&a, &b| s.points[a].0.total_cmp(&s.points[b].0));
             s.points = idx.iter().map(|&i| s.points[i]).collect();
@@ -450,11 +466,11 @@ pub fn compare_plots(
             LinePlot {
                 title: format!("meta − best fixed λ against {label}"),
                 x_label: label.clone(),
-                y_label: format!("meta − best fixed λ on test (paired, {ci_label})"),
+                y_label: "meta − best fixed λ on test (paired mean, t-interval)".into(),
                 series,
                 log_y: false,
             },
         ));
     }
-    out
+    Ok(out)
 }
