@@ -14,6 +14,13 @@ for spec in elikoeidis minigolf cartpole; do
   rm -f "$dir"/*.svg
   target/release/trmeta figures "golden/$spec/paper" --out "$dir" 2>/dev/null
 done
+# The sweeps' figures, from their committed comparison tables.
+for sweep in minigolf/paper/lambda-range; do
+  dir="$out/figures/sweeps/${sweep//\//-}"
+  mkdir -p "$dir"
+  rm -f "$dir"/*.svg
+  target/release/trmeta figures "golden/sweeps/$sweep" --out "$dir" 2>/dev/null
+done
 mkdir -p "$out/generated"
 python3 - "$out/generated/status.md" <<'PY'
 import re, sys
