@@ -571,6 +571,19 @@ fn compare(dirs: &[PathBuf], out: Option<&Path>) -> Result<(), Failure> {
     Ok(())
 }
 
+impl RunArgs {
+    /// The engine's options of this run (one experiment or every point of a sweep).
+    fn options(&self) -> Options {
+        let mut opts = Options::new(&self.store);
+        opts.threads = self.threads;
+        opts.fresh = self.fresh;
+        opts.shard = self.shard;
+        opts.quiet = self.quiet;
+        opts.last_stage = self.stage;
+        opts
+    }
+}
+
 /// `trmeta run --sweep …`.
 fn run_sweep(a: &RunArgs, sweep: &trmeta::spec::Sweep) -> Result<(), Failure> {
     let xs = app::sweep_experiments(sweep);
@@ -586,12 +599,7 @@ fn run_sweep(a: &RunArgs, sweep: &trmeta::spec::Sweep) -> Result<(), Failure> {
     if !a.quiet {
         eprint!("{}", app::render_sharing(sweep, &app::sharing(&xs)));
     }
-    let mut opts = Options::new(&a.store);
-    opts.threads = a.threads;
-    opts.fresh = a.fresh;
-    opts.shard = a.shard;
-    opts.quiet = a.quiet;
-    opts.last_stage = a.stage;
+    let opts = a.options();
     let r = app::run_sweep(sweep, &opts, &results, profile)?;
     for (p, run) in sweep.points.iter().zip(&r.points) {
         if let Some(w) = &run.written {
@@ -624,12 +632,7 @@ fn run(a: RunArgs) -> Result<(), Failure> {
         .results
         .clone()
         .unwrap_or_else(|| app::default_results_dir(&x.name, profile, &a.spec.sets));
-    let mut opts = Options::new(&a.store);
-    opts.threads = a.threads;
-    opts.fresh = a.fresh;
-    opts.shard = a.shard;
-    opts.quiet = a.quiet;
-    opts.last_stage = a.stage;
+    let opts = a.options();
     let facts = app::gather_facts(profile, &a.spec.sets, a.threads);
     let r = app::run_and_write(&x, &opts, &results, &facts)?;
     print_stats(&r.run, a.quiet);
