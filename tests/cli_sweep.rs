@@ -7,37 +7,11 @@
 mod cli_common;
 
 use std::fs;
-use std::path::Path;
 
 use cli_common::*;
 
 const LAMBDA: &str = "meta.lambda.log_uniform=[[1e-2, 0.3], [1e-2, 1.0], [1e-2, 3.0]]";
 const SESSIONS: &str = "dataset.sessions=[8, 16]";
-
-/// Every file under `dir` (relative paths, sorted), but the manifest.
-fn files(dir: &Path) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in fs::read_dir(&d).expect("read_dir") {
-            let p = e.expect("entry").path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p
-                    .strip_prefix(dir)
-                    .expect("under dir")
-                    .to_string_lossy()
-                    .into_owned();
-                if rel != "manifest.json" {
-                    out.push(rel);
-                }
-            }
-        }
-    }
-    out.sort();
-    out
-}
 
 #[test]
 fn sweep_points_equal_their_set_runs_and_share_jobs() {
@@ -60,24 +34,16 @@ fn sweep_points_equal_their_set_runs_and_share_jobs() {
     assert!(plan.contains("6 points"), "{plan}");
     // The sessions axis shares the 8 first sessions of each λ range; the baselines' test
     // sessions do not depend on the λ range or the meta-dataset at all.
-    let total = plan
-        .lines()
-        .find(|l| l.starts_with("total"))
-        .expect("total line");
-    let cols: Vec<usize> = total
-        .split_whitespace()
-        .skip(1)
+    let cols: Vec<usize> = plan_row(&plan, "total")[1..]
+        .iter()
         .map(|c| c.parse().expect("number"))
         .collect();
-    assert_eq!(cols.len(), 3, "{total}");
-    assert!(cols[2] > 0 && cols[0] == cols[1] + cols[2], "{total}");
-    let collect = plan
-        .lines()
-        .find(|l| l.starts_with("collect"))
-        .expect("collect line");
-    assert!(
-        collect.split_whitespace().eq(["collect", "72", "48", "24"]),
-        "{collect}"
+    assert_eq!(cols.len(), 3, "{plan}");
+    assert!(cols[2] > 0 && cols[0] == cols[1] + cols[2], "{plan}");
+    assert_eq!(
+        plan_row(&plan, "collect"),
+        ["collect", "72", "48", "24"],
+        "{plan}"
     );
 
     ok_in(
@@ -124,19 +90,17 @@ fn sweep_points_equal_their_set_runs_and_share_jobs() {
                 ],
             );
             let point = root.join(&label);
-            let names = files(&point);
-            assert_eq!(names, files(&alone), "{label}: the same files");
+            let files = tree_without_manifests(&point);
             assert!(
-                names.iter().any(|n| n == "claims.csv") && names.len() >= 10,
-                "{names:?}"
+                files.contains_key("claims.csv") && files.len() >= 10,
+                "{:?}",
+                files.keys()
             );
-            for n in &names {
-                assert!(
-                    fs::read(point.join(n)).expect("sweep file")
-                        == fs::read(alone.join(n)).expect("alone file"),
-                    "{label}/{n} differs from the --set run"
-                );
-            }
+            assert_same_files(
+                &files,
+                &tree_without_manifests(&alone),
+                &format!("{label} against its --set run"),
+            );
             // The point's overrides are in its manifest.
             let manifest = fs::read_to_string(point.join("manifest.json")).expect("manifest");
             assert!(
@@ -282,14 +246,7 @@ fn an_ablation_sweep_shares_the_meta_dataset_and_moves_only_what_the_model_sees(
     let s = spec("minigolf");
     let axis = r#"fqi.exclude_features=[[], ["h_s_t"], ["return_mean", "return_var"]]"#;
     let plan = stdout(&ok_in(d, &["plan", &s, "--profile", "ci", "--sweep", axis]));
-    let line = |stage: &str| -> Vec<String> {
-        plan.lines()
-            .find(|l| l.starts_with(stage))
-            .unwrap_or_else(|| panic!("{stage}: {plan}"))
-            .split_whitespace()
-            .map(str::to_string)
-            .collect()
-    };
+    let line = |stage: &str| plan_row(&plan, stage);
     // One meta-dataset for the three points; three sets of models.
     let collect = line("collect");
     assert_eq!(
@@ -402,12 +359,9 @@ fn a_sharded_sweep_stage_by_stage_ends_with_the_same_bytes() {
         d.join("whole/sweep-lambda-range"),
         d.join("sharded/sweep-lambda-range"),
     );
-    let names = files(&a);
-    assert_eq!(names, files(&b));
-    for n in names.iter().filter(|n| !n.ends_with("manifest.json")) {
-        assert!(
-            fs::read(a.join(n)).unwrap() == fs::read(b.join(n)).unwrap(),
-            "{n}"
-        );
-    }
+    assert_same_files(
+        &tree_without_manifests(&a),
+        &tree_without_manifests(&b),
+        "sharded against whole sweep",
+    );
 }

@@ -5,7 +5,6 @@
 
 mod cli_common;
 
-use std::collections::BTreeMap;
 use std::fs;
 use std::path::Path;
 use std::process::Command;
@@ -13,27 +12,6 @@ use std::process::Command;
 use cli_common::*;
 use trmeta::dirset::{recover, replace_dir};
 use trmeta::store::sha256_hex;
-
-/// Every file under `dir` (relative path → bytes).
-fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in fs::read_dir(&d).expect("readable") {
-            let p = e.expect("entry").path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p.strip_prefix(dir).expect("under dir");
-                out.insert(
-                    rel.to_string_lossy().replace('\\', "/"),
-                    fs::read(&p).expect("readable"),
-                );
-            }
-        }
-    }
-    out
-}
 
 fn set(tag: &str, sizes: &[(&str, usize)]) -> Vec<(String, Vec<u8>)> {
     sizes

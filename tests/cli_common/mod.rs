@@ -3,6 +3,7 @@
 
 #![allow(dead_code)]
 
+use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -133,4 +134,51 @@ pub fn stage_counts(stderr: &str, stage: &str) -> (usize, usize) {
             .expect("a count")
     };
     (num(" computed"), num(" cached"))
+}
+
+/// Every file under `dir` (relative path with `/` → bytes).
+pub fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in fs::read_dir(&d).expect("readable") {
+            let p = e.expect("entry").path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).expect("under dir");
+                out.insert(
+                    rel.to_string_lossy().replace('\\', "/"),
+                    fs::read(&p).expect("readable"),
+                );
+            }
+        }
+    }
+    out
+}
+
+/// [`tree`] without the manifests (`manifest.json` at any depth), which record machine facts.
+pub fn tree_without_manifests(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut t = tree(dir);
+    t.retain(|name, _| name != "manifest.json" && !name.ends_with("/manifest.json"));
+    t
+}
+
+/// The words of the row of `stage` in a `trmeta plan --sweep` table.
+pub fn plan_row(plan: &str, stage: &str) -> Vec<String> {
+    plan.lines()
+        .find(|l| l.split_whitespace().next() == Some(stage))
+        .unwrap_or_else(|| panic!("no `{stage}` row in:\n{plan}"))
+        .split_whitespace()
+        .map(str::to_string)
+        .collect()
+}
+
+/// `a` and `b` hold the same files with the same bytes (`what` names the comparison).
+pub fn assert_same_files(a: &BTreeMap<String, Vec<u8>>, b: &BTreeMap<String, Vec<u8>>, what: &str) {
+    let (na, nb): (Vec<&String>, Vec<&String>) = (a.keys().collect(), b.keys().collect());
+    assert_eq!(na, nb, "{what}: the same files");
+    for (name, bytes) in a {
+        assert!(b[name] == *bytes, "{what}: {name} differs");
+    }
 }
