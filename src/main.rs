@@ -603,8 +603,8 @@ fn run_sweep(a: &RunArgs, sweep: &trmeta::spec::Sweep) -> Result<(), Failure> {
     let r = app::run_sweep(sweep, &opts, &results, profile)?;
     for (p, run) in sweep.points.iter().zip(&r.points) {
         if let Some(w) = &run.written {
-            for c in &w.claims {
-                println!("{} {}", p.label, c.line());
+            for line in w.claim_lines() {
+                println!("{} {line}", p.label);
             }
         }
     }
@@ -655,8 +655,8 @@ fn run(a: RunArgs) -> Result<(), Failure> {
         Err(e) => return Err(Failure::Other(format!("cannot read back summary.md: {e}"))),
     }
     println!();
-    for c in &w.claims {
-        println!("{}", c.line());
+    for line in w.claim_lines() {
+        println!("{line}");
     }
     eprintln!("results written to {}", w.dir.display());
     if w.required_failed {
@@ -731,8 +731,8 @@ fn report(a: ReportArgs) -> Result<(), Failure> {
         .unwrap_or_else(|| app::default_results_dir(&x.name, profile, &a.spec.sets));
     let facts = app::gather_facts(profile, &a.spec.sets, a.threads);
     let w = app::report(&x, &a.store, &results, a.threads, &facts)?;
-    for c in &w.claims {
-        println!("{}", c.line());
+    for line in w.claim_lines() {
+        println!("{line}");
     }
     println!("wrote {} files to {}", w.files.len(), w.dir.display());
     Ok(())

@@ -218,6 +218,7 @@ fn outcome(spec: &Experiment) -> Outcome {
         test_runs: spec.test.runs,
         test_steps: spec.test.steps,
         claims: spec.claims.clone(),
+        aggregates: spec.aggregates.clone(),
         dataset: (0..2)
             .map(|i| CollectRecord {
                 session: i,
@@ -300,7 +301,8 @@ fn col(header: &[String], name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
 }
 
-const FILES: [&str; 15] = [
+const FILES: [&str; 17] = [
+    "aggregates.csv",
     "curves.csv",
     "runs.csv",
     "validation.csv",
@@ -316,6 +318,7 @@ const FILES: [&str; 15] = [
     "figures/linear-lambda.svg",
     "figures/mlp-2-3-return.svg",
     "figures/mlp-2-3-lambda.svg",
+    "figures/profile.svg",
 ];
 
 #[test]
@@ -895,4 +898,136 @@ fn figures_show_meta_the_best_fixed_and_random_but_not_other_fixed() {
     assert!(svg.contains("fixed:0.1 (best on validation and test)"));
     assert!(svg.contains(">meta<") && svg.contains(">random<"), "{svg}");
     assert!(!svg.contains("fixed:1"));
+}
+
+/// The aggregates of the hand-built outcome against values derived here from its runs:
+/// the fixed-range scales, the normalised rows, P(meta > method) as the pairwise Mann–Whitney
+/// sum on the raw scores (normalisation is increasing per architecture, so it cannot move
+/// it), the composite best fixed λ, and the aggregate claim.
+#[test]
+fn aggregates_follow_from_the_runs() {
+    use trmeta::outcome::queries::run_scores;
+    use trmeta::report::aggregate_table::aggregates;
+    let spec = spec(&[
+        "aggregates.claims=[{ baseline = \"best_fixed\", required = false }, { baseline = \"random\", architectures = [\"linear\"], above = 0.0 }]",
+    ]);
+    let out = outcome(&spec);
+    let agg = aggregates(&out);
+    let metric = Criterion::MeanReturn;
+    let scores = |a: usize, m: &Method| {
+        let arch = &out.test[a];
+        run_scores(
+            arch.methods.iter().find(|x| &x.method == m).unwrap(),
+            metric,
+        )
+    };
+    let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
+    let (best, worst) = (Method::Fixed(0.1), Method::Fixed(1.0));
+    for (a, s) in agg.scales.iter().enumerate() {
+        assert_eq!(
+            s.best,
+            mean(&scores(a, &best)),
+            "fixed:0.1 is best by construction"
+        );
+        assert_eq!(s.worst, mean(&scores(a, &worst)));
+    }
+    let labels: Vec<&str> = agg.methods.iter().map(|m| m.label.as_str()).collect();
+    assert_eq!(
+        labels,
+        ["meta", "fixed:0.1", "fixed:1", "random", "best_fixed"]
+    );
+    let row = |l: &str| agg.methods.iter().find(|m| m.label == l).unwrap();
+    // Normalised: the best fixed λ averages 1 and the worst 0 on every architecture.
+    assert!((row("fixed:0.1").mean.value - 1.0).abs() < 1e-12);
+    assert!(row("fixed:1").mean.value.abs() < 1e-12);
+    for (a, s) in agg.scales.iter().enumerate() {
+        let want: Vec<f64> = scores(a, &Method::Meta)
+            .iter()
+            .map(|x| (x - s.worst) / (s.best - s.worst))
+            .collect();
+        assert_eq!(row("meta").scores[a], want);
+    }
+    // The composite picks fixed:0.1 on both architectures: the same row, intervals included.
+    let (b, f) = (row("best_fixed"), row("fixed:0.1"));
+    assert_eq!(
+        (b.scores.clone(), b.mean, b.iqm, b.improvement),
+        (f.scores.clone(), f.mean, f.iqm, f.improvement)
+    );
+    // Random's run 3 diverges on the unseen architecture: −∞, the worst score.
+    assert_eq!(row("random").mean.value, f64::NEG_INFINITY);
+    assert!(row("random").median.value.is_finite());
+    // P(meta > method) from its definition, on the raw scores.
+    for label in ["fixed:0.1", "fixed:1", "random"] {
+        let m = out.test[0]
+            .methods
+            .iter()
+            .find(|x| x.method.label() == label)
+            .unwrap()
+            .method
+            .clone();
+        let per: Vec<f64> = (0..2)
+            .map(|a| {
+                let (x, y) = (scores(a, &Method::Meta), scores(a, &m));
+                let mut s = 0.0;
+                for &p in &x {
+                    for &q in &y {
+                        s += if p > q {
+                            1.0
+                        } else if p == q {
+                            0.5
+                        } else {
+                            0.0
+                        };
+                    }
+                }
+                s / (x.len() * y.len()) as f64
+            })
+            .collect();
+        let e = row(label).improvement.unwrap();
+        assert_eq!(e.value, mean(&per), "{label}");
+        assert!(e.lo <= e.value && e.value <= e.hi, "{label}: {e:?}");
+    }
+    assert_eq!(row("meta").improvement, None);
+    // Meta is 1 below fixed:0.1 and above fixed:1 and random by construction.
+    assert!(row("fixed:0.1").improvement.unwrap().hi < 0.5);
+    assert!(row("fixed:1").improvement.unwrap().lo > 0.5);
+    // The claims: over all architectures the claim's estimate is the best_fixed row's; on
+    // one architecture its own.
+    let (c1, c2) = (&agg.claims[0], &agg.claims[1]);
+    assert_eq!(Some(c1.improvement), row("best_fixed").improvement);
+    assert!(!c1.holds);
+    assert_eq!(c2.architectures, ["linear"]);
+    assert!(c2.holds && c2.improvement.lo > 0.0);
+    // The profile starts at every run above the lowest τ but the lowest and falls.
+    for m in &agg.methods {
+        let ys: Vec<f64> = m.profile.iter().map(|e| e.value).collect();
+        assert!(ys.windows(2).all(|w| w[0] >= w[1]), "{}: {ys:?}", m.label);
+    }
+    // Written: aggregates.csv one row per method, the summary's section, the profile figure,
+    // the claims in claims.md; the optional failing claim does not fail the run, the
+    // required one (claim 1 of [[claims]]) still does.
+    let dir = tempfile::tempdir().unwrap();
+    let w = write_results(&out, dir.path(), &RunFacts::new()).unwrap();
+    let (header, rows) = csv(&read(dir.path(), "aggregates.csv"));
+    assert_eq!(rows.len(), 5);
+    let p = col(&header, "p_meta_better");
+    assert_eq!(rows[0][p], "", "meta against itself");
+    assert_eq!(
+        rows[1][p].parse::<f64>().unwrap(),
+        row("fixed:0.1").improvement.unwrap().value
+    );
+    assert!(read(dir.path(), "summary.md").contains("## Aggregates over the test architectures"));
+    assert!(read(dir.path(), "figures.csv").contains("figures/profile.svg"));
+    let claims = read(dir.path(), "claims.md");
+    assert!(claims.contains("## Aggregate claims"), "{claims}");
+    assert!(
+        claims.contains("P(meta > best_fixed) > 0.5 on all"),
+        "{claims}"
+    );
+    let lines = w.claim_lines();
+    assert!(
+        lines.iter().any(|l| l
+            .starts_with("aggregate claim 2 P(meta > random) > 0.0 on linear (required): holds")),
+        "{lines:?}"
+    );
 }

@@ -375,6 +375,8 @@ fn book_lists_every_schema_default_with_its_value_and_nothing_else() {
         "TestSpec" => Some("test."),
         "ClaimSpec" => Some("claims[]."),
         "ScheduleSpec" => Some("test.schedule[]."),
+        "AggregatesSpec" => Some("aggregates."),
+        "AggregateClaimSpec" => Some("aggregates.claims[]."),
         _ => None,
     };
     let mut defaults: Vec<(String, serde_json::Value)> = Vec::new();

@@ -54,6 +54,7 @@ pub use crate::plan::estimate::BUDGET_CPU_S;
 
 /// Result files golden keeps verbatim.
 pub const GOLDEN_COPY: &[&str] = &[
+    "aggregates.csv",
     "claims.md",
     "curves.csv",
     "figures.csv",

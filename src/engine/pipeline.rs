@@ -376,6 +376,7 @@ fn outcome(
         test_runs: x.test.runs,
         test_steps: x.test.steps,
         claims: x.claims.clone(),
+        aggregates: x.aggregates.clone(),
         dataset,
         validation_runs,
         validation,

@@ -121,6 +121,50 @@ pub fn lower(spec: &Spec) -> Experiment {
             ci_level: spec.test.ci_level,
         },
         claims: spec.claims.iter().map(claim).collect(),
+        aggregates: aggregates(&spec.aggregates, spec.test.fixed.len()),
+    }
+}
+
+fn aggregates(a: &spec::AggregatesSpec, fixed: usize) -> AggregateSettings {
+    let normalisation = match a.normalise {
+        Some(spec::Normalise::FixedRange) => Normalisation::FixedRange,
+        Some(spec::Normalise::Raw) => Normalisation::Raw,
+        None if fixed >= 2 => Normalisation::FixedRange,
+        None => Normalisation::Raw,
+    };
+    AggregateSettings {
+        normalisation,
+        metric: criterion(a.metric),
+        reps: a.reps,
+        level: a.level,
+        gamma: a.gamma.or(match normalisation {
+            Normalisation::FixedRange => Some(1.0),
+            Normalisation::Raw => None,
+        }),
+        claims: a
+            .claims
+            .iter()
+            .map(|c| AggregateClaim {
+                baseline: match c.baseline {
+                    spec::AggregateBaseline::BestFixed => BaselineKind::BestFixed,
+                    spec::AggregateBaseline::Random => BaselineKind::Random,
+                    spec::AggregateBaseline::BestSchedule => BaselineKind::BestSchedule,
+                },
+                architectures: selector(&c.architectures),
+                above: c.above,
+                required: c.required,
+                note: c.note.clone(),
+            })
+            .collect(),
+    }
+}
+
+fn selector(s: &spec::ArchitectureSelector) -> Selector {
+    match s {
+        spec::ArchitectureSelector::All => Selector::All,
+        spec::ArchitectureSelector::Seen => Selector::Seen,
+        spec::ArchitectureSelector::Unseen => Selector::Unseen,
+        spec::ArchitectureSelector::Labels(ls) => Selector::Labels(ls.clone()),
     }
 }
 
@@ -168,12 +212,7 @@ fn claim(c: &spec::ClaimSpec) -> Claim {
             spec::ClaimKind::MetaBeatsRandom => ClaimKind::MetaBeatsRandom,
             spec::ClaimKind::MetaBeatsBestSchedule => ClaimKind::MetaBeatsBestSchedule,
         },
-        architectures: match &c.architectures {
-            spec::ArchitectureSelector::All => Selector::All,
-            spec::ArchitectureSelector::Seen => Selector::Seen,
-            spec::ArchitectureSelector::Unseen => Selector::Unseen,
-            spec::ArchitectureSelector::Labels(ls) => Selector::Labels(ls.clone()),
-        },
+        architectures: selector(&c.architectures),
         metric: criterion(c.metric),
         delta: c.delta.map(|d| match d {
             spec::Delta::Absolute(x) => Delta::Absolute(x),

@@ -56,6 +56,8 @@ pub struct Experiment {
     pub test: TestSettings,
     /// Statements the results must satisfy, in spec order.
     pub claims: Vec<Claim>,
+    /// How the report aggregates the test scores (read by the report only).
+    pub aggregates: AggregateSettings,
 }
 
 /// The three task distributions (validation and test default to training in the spec).
@@ -402,7 +404,8 @@ pub enum ClaimTest {
 }
 
 /// The baseline a claim compares meta with.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum BaselineKind {
     /// The best fixed λ (chosen on validation or on test).
     BestFixed,
@@ -513,6 +516,58 @@ pub struct Claim {
     /// The fraction of replicates that must pass under [`HoldsIf::Replicates`] or `Both`.
     pub replicate_fraction: f64,
     /// A failing required claim makes `trmeta run` exit 1.
+    pub required: bool,
+    pub note: String,
+}
+
+/// How test scores are normalised per architecture before they are aggregated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Normalisation {
+    /// (x − worst) / (best − worst) of the fixed-λ methods' mean test scores.
+    FixedRange,
+    /// The scores themselves.
+    Raw,
+}
+
+/// The aggregate statistics of the report (`[aggregates]`): what is aggregated and how its
+/// intervals are drawn. No job reads it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AggregateSettings {
+    pub normalisation: Normalisation,
+    /// A run's score.
+    pub metric: Criterion,
+    /// Bootstrap resamples per interval.
+    pub reps: usize,
+    /// Level of the percentile intervals.
+    pub level: f64,
+    /// The optimality gap's threshold (`None`: no gap reported).
+    pub gamma: Option<f64>,
+    /// Claims on the probability of improvement, in spec order.
+    pub claims: Vec<AggregateClaim>,
+}
+
+impl Default for AggregateSettings {
+    /// The spec's defaults: fixed-range normalisation, mean return, 2000 resamples at 0.95,
+    /// γ = 1, no claims.
+    fn default() -> Self {
+        AggregateSettings {
+            normalisation: Normalisation::FixedRange,
+            metric: Criterion::MeanReturn,
+            reps: 2000,
+            level: 0.95,
+            gamma: Some(1.0),
+            claims: Vec::new(),
+        }
+    }
+}
+
+/// "P(meta > baseline) > above" on the lower end of its stratified bootstrap interval.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AggregateClaim {
+    pub baseline: BaselineKind,
+    pub architectures: Selector,
+    pub above: f64,
     pub required: bool,
     pub note: String,
 }

@@ -13,7 +13,7 @@ pub mod queries;
 use serde::{Deserialize, Serialize};
 
 use crate::env::TaskValues;
-use crate::experiment::{Candidate, Claim, Criterion, FqiCandidate, Method};
+use crate::experiment::{AggregateSettings, Candidate, Claim, Criterion, FqiCandidate, Method};
 use crate::fqi::Transition;
 use crate::json_f64;
 use crate::session::SessionLog;
@@ -201,6 +201,9 @@ pub struct Outcome {
     pub test_steps: usize,
     /// The experiment's claims, in spec order.
     pub claims: Vec<Claim>,
+    /// How the test scores are aggregated (`aggregates.csv`, the aggregate claims).
+    #[serde(default)]
+    pub aggregates: AggregateSettings,
     /// The meta-dataset: one record per session in index order.
     pub dataset: Vec<CollectRecord>,
     /// Every validation session, in plan order (candidate, task, architecture, run).

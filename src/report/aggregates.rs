@@ -17,7 +17,7 @@
 //! - **performance profile**: the fraction of all scores above τ, for each τ.
 //!
 //! Every function is pure and sequential: the same inputs and seed give the same bits.
-//! (Not yet wired into the result tables: this is the statistics room of issue 16.)
+//! `aggregate_table` applies them to an experiment's test scores.
 
 use crate::rng::Rng;
 
@@ -72,25 +72,23 @@ pub fn optimality_gap(m: &[Vec<f64>], gamma: f64) -> f64 {
 }
 
 /// P(X > Y): the mean over strata of each stratum's Mann–Whitney U / (n·m), ties counting
-/// ½. `x` and `y` have the same strata (rows), each with its own runs.
+/// ½. `x` and `y` have the same strata (rows), each with its own runs. Counted on the sorted
+/// `y` (for each xᵢ, the yⱼ below it and the yⱼ equal to it), which gives the same value as
+/// the sum over pairs: every count is an exact integer.
 pub fn probability_of_improvement(x: &[Vec<f64>], y: &[Vec<f64>]) -> f64 {
     let per: Vec<f64> = x
         .iter()
         .zip(y)
         .map(|(xs, ys)| {
-            let mut s = 0.0;
+            let ys = sorted(ys.iter().copied());
+            let (mut below, mut equal) = (0usize, 0usize);
             for &a in xs {
-                for &b in ys {
-                    s += if a > b {
-                        1.0
-                    } else if a == b {
-                        0.5
-                    } else {
-                        0.0
-                    };
-                }
+                let lo = ys.partition_point(|&b| b < a);
+                let hi = ys.partition_point(|&b| b <= a);
+                below += lo;
+                equal += hi - lo;
             }
-            s / (xs.len() * ys.len()) as f64
+            (below as f64 + 0.5 * equal as f64) / (xs.len() * ys.len()) as f64
         })
         .collect();
     mean_of(&per)
@@ -123,29 +121,41 @@ fn resample(m: &[Vec<f64>], rng: &mut Rng) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// The percentile interval at `level` of `stat` over `reps` stratified bootstrap resamples of
-/// the matrices `ms` (each resampled independently, in order, from one stream seeded by
-/// `seed`): `(lo, hi)`.
+/// The percentile intervals at `level` of the statistics `stat` computes (a vector, the
+/// same length every time) over `reps` stratified bootstrap resamples of the matrices `ms`
+/// (each resampled independently, in order, from one stream seeded by `seed`): one `(lo,
+/// hi)` per statistic. Several statistics of one resample share it, as an interval of each
+/// computed alone with the same seed would.
 pub fn stratified_bootstrap(
     ms: &[&[Vec<f64>]],
-    stat: impl Fn(&[Vec<Vec<f64>>]) -> f64,
+    stat: impl Fn(&[Vec<Vec<f64>>]) -> Vec<f64>,
     reps: usize,
     level: f64,
     seed: u64,
-) -> (f64, f64) {
+) -> Vec<(f64, f64)> {
     let mut rng = Rng::new(seed);
-    let mut values: Vec<f64> = (0..reps)
-        .map(|_| {
-            let sample: Vec<Vec<Vec<f64>>> = ms.iter().map(|m| resample(m, &mut rng)).collect();
-            stat(&sample)
-        })
-        .collect();
-    values.sort_by(f64::total_cmp);
+    let mut columns: Vec<Vec<f64>> = Vec::new();
+    for _ in 0..reps {
+        let sample: Vec<Vec<Vec<f64>>> = ms.iter().map(|m| resample(m, &mut rng)).collect();
+        let values = stat(&sample);
+        if columns.is_empty() {
+            columns = vec![Vec::with_capacity(reps); values.len()];
+        }
+        for (c, v) in columns.iter_mut().zip(values) {
+            c.push(v);
+        }
+    }
     let tail = (1.0 - level) / 2.0 * 100.0;
-    (
-        percentile_sorted(&values, tail),
-        percentile_sorted(&values, 100.0 - tail),
-    )
+    columns
+        .into_iter()
+        .map(|mut c| {
+            c.sort_by(f64::total_cmp);
+            (
+                percentile_sorted(&c, tail),
+                percentile_sorted(&c, 100.0 - tail),
+            )
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -209,26 +219,33 @@ mod tests {
         // percentiles are ½, each about 7 standard errors of the sample counts away from a
         // jump); a constant stratum gives a point.
         let s = m(&[&[0.0, 1.0]]);
-        let mean0 = |ms: &[Vec<Vec<f64>>]| mean(&ms[0]);
+        let mean0 = |ms: &[Vec<Vec<f64>>]| vec![mean(&ms[0])];
+        let one = |v: Vec<(f64, f64)>| v[0];
         assert_eq!(
-            stratified_bootstrap(&[&s], mean0, 4000, 0.95, 7),
+            one(stratified_bootstrap(&[&s], mean0, 4000, 0.95, 7)),
             (0.0, 1.0)
         );
-        assert_eq!(stratified_bootstrap(&[&s], mean0, 4000, 0.4, 7), (0.5, 0.5));
+        assert_eq!(
+            one(stratified_bootstrap(&[&s], mean0, 4000, 0.4, 7)),
+            (0.5, 0.5)
+        );
         let c = m(&[&[3.0, 3.0, 3.0], &[3.0]]);
-        assert_eq!(stratified_bootstrap(&[&c], mean0, 100, 0.9, 1), (3.0, 3.0));
+        assert_eq!(
+            one(stratified_bootstrap(&[&c], mean0, 100, 0.9, 1)),
+            (3.0, 3.0)
+        );
         // Strata are resampled within themselves: two strata {0, 0} and {1, 1} always give
         // a mean of ½, never a mixture that moves it.
         let st = m(&[&[0.0, 0.0], &[1.0, 1.0]]);
         assert_eq!(
-            stratified_bootstrap(&[&st], mean0, 500, 0.99, 3),
+            one(stratified_bootstrap(&[&st], mean0, 500, 0.99, 3)),
             (0.5, 0.5)
         );
         // The same seed, the same bits; another seed, another sample path.
         let wide = m(&[&[0.1, 0.7, 0.3, 0.9, 0.5], &[1.0, 0.2, 0.8]]);
-        let iqm0 = |ms: &[Vec<Vec<f64>>]| interquartile_mean(&ms[0]);
-        let a = stratified_bootstrap(&[&wide], iqm0, 2000, 0.9, 11);
-        assert_eq!(a, stratified_bootstrap(&[&wide], iqm0, 2000, 0.9, 11));
+        let iqm0 = |ms: &[Vec<Vec<f64>>]| vec![interquartile_mean(&ms[0])];
+        let a = one(stratified_bootstrap(&[&wide], iqm0, 2000, 0.9, 11));
+        assert_eq!(a, one(stratified_bootstrap(&[&wide], iqm0, 2000, 0.9, 11)));
         assert!(
             a.0 < interquartile_mean(&wide) && interquartile_mean(&wide) < a.1,
             "{a:?}"
@@ -236,8 +253,8 @@ mod tests {
         // Two matrices (probability of improvement) are resampled independently.
         let x = m(&[&[1.0, 2.0, 3.0]]);
         let y = m(&[&[0.0, 0.5, 4.0]]);
-        let poi = |ms: &[Vec<Vec<f64>>]| probability_of_improvement(&ms[0], &ms[1]);
-        let (lo, hi) = stratified_bootstrap(&[&x, &y], poi, 2000, 0.9, 5);
+        let poi = |ms: &[Vec<Vec<f64>>]| vec![probability_of_improvement(&ms[0], &ms[1])];
+        let (lo, hi) = one(stratified_bootstrap(&[&x, &y], poi, 2000, 0.9, 5));
         let point = probability_of_improvement(&x, &y);
         assert!(lo < point && point < hi && (0.0..=1.0).contains(&lo) && hi <= 1.0);
     }

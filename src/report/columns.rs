@@ -157,6 +157,35 @@ pub const TABLES: &[TableDoc] = &[
         ],
     },
     TableDoc {
+        file: "aggregates.csv",
+        doc: "One row per method, then the composites `best_fixed` and `best_schedule` (each test \
+              architecture's best on its test runs): aggregate statistics of the runs' scores over the \
+              test architectures (the strata), with stratified bootstrap percentile intervals at \
+              `aggregates.level` (`[aggregates]`; the book's \"Aggregates\" chapter).",
+        columns: &[
+            c("method", Text, "the method, or `best_fixed` / `best_schedule`"),
+            c("strata", Int, "the test architectures aggregated over"),
+            c("scores", Int, "the runs' scores behind the row (meta: every replicate's runs)"),
+            c("diverged", Int, "of them, runs that diverged (scored −∞)"),
+            c("mean", Float, "the mean normalised score (−inf when a run diverged)"),
+            c("mean_lo", Float, "its interval's lower end"),
+            c("mean_hi", Float, "its interval's upper end"),
+            c("median", Float, "the median normalised score"),
+            c("median_lo", Float, "its interval's lower end"),
+            c("median_hi", Float, "its interval's upper end"),
+            c("iqm", Float, "the interquartile mean: the mean of the middle half of the sorted scores (⌊n/4⌋ trimmed each end)"),
+            c("iqm_lo", Float, "its interval's lower end"),
+            c("iqm_hi", Float, "its interval's upper end"),
+            c("optimality_gap", Float, "γ − mean(min(x, γ)); empty without a γ"),
+            c("optimality_gap_lo", Float, "its interval's lower end"),
+            c("optimality_gap_hi", Float, "its interval's upper end"),
+            c("p_meta_better", Float, "P(meta > method): per architecture the Mann–Whitney U/(n·m) of meta's runs against the method's (ties ½), averaged; empty for meta"),
+            c("p_meta_better_lo", Float, "its interval's lower end"),
+            c("p_meta_better_hi", Float, "its interval's upper end"),
+            c("normalisation", Text, "`fixed_range` ((x − worst)/(best − worst) of the fixed λ's mean scores, per architecture) or `raw`"),
+        ],
+    },
+    TableDoc {
         file: "runs.csv",
         doc: "Every test session, step by step: one row per (architecture, method, run, step).",
         columns: &[

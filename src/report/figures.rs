@@ -66,7 +66,7 @@ fn figure_methods<'a>(
 }
 
 /// `0.9` → `90`, `0.95` → `95`, `0.999` → `99.9`: the level as a percentage, no trailing zeros.
-fn percent(level: f64) -> String {
+pub(super) fn percent(level: f64) -> String {
     let s = fmt_sig(level * 100.0, DIGITS);
     if s.contains('.') && !s.contains('e') {
         s.trim_end_matches('0').trim_end_matches('.').to_string()
@@ -92,7 +92,7 @@ const FIXED_COLOURS: [usize; 7] = [1, 4, 8, 10, 5, 9, 11];
 /// A method's palette index: by its role and its position among the methods of that role in
 /// the experiment's list (the same for every architecture), so that a method has one colour
 /// in every panel and meta, random, a schedule and up to seven fixed λ never share one.
-fn method_colour(methods: &[Method], m: &Method) -> usize {
+pub(super) fn method_colour(methods: &[Method], m: &Method) -> usize {
     let nth = |same: fn(&Method) -> bool| {
         methods
             .iter()

@@ -28,6 +28,7 @@
 //! `replicates`); `write` imports both. The claims never import
 //! a writer, and nothing here imports `write`.
 
+pub mod aggregate_table;
 pub mod aggregates;
 pub mod claims;
 pub mod columns;

@@ -9,10 +9,12 @@
 //! | `validation_runs.csv` | per (candidate, task, architecture, run, step): the validation sessions |
 //! | `dataset.csv` | the meta-dataset ⟨φ_t, λ_t, l_t, φ_{t+1}, last⟩ with session metadata |
 //! | `replicates.csv` | per (replicate, architecture, method): score mean and CI, meta − method paired over runs, which claim baseline it is (see [`super::replicates`]) |
-//! | `summary.md` | per architecture and method: mean and final return with CI, best fixed λ, paired meta − best fixed |
-//! | `claims.md` | each `[[claims]]` entry evaluated (see [`super::claims`]) |
+//! | `aggregates.csv` | per method: mean, median, IQM, optimality gap of the normalised scores and P(meta > method), with stratified bootstrap intervals (see [`super::aggregate_table`]) |
+//! | `summary.md` | per architecture and method: mean and final return with CI, best fixed λ, paired meta − best fixed; the aggregates |
+//! | `claims.md` | each `[[claims]]` and `aggregates.claims` entry evaluated (see [`super::claims`]) |
 //! | `claims.csv` | the rows each claim's verdict rests on, with their numbers (`trmeta compare` reads it) |
 //! | `figures/<arch>-return.svg`, `figures/<arch>-lambda.svg` | return curves and λ_t per step with CI bands |
+//! | `figures/profile.svg` | the performance profile: per method, the fraction of runs above τ, with bootstrap bands |
 //! | `figures.csv` | every point the figures draw (`trmeta figures` renders them from it alone) |
 //! | `manifest.json` | resolved spec, hashes, versions, machine facts, SHA-256 of every other file |
 //!
@@ -39,6 +41,9 @@ use crate::dirset::replace_dir;
 use crate::outcome::Outcome;
 use crate::store::sha256_hex;
 
+use super::aggregate_table::{
+    aggregate_section, aggregates, aggregates_table, claims_section, profile_plot, AggregateVerdict,
+};
 use super::claims::{self, ClaimVerdict};
 use super::error::ReportError;
 use super::figures::{figures_table, plots, render};
@@ -56,6 +61,8 @@ pub struct Rendered {
     pub files: Vec<(String, Vec<u8>)>,
     /// The claim verdicts, in spec order.
     pub claims: Vec<ClaimVerdict>,
+    /// The aggregate claims' verdicts, in spec order.
+    pub aggregate_claims: Vec<AggregateVerdict>,
 }
 
 impl Rendered {
@@ -70,6 +77,10 @@ impl Rendered {
     /// Whether a claim with `required = true` fails.
     pub fn required_failed(&self) -> bool {
         self.claims.iter().any(|c| c.required && !c.holds)
+            || self
+                .aggregate_claims
+                .iter()
+                .any(|c| c.claim.required && !c.holds)
     }
 }
 
@@ -82,8 +93,21 @@ pub struct Written {
     pub files: Vec<(String, String)>,
     /// The claim verdicts, in spec order.
     pub claims: Vec<ClaimVerdict>,
+    /// The aggregate claims' verdicts, in spec order.
+    pub aggregate_claims: Vec<AggregateVerdict>,
     /// Whether a required claim fails (`trmeta run` then exits 1).
     pub required_failed: bool,
+}
+
+impl Written {
+    /// One line per claim verdict, then per aggregate claim verdict.
+    pub fn claim_lines(&self) -> Vec<String> {
+        self.claims
+            .iter()
+            .map(ClaimVerdict::line)
+            .chain(self.aggregate_claims.iter().map(AggregateVerdict::line))
+            .collect()
+    }
 }
 
 /// Renders every file of the results directory (see the module doc) without writing.
@@ -102,13 +126,22 @@ pub fn render_results(outcome: &Outcome, facts: &RunFacts) -> Result<Rendered, R
     );
     put("dataset.csv", dataset_table(outcome)?.to_csv());
     put("replicates.csv", replicates_table(outcome)?.to_csv());
-    put("summary.md", summary_markdown(outcome)?);
+    let agg = aggregates(outcome);
+    put("aggregates.csv", aggregates_table(outcome, &agg)?.to_csv());
+    put(
+        "summary.md",
+        summary_markdown(outcome)? + &aggregate_section(outcome, &agg)?,
+    );
     let verdicts = claims::evaluate(outcome)?;
-    put("claims.md", claims::render(outcome, &verdicts));
+    put(
+        "claims.md",
+        claims::render(outcome, &verdicts) + &claims_section(&agg),
+    );
     put("claims.csv", claims::claims_table(&verdicts)?.to_csv());
     // The figures and the table of what they draw, from one set of plots: `trmeta figures`
     // renders the same SVGs from figures.csv alone.
-    let plots = plots(outcome)?;
+    let mut plots = plots(outcome)?;
+    plots.extend(profile_plot(outcome, &agg));
     put("figures.csv", figures_table(&plots)?.to_csv());
     for (name, svg) in render(&plots)? {
         put(&name, svg);
@@ -118,6 +151,7 @@ pub fn render_results(outcome: &Outcome, facts: &RunFacts) -> Result<Rendered, R
     Ok(Rendered {
         files,
         claims: verdicts,
+        aggregate_claims: agg.claims,
     })
 }
 
@@ -142,6 +176,7 @@ pub fn write_results(
         dir: dir.to_path_buf(),
         files: written,
         claims: rendered.claims,
+        aggregate_claims: rendered.aggregate_claims,
         required_failed,
     })
 }

@@ -113,3 +113,18 @@ pub(crate) fn replicate_fraction() -> f64 {
 pub(crate) fn ci_level() -> f64 {
     0.90
 }
+
+/// `aggregates.reps`: 2000 bootstrap resamples per interval.
+pub(crate) fn bootstrap_reps() -> usize {
+    2000
+}
+
+/// `aggregates.level`: 0.95, rliable's percentile intervals.
+pub(crate) fn aggregate_level() -> f64 {
+    0.95
+}
+
+/// An aggregate claim's `above`: 0.5.
+pub(crate) fn improvement_bound() -> f64 {
+    0.5
+}

@@ -216,3 +216,101 @@ impl ArchitectureSelector {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// [aggregates]
+// ---------------------------------------------------------------------------------------
+
+/// Aggregate statistics of the test scores across runs, architectures and replicates, as
+/// Agarwal et al. (NeurIPS 2021) and their `rliable` library define them: mean, median,
+/// interquartile mean and optimality gap of normalised scores, the probability of
+/// improvement of meta over each method, and performance profiles, each with a stratified
+/// bootstrap percentile interval (strata: the test architectures). Read by the report only:
+/// no job's key depends on it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AggregatesSpec {
+    /// How a run's score is normalised per test architecture: `fixed_range` ((x − worst) /
+    /// (best − worst) of the fixed-λ methods' mean test scores, so the best fixed λ scores 1
+    /// on average and the worst 0; needs two `test.fixed` values) or `raw`. Default:
+    /// `fixed_range` when `test.fixed` has two values or more, else `raw`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normalise: Option<Normalise>,
+    /// The score of a run: `mean_return` over the curve (the default) or `final_return`.
+    #[serde(default = "defaults::metric")]
+    pub metric: CriterionName,
+    /// Bootstrap resamples per interval.
+    #[serde(default = "defaults::bootstrap_reps")]
+    #[schemars(range(min = 100, max = 100000))]
+    pub reps: usize,
+    /// Level of the percentile intervals, in (0, 1) (rliable's 0.95).
+    #[serde(default = "defaults::aggregate_level")]
+    pub level: f64,
+    /// The optimality gap's threshold γ (gap = γ − mean(min(x, γ))), in normalised units; with
+    /// `normalise = "fixed_range"` it defaults to 1 (the best fixed λ's mean); with `raw`, in
+    /// return units, and without it the gap is not reported.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gamma: Option<f64>,
+    /// Claims on the probability of improvement: the lower end of the interval of
+    /// P(meta > baseline) above `above`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub claims: Vec<AggregateClaimSpec>,
+}
+
+impl Default for AggregatesSpec {
+    fn default() -> Self {
+        AggregatesSpec {
+            normalise: None,
+            metric: defaults::metric(),
+            reps: defaults::bootstrap_reps(),
+            level: defaults::aggregate_level(),
+            gamma: None,
+            claims: Vec::new(),
+        }
+    }
+}
+
+/// How scores are normalised before they are aggregated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Normalise {
+    /// Per architecture, (x − worst) / (best − worst) of the fixed-λ methods' mean scores.
+    FixedRange,
+    /// The scores as they are (return units).
+    Raw,
+}
+
+/// The baseline of an aggregate claim.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum AggregateBaseline {
+    /// Per architecture, the best fixed λ on the test runs.
+    BestFixed,
+    /// Random λ.
+    Random,
+    /// Per architecture, the best decaying schedule on the test runs.
+    BestSchedule,
+}
+
+/// "P(meta > baseline) > `above`": the lower end of the stratified bootstrap interval of the
+/// probability of improvement, over the selected architectures (each one stratum; with
+/// replicates, every replicate's meta runs in it), must exceed `above`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AggregateClaimSpec {
+    /// What meta is compared with.
+    pub baseline: AggregateBaseline,
+    /// Which test architectures (as in `[[claims]]`).
+    #[serde(default)]
+    pub architectures: ArchitectureSelector,
+    /// The bound the interval's lower end must exceed, in [0, 1) (0.5: meta is more likely
+    /// than not to beat the baseline on a run).
+    #[serde(default = "defaults::improvement_bound")]
+    pub above: f64,
+    /// A failing required claim makes `trmeta run` exit 1 (after writing everything).
+    #[serde(default = "defaults::yes")]
+    pub required: bool,
+    /// Why the claim is made (shown in claims.md).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub note: String,
+}

@@ -68,6 +68,10 @@ pub struct Spec {
     /// Statements the results must satisfy, evaluated after the test stage.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub claims: Vec<ClaimSpec>,
+    /// Aggregate statistics of the test scores (normalisation, bootstrap, claims on the
+    /// probability of improvement); read by the report only.
+    #[serde(default)]
+    pub aggregates: AggregatesSpec,
     /// Named partial specs (`[profiles.smoke]`, `[profiles.paper]`, …) deep-merged over the
     /// spec by `--profile NAME`: tables merge key by key, any other value (arrays included)
     /// replaces. A resolved spec has this table removed (it is empty).

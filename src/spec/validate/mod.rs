@@ -119,6 +119,23 @@ pub(crate) const FLOAT_RANGES: &[(&str, Interval)] = &[
         },
     ),
     (
+        "aggregates.level",
+        Interval {
+            hi_open: true,
+            expected: "a level such as 0.95",
+            ..UNIT_OPEN_CLOSED
+        },
+    ),
+    (
+        "aggregates.claims[].above",
+        Interval {
+            lo_open: false,
+            hi_open: true,
+            expected: "a probability in [0, 1) such as 0.5",
+            ..UNIT_OPEN_CLOSED
+        },
+    ),
+    (
         "claims[].delta",
         Interval {
             expected: "a non-negative margin",
@@ -724,41 +741,120 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
                 );
             }
         }
-        match &claim.architectures {
-            ArchitectureSelector::Labels(ls) => {
-                if ls.is_empty() {
-                    c.err(
-                        with(&at, "architectures"),
-                        "selects no architecture",
-                        "at least one label",
-                    );
-                }
-                let refs: Vec<&str> = labels.iter().map(|s| s.as_str()).collect();
-                for (j, l) in ls.iter().enumerate() {
-                    if !labels.contains(l) {
-                        c.problems.push(Problem {
-                            path: with(&with(&at, "architectures"), j),
-                            at_key: false,
-                            message: format!("`{l}` is not a test architecture"),
-                            notes: unknown_name_notes(l, &refs),
-                        });
-                    }
-                }
+        selector(
+            &mut c,
+            pol,
+            &with(&at, "architectures"),
+            &claim.architectures,
+        );
+    }
+
+    aggregates(spec, &mut c);
+    job_count_fits(spec, &mut c);
+    c.problems
+}
+
+/// A claim's `architectures`: labels of test architectures, or a selector that matches one.
+fn selector(c: &mut Checker, pol: &PolicySpec, at: &[String], sel: &ArchitectureSelector) {
+    match sel {
+        ArchitectureSelector::Labels(ls) => {
+            if ls.is_empty() {
+                c.err(at.to_vec(), "selects no architecture", "at least one label");
             }
-            sel => {
-                if !pol.test.is_empty() && !pol.test.iter().any(|a| sel.selects(pol, a)) {
-                    c.err(
-                        with(&at, "architectures"),
-                        "selects no test architecture",
-                        "a selector matching at least one test architecture",
-                    );
+            let labels: Vec<String> = pol.test.iter().map(|a| a.label()).collect();
+            let refs: Vec<&str> = labels.iter().map(|s| s.as_str()).collect();
+            for (j, l) in ls.iter().enumerate() {
+                if !labels.contains(l) {
+                    c.problems.push(Problem {
+                        path: with(at, j),
+                        at_key: false,
+                        message: format!("`{l}` is not a test architecture"),
+                        notes: unknown_name_notes(l, &refs),
+                    });
                 }
             }
         }
+        sel => {
+            if !pol.test.is_empty() && !pol.test.iter().any(|a| sel.selects(pol, a)) {
+                c.err(
+                    at.to_vec(),
+                    "selects no test architecture",
+                    "a selector matching at least one test architecture",
+                );
+            }
+        }
     }
+}
 
-    job_count_fits(spec, &mut c);
-    c.problems
+/// The bounds of the bootstrap resamples of `[aggregates]`.
+const AGGREGATE_REPS: std::ops::RangeInclusive<usize> = 100..=100_000;
+
+/// `[aggregates]`: its numbers, a normalisation the test grid can give, and claims whose
+/// baseline the test runs.
+fn aggregates(spec: &Spec, c: &mut Checker) {
+    let (agg, test) = (&spec.aggregates, &spec.test);
+    if !AGGREGATE_REPS.contains(&agg.reps) {
+        c.err(
+            p(&["aggregates", "reps"]),
+            format!(
+                "must be in {}..={}, found {}",
+                AGGREGATE_REPS.start(),
+                AGGREGATE_REPS.end(),
+                agg.reps
+            ),
+            "a resample count such as 2000",
+        );
+    }
+    c.field(p(&["aggregates", "level"]), agg.level);
+    if let Some(g) = agg.gamma {
+        c.field(p(&["aggregates", "gamma"]), g);
+    }
+    if agg.normalise == Some(Normalise::FixedRange) && test.fixed.len() < 2 {
+        c.err(
+            p(&["aggregates", "normalise"]),
+            format!(
+                "`fixed_range` scales by the best and worst fixed λ, but `test.fixed` has {}",
+                test.fixed.len()
+            ),
+            "at least two `test.fixed` values, or `normalise = \"raw\"`",
+        );
+    }
+    for (i, j) in repeats(
+        agg.claims
+            .iter()
+            .map(|c| serde_json::to_string(c).unwrap_or_default()),
+    ) {
+        c.err(
+            p(&["aggregates", "claims", &i.to_string()]),
+            format!("the same claim as `aggregates.claims[{j}]`"),
+            "distinct claims",
+        );
+    }
+    for (i, claim) in agg.claims.iter().enumerate() {
+        let at = p(&["aggregates", "claims", &i.to_string()]);
+        c.field(with(&at, "above"), claim.above);
+        let missing = match claim.baseline {
+            AggregateBaseline::BestFixed if test.fixed.is_empty() => Some("`test.fixed` is empty"),
+            AggregateBaseline::Random if !test.random => Some("`test.random` is false"),
+            AggregateBaseline::BestSchedule if test.schedule.is_empty() => {
+                Some("`test.schedule` is empty")
+            }
+            _ => None,
+        };
+        if let Some(why) = missing {
+            c.err(
+                with(&at, "baseline"),
+                format!("compares with a baseline the test does not run: {why}"),
+                "a baseline of the test",
+            );
+        }
+        selector(
+            c,
+            &spec.policy,
+            &with(&at, "architectures"),
+            &claim.architectures,
+        );
+    }
 }
 
 /// The widest hidden layer a spec (or `--architecture`) may ask for: 4096 units, a 4096×4096
@@ -860,6 +956,9 @@ mod tests {
                 format!("claims=[{{ kind = \"meta_ge_best_fixed\", best_by = \"test\", delta = {v:?} }}]")
             }
             "claims[].replicate_fraction" => claim(&format!("replicate_fraction = {v:?}")),
+            "aggregates.claims[].above" => {
+                format!("aggregates.claims=[{{ baseline = \"best_fixed\", above = {v:?} }}]")
+            }
             plain if !plain.contains("[]") => format!("{plain}={v:?}"),
             other => panic!("no --set for {other}: add it here"),
         };
