@@ -322,3 +322,87 @@ fn serde_round_trip_gives_bit_identical_q_values() {
     let cfg: FqiConfig = serde_json::from_str(&serde_json::to_string(&fqi(3)).unwrap()).unwrap();
     assert_eq!(cfg, fqi(3));
 }
+
+#[test]
+fn the_traced_fit_is_the_fit_with_its_last_iteration_exposed() {
+    let grid = [0.01, 0.1, 1.0];
+    let data = chain_data(300, &mut Rng::new(4));
+    for h in [1, 3] {
+        let t = fqi(h).fit_traced(&data, &grid, 9).expect("fit");
+        assert_eq!(
+            t.model,
+            fqi(h).fit(&data, &grid, 9).expect("fit"),
+            "H = {h}"
+        );
+        assert_eq!(t.rows.len(), data.len() * 3);
+        match &t.previous {
+            None => {
+                assert_eq!(h, 1);
+                assert_eq!(t.targets, targets(&data, 1.0, None).unwrap());
+            }
+            // Iteration H's targets bootstrap from Q̂_{H−1}: r + max_λ Q̂_{H−1}(φ', λ).
+            Some(prev) => {
+                for (i, d) in data.iter().enumerate().take(40) {
+                    let next = if d.last {
+                        0.0
+                    } else {
+                        grid.iter()
+                            .map(|&l| {
+                                let mut row = d.next_phi.clone();
+                                row.push(libm::log10(l));
+                                prev.predict_one(&row)
+                            })
+                            .fold(f64::NEG_INFINITY, f64::max)
+                    };
+                    assert_eq!(t.targets[i], d.reward + next, "tuple {i}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn permutation_importance_follows_its_definition() {
+    use trmeta::fqi::importances;
+    // φ1 is constant in the training data, so no tree splits on it: shuffling it on held-out
+    // data changes no prediction (importance exactly 0, impurity 0); the reward depends on φ0
+    // and λ, which carry all of it.
+    let grid = [0.001, 0.01, 0.1, 1.0];
+    let mut rng = Rng::new(5);
+    let mut data = bandit_data(800, &grid, &mut rng);
+    for t in &mut data {
+        t.phi[1] = 0.5;
+    }
+    let held = bandit_data(200, &grid, &mut rng);
+    let imp = importances(&fqi(1), &data, &grid, 3, &held, 4, 17).expect("importances");
+    assert_eq!(imp.impurity.len(), 3);
+    assert_eq!(imp.impurity[1], 0.0);
+    assert!((imp.impurity.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    assert_eq!(imp.permutation[1], 0.0);
+    assert!(
+        imp.permutation[0] > 0.0 && imp.permutation[2] > 0.0,
+        "{imp:?}"
+    );
+    // With H = 1 the held-out targets are the rewards: the base error is the model's mean
+    // squared error against them, computed here from Q̂(φ, λ).
+    let model = fqi(1).fit(&data, &grid, 3).expect("fit");
+    let mse = held
+        .iter()
+        .map(|t| (model.q(&t.phi, t.lambda) - t.reward).powi(2))
+        .sum::<f64>()
+        / held.len() as f64;
+    assert!(
+        (imp.base_mse - mse).abs() <= 1e-12 * mse.max(1.0),
+        "{} {mse}",
+        imp.base_mse
+    );
+    // The same seeds give the same bits; no held-out data leaves the permutation
+    // importances undefined (NaN), not a panic.
+    assert_eq!(
+        imp,
+        importances(&fqi(1), &data, &grid, 3, &held, 4, 17).unwrap()
+    );
+    let none = importances(&fqi(1), &data, &grid, 3, &[], 4, 17).unwrap();
+    assert_eq!(none.impurity, imp.impurity);
+    assert!(none.base_mse.is_nan() && none.permutation.iter().all(|v| v.is_nan()));
+}

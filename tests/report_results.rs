@@ -258,6 +258,7 @@ fn outcome(spec: &Experiment) -> Outcome {
         },
         test,
         replicates: Vec::new(),
+        importance: None,
     }
 }
 
@@ -301,8 +302,9 @@ fn col(header: &[String], name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
 }
 
-const FILES: [&str; 17] = [
+const FILES: [&str; 18] = [
     "aggregates.csv",
+    "importance.csv",
     "curves.csv",
     "runs.csv",
     "validation.csv",
@@ -1030,4 +1032,42 @@ fn aggregates_follow_from_the_runs() {
             .starts_with("aggregate claim 2 P(meta > random) > 0.0 on linear (required): holds")),
         "{lines:?}"
     );
+}
+
+/// importance.csv and the summary's section from the outcome's importances: ranks by
+/// decreasing value (ties to the earlier input), nothing without importances.
+#[test]
+fn importances_are_written_with_their_ranks() {
+    use trmeta::outcome::ModelImportance;
+    let spec = spec(&[]);
+    let mut out = outcome(&spec);
+    let dir = tempfile::tempdir().unwrap();
+    write_results(&out, dir.path(), &RunFacts::new()).unwrap();
+    let (_, rows) = csv(&read(dir.path(), "importance.csv"));
+    assert!(rows.is_empty());
+    assert!(!read(dir.path(), "summary.md").contains("relies on"));
+    out.importance = Some(ModelImportance {
+        model: "fqi(1,0.1)".into(),
+        inputs: vec!["return_mean".into(), "h_s_t".into(), "log10_lambda".into()],
+        impurity: vec![0.25, 0.25, 0.5],
+        permutation: vec![0.0, 2.0, -0.5],
+        base_mse: 1.5,
+        train_tuples: 6,
+        held_out_tuples: 4,
+        repeats: 5,
+    });
+    write_results(&out, dir.path(), &RunFacts::new()).unwrap();
+    let (header, rows) = csv(&read(dir.path(), "importance.csv"));
+    let ranks = |name: &str| -> Vec<String> {
+        rows.iter().map(|r| r[col(&header, name)].clone()).collect()
+    };
+    assert_eq!(ranks("input"), ["return_mean", "h_s_t", "log10_lambda"]);
+    assert_eq!(ranks("impurity_rank"), ["2", "3", "1"]);
+    assert_eq!(ranks("permutation_rank"), ["2", "1", "3"]);
+    let summary = read(dir.path(), "summary.md");
+    assert!(
+        summary.contains("## What the meta-model relies on"),
+        "{summary}"
+    );
+    assert!(summary.contains("4 transitions"), "{summary}");
 }

@@ -58,6 +58,7 @@ pub const GOLDEN_COPY: &[&str] = &[
     "claims.md",
     "curves.csv",
     "figures.csv",
+    "importance.csv",
     "replicates.csv",
     "summary.md",
     "validation.csv",

@@ -8,8 +8,8 @@ use std::sync::Arc;
 use crate::experiment::{Candidate, Method};
 use crate::fqi::{FqiModel, Transition};
 use crate::outcome::{
-    queries, ChosenModel, CollectRecord, Outcome, ReplicateOutcome, TestArchitecture, TestMethod,
-    TestRecord, ValidationRecord, ValidationSummary,
+    queries, ChosenModel, CollectRecord, ModelImportance, Outcome, ReplicateOutcome,
+    TestArchitecture, TestMethod, TestRecord, ValidationRecord, ValidationSummary,
 };
 use crate::plan::{self, Job, Plan, Stage, Train};
 use crate::stages::{collect, test, train, validate};
@@ -110,9 +110,33 @@ pub(super) fn run_stages(e: &mut Engine<'_>, plan: &Plan) -> Result<Option<Outco
     let Some(Tested { test, meta }) = test_stage(e, plan, &data, &mut models, &chosen)? else {
         return Ok(None);
     };
+    let importance = importance(plan, &data[0], &validation_runs, &chosen[0])?;
     let mut dataset = dataset;
     dataset.truncate(plan.experiment.dataset.sessions);
-    outcome(plan, dataset, validation_runs, choices, test, meta).map(Some)
+    let mut o = outcome(plan, dataset, validation_runs, choices, test, meta)?;
+    o.importance = Some(importance);
+    Ok(Some(o))
+}
+
+/// What replicate 0's chosen model relies on ([`train::importance`]): its validation
+/// sessions are the held-out transitions.
+fn importance(
+    plan: &Plan,
+    data: &[Transition],
+    validation_runs: &[ValidationRecord],
+    chosen: &ChosenModel,
+) -> Result<ModelImportance, EngineError> {
+    let job = &plan.train.jobs[Models::index(plan, 0, chosen.index)];
+    let held_out: Vec<Transition> = validation_runs
+        .iter()
+        .filter(|r| matches!(r.candidate, Candidate::Model { index, .. } if index == chosen.index))
+        .flat_map(|r| r.log.transitions())
+        .collect();
+    train::importance(&plan.experiment, job, data, &held_out).map_err(|message| EngineError::Job {
+        stage: Stage::Train,
+        job: format!("importances of {}", chosen.candidate.label()),
+        message,
+    })
 }
 
 /// One replicate's validation summary and the model it chose.
@@ -383,5 +407,6 @@ fn outcome(
         chosen_model,
         test,
         replicates,
+        importance: None,
     })
 }

@@ -45,6 +45,17 @@ impl FqiConfig {
     /// non-positive, non-finite or repeated λ, ragged or non-finite φ, or a non-finite reward.
     /// The `next_phi` of a `last` tuple is never used and not checked.
     pub fn fit(&self, data: &[Transition], grid: &[f64], seed: u64) -> Result<FqiModel, FitError> {
+        self.fit_traced(data, grid, seed).map(|t| t.model)
+    }
+
+    /// [`FqiConfig::fit`], keeping what its last iteration regressed on: the same model, the
+    /// rows [φ, log10 λ] and targets of iteration H, and Q̂_{H−1} (`None` for H = 1).
+    pub fn fit_traced(
+        &self,
+        data: &[Transition],
+        grid: &[f64],
+        seed: u64,
+    ) -> Result<Traced, FitError> {
         if self.horizon == 0 {
             return Err(FitError::Config("fqi: horizon must be at least 1".into()));
         }
@@ -64,23 +75,40 @@ impl FqiConfig {
         }
         let iteration_seed = |h: usize| derive(seed, &coords![("iteration", h)]);
 
-        let mut forest = self.forest.fit(
-            &x,
-            width,
-            &targets(data, self.discount, None)?,
-            iteration_seed(1),
-        )?;
+        let mut y = targets(data, self.discount, None)?;
+        let mut forest = self.forest.fit(&x, width, &y, iteration_seed(1))?;
+        let mut previous = None;
         for h in 2..=self.horizon {
             let next_value = max_next_q(&forest, data, &grid);
-            let y = targets(data, self.discount, Some(&next_value))?;
-            forest = self.forest.fit(&x, width, &y, iteration_seed(h))?;
+            y = targets(data, self.discount, Some(&next_value))?;
+            let next = self.forest.fit(&x, width, &y, iteration_seed(h))?;
+            previous = Some(std::mem::replace(&mut forest, next));
         }
-        Ok(FqiModel {
-            horizon: self.horizon,
-            grid,
-            forest,
+        Ok(Traced {
+            model: FqiModel {
+                horizon: self.horizon,
+                grid,
+                forest,
+            },
+            rows: x,
+            targets: y,
+            previous,
         })
     }
+}
+
+/// A fit with what its last iteration regressed on ([`FqiConfig::fit_traced`]).
+#[derive(Clone, Debug)]
+pub struct Traced {
+    /// The model, the same as [`FqiConfig::fit`]'s.
+    pub model: FqiModel,
+    /// The rows [φ, log10 λ] of every transition, row-major.
+    pub rows: Vec<f64>,
+    /// The targets of iteration H.
+    pub targets: Vec<f64>,
+    /// Q̂_{H−1}, whose greedy value the targets of iteration H bootstrap from (`None` for
+    /// H = 1, whose targets are the rewards).
+    pub previous: Option<ExtraTrees>,
 }
 
 /// The FQI regression targets: `l_t` when `next_value` is None (iteration 1), otherwise
@@ -122,7 +150,7 @@ const NEXT_Q_BLOCK: usize = 32;
 /// max_{λ∈Λ} Q̂(φ_{t+1}, λ) per transition (0 for `last` tuples, whose value is unused);
 /// parallel over blocks of transitions, collected in order. Each block routes all its rows
 /// through one tree before the next, so a tree stays in cache.
-fn max_next_q(q: &ExtraTrees, data: &[Transition], grid: &[f64]) -> Vec<f64> {
+pub(super) fn max_next_q(q: &ExtraTrees, data: &[Transition], grid: &[f64]) -> Vec<f64> {
     let blocks: Vec<Vec<f64>> = data
         .par_chunks(NEXT_Q_BLOCK)
         .map(|block| {

@@ -1,6 +1,7 @@
 //! The meta-learner of the paper (§2.1 FQI, §4.2): an Extra Trees regressor with
 //! scikit-learn's `ExtraTreesRegressor` semantics ([`extra_trees`]) and Fitted-Q Iteration over
-//! a discrete grid Λ of trust-region sizes ([`fitted_q`]).
+//! a discrete grid Λ of trust-region sizes ([`fitted_q`]), and what a fitted model relies on
+//! ([`importance`]: impurity and permutation importances).
 //!
 //! **Architecture Invariant:** this room knows nothing of specs, stages or files. It takes
 //! plain slices and [`Transition`]s and returns immutable, serde-serialisable models; storing
@@ -10,9 +11,11 @@
 
 pub mod extra_trees;
 pub mod fitted_q;
+pub mod importance;
 
 pub use extra_trees::{ExtraTrees, ExtraTreesConfig, Node, Tree};
-pub use fitted_q::{targets, FqiConfig, FqiModel};
+pub use fitted_q::{targets, FqiConfig, FqiModel, Traced};
+pub use importance::{importances, Importances};
 
 use std::fmt;
 

@@ -220,6 +220,31 @@ pub struct Outcome {
     /// replicate 0's.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub replicates: Vec<ReplicateOutcome>,
+    /// What replicate 0's chosen model relies on (`None` for an outcome assembled without it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub importance: Option<ModelImportance>,
+}
+
+/// The importances of one FQI model per input (its metafeatures, then `log10_lambda`):
+/// impurity importances on the meta-dataset's iteration-H targets, permutation importances
+/// (increase of mean squared error) on the validation sessions' transitions.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelImportance {
+    /// `fqi(<H>,<ψ>)`.
+    pub model: String,
+    /// The model's inputs, in column order.
+    pub inputs: Vec<String>,
+    #[serde(with = "json_f64::vec")]
+    pub impurity: Vec<f64>,
+    #[serde(with = "json_f64::vec")]
+    pub permutation: Vec<f64>,
+    /// The held-out mean squared error with nothing shuffled.
+    #[serde(with = "json_f64")]
+    pub base_mse: f64,
+    pub train_tuples: usize,
+    pub held_out_tuples: usize,
+    /// Shuffles per input.
+    pub repeats: usize,
 }
 
 /// One meta-dataset tuple with its session's metadata (a row of `dataset.csv`).

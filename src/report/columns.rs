@@ -186,6 +186,19 @@ pub const TABLES: &[TableDoc] = &[
         ],
     },
     TableDoc {
+        file: "importance.csv",
+        doc: "One row per input of replicate 0's chosen FQI model (the metafeatures it sees, then \
+              `log10_lambda`): what the meta-model relies on (the book's \"Aggregates\" chapter).",
+        columns: &[
+            c("input", Text, "the Table 1 metafeature, or `log10_lambda`"),
+            c("impurity", Float, "the forest's impurity importance (mean over trees of the normalised decrease of squared error at the input's splits, on the meta-dataset's last-iteration targets; sums to 1)"),
+            c("impurity_rank", Int, "its rank, 1 = largest"),
+            c("permutation", Float, "the increase of the model's mean squared error on the validation sessions' transitions when the input is shuffled (mean of 5 shuffles)"),
+            c("permutation_rank", Int, "its rank, 1 = largest"),
+            c("model", Text, "the model `fqi(<H>,<ψ>)`"),
+        ],
+    },
+    TableDoc {
         file: "runs.csv",
         doc: "Every test session, step by step: one row per (architecture, method, run, step).",
         columns: &[

@@ -36,6 +36,7 @@ pub mod compare;
 pub mod error;
 pub mod figures;
 pub mod fmt;
+pub mod importance;
 pub mod intervals;
 pub mod manifest;
 pub mod replicates;

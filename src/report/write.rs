@@ -10,7 +10,8 @@
 //! | `dataset.csv` | the meta-dataset ⟨φ_t, λ_t, l_t, φ_{t+1}, last⟩ with session metadata |
 //! | `replicates.csv` | per (replicate, architecture, method): score mean and CI, meta − method paired over runs, which claim baseline it is (see [`super::replicates`]) |
 //! | `aggregates.csv` | per method: mean, median, IQM, optimality gap of the normalised scores and P(meta > method), with stratified bootstrap intervals (see [`super::aggregate_table`]) |
-//! | `summary.md` | per architecture and method: mean and final return with CI, best fixed λ, paired meta − best fixed; the aggregates |
+//! | `importance.csv` | per input of replicate 0's chosen model (metafeatures, log10 λ): impurity and permutation importance with ranks (see [`super::importance`]) |
+//! | `summary.md` | per architecture and method: mean and final return with CI, best fixed λ, paired meta − best fixed; the aggregates; the importances |
 //! | `claims.md` | each `[[claims]]` and `aggregates.claims` entry evaluated (see [`super::claims`]) |
 //! | `claims.csv` | the rows each claim's verdict rests on, with their numbers (`trmeta compare` reads it) |
 //! | `figures/<arch>-return.svg`, `figures/<arch>-lambda.svg` | return curves and λ_t per step with CI bands |
@@ -47,6 +48,7 @@ use super::aggregate_table::{
 use super::claims::{self, ClaimVerdict};
 use super::error::ReportError;
 use super::figures::{figures_table, plots, render};
+use super::importance::{importance_section, importance_table};
 use super::manifest::{manifest_json, RunFacts};
 use super::replicates::replicates_table;
 use super::summary::summary_markdown;
@@ -128,9 +130,12 @@ pub fn render_results(outcome: &Outcome, facts: &RunFacts) -> Result<Rendered, R
     put("replicates.csv", replicates_table(outcome)?.to_csv());
     let agg = aggregates(outcome);
     put("aggregates.csv", aggregates_table(outcome, &agg)?.to_csv());
+    put("importance.csv", importance_table(outcome)?.to_csv());
     put(
         "summary.md",
-        summary_markdown(outcome)? + &aggregate_section(outcome, &agg)?,
+        summary_markdown(outcome)?
+            + &aggregate_section(outcome, &agg)?
+            + &importance_section(outcome)?,
     );
     let verdicts = claims::evaluate(outcome)?;
     put(

@@ -2,7 +2,7 @@
 
 use crate::experiment::Experiment;
 use crate::fqi::{FqiModel, Transition};
-use crate::outcome::CollectRecord;
+use crate::outcome::{CollectRecord, ModelImportance};
 use crate::plan::{Job, Train};
 
 /// The meta-dataset: every session's transitions, sessions in index order.
@@ -27,26 +27,29 @@ pub fn stops(records: &[CollectRecord]) -> String {
     }
 }
 
-/// Fits the model of `job` on `data` over the grid Λ, with the job's seed.
-pub fn fit(x: &Experiment, job: &Job<Train>, data: &[Transition]) -> Result<FqiModel, String> {
-    let c = &job.work.candidate;
-    let projected: Vec<Transition>;
-    let data = if x.fqi.sees_all() {
-        data
-    } else {
-        projected = data
-            .iter()
+/// `data` restricted to the model's inputs (itself when the model sees every metafeature).
+fn projected<'a>(x: &Experiment, data: &'a [Transition]) -> std::borrow::Cow<'a, [Transition]> {
+    if x.fqi.sees_all() {
+        return std::borrow::Cow::Borrowed(data);
+    }
+    std::borrow::Cow::Owned(
+        data.iter()
             .map(|t| Transition {
                 phi: x.fqi.project(&t.phi),
                 next_phi: x.fqi.project(&t.next_phi),
                 ..t.clone()
             })
-            .collect();
-        &projected
-    };
+            .collect(),
+    )
+}
+
+/// Fits the model of `job` on `data` over the grid Λ, with the job's seed.
+pub fn fit(x: &Experiment, job: &Job<Train>, data: &[Transition]) -> Result<FqiModel, String> {
+    let c = &job.work.candidate;
+    let data = projected(x, data);
     x.fqi
         .config(c)
-        .fit(data, &x.grid, job.id.seed)
+        .fit(&data, &x.grid, job.id.seed)
         .map_err(|e| {
             format!(
                 "FQI model (H={}, psi={}) on {} tuples: {e}",
@@ -55,6 +58,56 @@ pub fn fit(x: &Experiment, job: &Job<Train>, data: &[Transition]) -> Result<FqiM
                 data.len()
             )
         })
+}
+
+/// Shuffles per input of the permutation importance.
+pub const PERMUTATION_REPEATS: usize = 5;
+
+/// What the model of `job` relies on: its impurity importances on the meta-dataset `data`
+/// (the model refitted with the job's seed: the same model as [`fit`]'s) and its permutation
+/// importances on `held_out` (the validation sessions' transitions), per input of the model
+/// (its metafeatures, then log10 λ).
+pub fn importance(
+    x: &Experiment,
+    job: &Job<Train>,
+    data: &[Transition],
+    held_out: &[Transition],
+) -> Result<ModelImportance, String> {
+    let c = &job.work.candidate;
+    let (data, held) = (projected(x, data), projected(x, held_out));
+    let seed = crate::seed::stream(job.id.seed, "importance");
+    let imp = crate::fqi::importances(
+        &x.fqi.config(c),
+        &data,
+        &x.grid,
+        job.id.seed,
+        &held,
+        PERMUTATION_REPEATS,
+        seed,
+    )
+    .map_err(|e| {
+        format!(
+            "importances of FQI model (H={}, psi={}): {e}",
+            c.horizon, c.min_split
+        )
+    })?;
+    let mut inputs: Vec<String> = x
+        .fqi
+        .inputs
+        .iter()
+        .map(|&i| crate::metafeatures::NAMES[i].to_string())
+        .collect();
+    inputs.push("log10_lambda".into());
+    Ok(ModelImportance {
+        model: c.label(),
+        inputs,
+        impurity: imp.impurity,
+        permutation: imp.permutation,
+        base_mse: imp.base_mse,
+        train_tuples: data.len(),
+        held_out_tuples: held.len(),
+        repeats: PERMUTATION_REPEATS,
+    })
 }
 
 #[cfg(test)]

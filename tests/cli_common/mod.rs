@@ -11,6 +11,7 @@ use std::process::{Command, Output};
 /// The result files whose bytes must not depend on threads, shards, resumes or the machine
 /// (everything but `manifest.json`, which records machine facts).
 pub const TABLES: &[&str] = &[
+    "aggregates.csv",
     "claims.md",
     "curves.csv",
     "dataset.csv",
