@@ -9,6 +9,9 @@ use trmeta::report::aggregates::{
 };
 use trmeta::rng::Rng;
 
+mod cli_common;
+use cli_common::improvement_by_pairs;
+
 fn m(rows: &[&[f64]]) -> Vec<Vec<f64>> {
     rows.iter().map(|r| r.to_vec()).collect()
 }
@@ -71,26 +74,7 @@ fn probability_of_improvement_by_hand_and_as_the_pairwise_sum() {
                 draw(&mut rng, n)
             })
             .collect();
-        let per: Vec<f64> = x
-            .iter()
-            .zip(&y)
-            .map(|(xs, ys)| {
-                let mut s = 0.0;
-                for &a in xs {
-                    for &b in ys {
-                        s += if a > b {
-                            1.0
-                        } else if a == b {
-                            0.5
-                        } else {
-                            0.0
-                        };
-                    }
-                }
-                s / (xs.len() * ys.len()) as f64
-            })
-            .collect();
-        let want = per.iter().sum::<f64>() / per.len() as f64;
+        let want = improvement_by_pairs(&x, &y);
         assert_eq!(probability_of_improvement(&x, &y), want);
     }
 }

@@ -5,10 +5,11 @@
 //! Most tests use an outcome built by hand (exact, known values, 30 runs like the paper); one
 //! runs a tiny spec through the engine end to end.
 
-use std::collections::BTreeMap;
 use std::fs;
 use std::path::Path;
 
+mod cli_common;
+use cli_common::{improvement_by_pairs, tree};
 use trmeta::engine;
 use trmeta::experiment::{
     self, BestBy, Candidate, Claim, ClaimKind, Criterion, Delta, Experiment, FqiCandidate, HoldsIf,
@@ -264,28 +265,6 @@ fn outcome(spec: &Experiment) -> Outcome {
 
 fn read(dir: &Path, name: &str) -> String {
     fs::read_to_string(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
-}
-
-/// Every file of a directory, by relative path.
-fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p
-                    .strip_prefix(dir)
-                    .unwrap()
-                    .to_string_lossy()
-                    .replace('\\', "/");
-                out.insert(rel, fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
 }
 
 /// CSV as (header, rows of fields).
@@ -967,26 +946,10 @@ fn aggregates_follow_from_the_runs() {
             .unwrap()
             .method
             .clone();
-        let per: Vec<f64> = (0..2)
-            .map(|a| {
-                let (x, y) = (scores(a, &Method::Meta), scores(a, &m));
-                let mut s = 0.0;
-                for &p in &x {
-                    for &q in &y {
-                        s += if p > q {
-                            1.0
-                        } else if p == q {
-                            0.5
-                        } else {
-                            0.0
-                        };
-                    }
-                }
-                s / (x.len() * y.len()) as f64
-            })
-            .collect();
+        let meta: Vec<Vec<f64>> = (0..2).map(|a| scores(a, &Method::Meta)).collect();
+        let base: Vec<Vec<f64>> = (0..2).map(|a| scores(a, &m)).collect();
         let e = row(label).improvement.unwrap();
-        assert_eq!(e.value, mean(&per), "{label}");
+        assert_eq!(e.value, improvement_by_pairs(&meta, &base), "{label}");
         assert!(e.lo <= e.value && e.value <= e.hi, "{label}: {e:?}");
     }
     assert_eq!(row("meta").improvement, None);

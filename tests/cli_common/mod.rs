@@ -183,3 +183,29 @@ pub fn assert_same_files(a: &BTreeMap<String, Vec<u8>>, b: &BTreeMap<String, Vec
         assert!(b[name] == *bytes, "{what}: {name} differs");
     }
 }
+
+/// P(X > Y) from its definition, independently of trmeta's counting form: per stratum the
+/// sum over every pair (xᵢ, yⱼ) of 1 if xᵢ > yⱼ, ½ if equal, 0 otherwise, over n·m, then the
+/// mean over strata (Agarwal et al. 2021).
+pub fn improvement_by_pairs(x: &[Vec<f64>], y: &[Vec<f64>]) -> f64 {
+    let per: Vec<f64> = x
+        .iter()
+        .zip(y)
+        .map(|(xs, ys)| {
+            let mut s = 0.0;
+            for &a in xs {
+                for &b in ys {
+                    s += if a > b {
+                        1.0
+                    } else if a == b {
+                        0.5
+                    } else {
+                        0.0
+                    };
+                }
+            }
+            s / (xs.len() * ys.len()) as f64
+        })
+        .collect();
+    per.iter().sum::<f64>() / per.len() as f64
+}
