@@ -15,6 +15,7 @@ pub const TABLES: &[&str] = &[
     "claims.md",
     "curves.csv",
     "dataset.csv",
+    "importance.csv",
     "runs.csv",
     "summary.md",
     "validation.csv",
