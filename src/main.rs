@@ -515,7 +515,18 @@ fn render_figures(dir: &Path, out: Option<&Path>) -> Result<(), Failure> {
     } else {
         let plots = trmeta::report::figures::plots_from_csv(&read("figures.csv")?)
             .map_err(Failure::Other)?;
-        trmeta::report::figures::render(&plots).map_err(|e| Failure::Other(e.to_string()))?
+        let mut svgs =
+            trmeta::report::figures::render(&plots).map_err(|e| Failure::Other(e.to_string()))?;
+        // The importance figure is drawn from importance.csv (absent in older directories).
+        if dir.join("importance.csv").is_file() {
+            use trmeta::report::importance::{importance_figure_from_csv, IMPORTANCE_FIGURE};
+            if let Some(svg) =
+                importance_figure_from_csv(&read("importance.csv")?).map_err(Failure::Other)?
+            {
+                svgs.push((IMPORTANCE_FIGURE.to_string(), svg));
+            }
+        }
+        svgs
     };
     let out = out
         .map(Path::to_path_buf)

@@ -217,3 +217,35 @@ fn values_at_the_data_extremes_are_drawn_inside_the_frame() {
         }
     }
 }
+
+#[test]
+fn bar_charts_draw_one_bar_per_value_and_refuse_ragged_series() {
+    use trmeta::report::svg::BarChart;
+    let chart = BarChart {
+        title: "t <&>".into(),
+        x_label: "share".into(),
+        categories: vec!["a".into(), "b".into()],
+        series: vec![
+            ("one".into(), vec![0.5, 0.25], 0),
+            ("two".into(), vec![-1.0, f64::NAN], 1),
+        ],
+    };
+    let svg = chart.to_svg().expect("svg");
+    assert_eq!(svg, chart.to_svg().unwrap(), "deterministic");
+    assert!(svg.contains("t &lt;&amp;&gt;"), "escaped title");
+    // Four bars and two legend swatches besides the background; the negative and the NaN
+    // value are empty bars.
+    assert_eq!(svg.matches("<rect").count(), 1 + 4 + 2);
+    assert_eq!(svg.matches(r#"width="0.00""#).count(), 2);
+    let widths: Vec<f64> = svg
+        .lines()
+        .filter(|l| l.starts_with("<rect") && l.contains("height=\"7.00\""))
+        .filter_map(|l| l.split("width=\"").nth(1)?.split('"').next()?.parse().ok())
+        .collect();
+    assert!((widths[0] - 2.0 * widths[2]).abs() < 0.02, "{widths:?}");
+    let ragged = BarChart {
+        series: vec![("x".into(), vec![1.0], 0)],
+        ..chart
+    };
+    assert!(ragged.to_svg().is_err());
+}

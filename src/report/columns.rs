@@ -190,6 +190,7 @@ pub const TABLES: &[TableDoc] = &[
         doc: "One row per input of replicate 0's chosen FQI model (the metafeatures it sees, then \
               `log10_lambda`): what the meta-model relies on (the book's \"Aggregates\" chapter).",
         columns: &[
+            c("environment", Text, "the environment"),
             c("input", Text, "the Table 1 metafeature, or `log10_lambda`"),
             c("impurity", Float, "the forest's impurity importance (mean over trees of the normalised decrease of squared error at the input's splits, on the meta-dataset's last-iteration targets; sums to 1)"),
             c("impurity_rank", Int, "its rank, 1 = largest"),

@@ -456,3 +456,121 @@ fn segments(n: usize, ok: impl Fn(usize) -> bool) -> Vec<Vec<usize>> {
     }
     out
 }
+
+/// A horizontal bar chart: one row per category (top to bottom), in each row one bar per
+/// series; negative values are drawn as empty bars (their numbers are in the tables).
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct BarChart {
+    pub title: String,
+    pub x_label: String,
+    pub categories: Vec<String>,
+    /// `(name, one value per category, palette index)`.
+    pub series: Vec<(String, Vec<f64>, usize)>,
+}
+
+impl BarChart {
+    /// The SVG, or why the chart cannot be drawn (a series of the wrong length).
+    pub fn to_svg(&self) -> Result<String, PlotError> {
+        let rows = self.categories.len();
+        if let Some((name, v, _)) = self.series.iter().find(|(_, v, _)| v.len() != rows) {
+            return Err(PlotError(format!(
+                "series {name:?} has {} values for {rows} categories",
+                v.len()
+            )));
+        }
+        let hi = self
+            .series
+            .iter()
+            .flat_map(|(_, v, _)| v.iter().copied())
+            .filter(|v| v.is_finite())
+            .fold(0.0_f64, f64::max);
+        let xa = axis(0.0, hi);
+        let (left, right, top, row_h) = (190.0, 190.0, 40.0, 20.0);
+        let bar_h = (row_h - 6.0) / self.series.len().max(1) as f64;
+        let width = WIDTH;
+        let height = top + row_h * rows as f64 + BOTTOM;
+        let pw = width - left - right;
+        let sx = |x: f64| left + (x.max(0.0) - xa.lo) / (xa.hi - xa.lo) * pw;
+        let mut o = String::new();
+        let _ = writeln!(
+            o,
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height:.0}" viewBox="0 0 {width} {height:.0}" font-family="sans-serif" font-size="12">"#
+        );
+        let _ = writeln!(
+            o,
+            r#"<rect x="0" y="0" width="{width}" height="{height:.0}" fill="white"/>"#
+        );
+        let _ = writeln!(
+            o,
+            r#"<text x="{:.2}" y="22.00" text-anchor="middle" font-size="15">{}</text>"#,
+            width / 2.0,
+            esc(&self.title)
+        );
+        let bottom = top + row_h * rows as f64;
+        for &t in &xa.ticks {
+            let x = sx(t);
+            let _ = writeln!(
+                o,
+                r##"<line x1="{x:.2}" y1="{top:.2}" x2="{x:.2}" y2="{bottom:.2}" stroke="#dddddd"/>"##
+            );
+            let _ = writeln!(
+                o,
+                r#"<text x="{x:.2}" y="{:.2}" text-anchor="middle">{}</text>"#,
+                bottom + 16.0,
+                tick_label(t, xa.decimals)
+            );
+        }
+        for (r, cat) in self.categories.iter().enumerate() {
+            let y0 = top + row_h * r as f64 + 3.0;
+            let _ = writeln!(
+                o,
+                r#"<text x="{:.2}" y="{:.2}" text-anchor="end">{}</text>"#,
+                left - 6.0,
+                y0 + row_h / 2.0 + 1.0,
+                esc(cat)
+            );
+            for (s, (_, values, colour)) in self.series.iter().enumerate() {
+                let v = values[r];
+                let w = if v.is_finite() { sx(v) - sx(0.0) } else { 0.0 };
+                let _ = writeln!(
+                    o,
+                    r#"<rect x="{:.2}" y="{:.2}" width="{w:.2}" height="{bar_h:.2}" fill="{}"/>"#,
+                    sx(0.0),
+                    y0 + bar_h * s as f64,
+                    PALETTE[colour % PALETTE.len()]
+                );
+            }
+        }
+        let _ = writeln!(
+            o,
+            r##"<line x1="{:.2}" y1="{top:.2}" x2="{:.2}" y2="{bottom:.2}" stroke="#000000"/>"##,
+            sx(0.0),
+            sx(0.0)
+        );
+        let _ = writeln!(
+            o,
+            r#"<text x="{:.2}" y="{:.2}" text-anchor="middle">{}</text>"#,
+            left + pw / 2.0,
+            bottom + 36.0,
+            esc(&self.x_label)
+        );
+        for (s, (name, _, colour)) in self.series.iter().enumerate() {
+            let y = top + 14.0 + 20.0 * s as f64;
+            let x = width - right + 20.0;
+            let _ = writeln!(
+                o,
+                r#"<rect x="{x:.2}" y="{:.2}" width="14" height="10" fill="{}"/>"#,
+                y - 9.0,
+                PALETTE[colour % PALETTE.len()]
+            );
+            let _ = writeln!(
+                o,
+                r#"<text x="{:.2}" y="{y:.2}">{}</text>"#,
+                x + 20.0,
+                esc(name)
+            );
+        }
+        o.push_str("</svg>\n");
+        Ok(o)
+    }
+}

@@ -16,6 +16,7 @@
 //! | `claims.csv` | the rows each claim's verdict rests on, with their numbers (`trmeta compare` reads it) |
 //! | `figures/<arch>-return.svg`, `figures/<arch>-lambda.svg` | return curves and λ_t per step with CI bands |
 //! | `figures/profile.svg` | the performance profile: per method, the fraction of runs above τ, with bootstrap bands |
+//! | `figures/importance.svg` | the chosen model's importances per input (bars; from `importance.csv`, so `trmeta figures` redraws it) |
 //! | `figures.csv` | every point the figures draw (`trmeta figures` renders them from it alone) |
 //! | `manifest.json` | resolved spec, hashes, versions, machine facts, SHA-256 of every other file |
 //!
@@ -48,7 +49,7 @@ use super::aggregate_table::{
 use super::claims::{self, ClaimVerdict};
 use super::error::ReportError;
 use super::figures::{figures_table, plots, render};
-use super::importance::{importance_section, importance_table};
+use super::importance::{importance_figure, importance_section, importance_table};
 use super::manifest::{manifest_json, RunFacts};
 use super::replicates::replicates_table;
 use super::summary::summary_markdown;
@@ -149,6 +150,9 @@ pub fn render_results(outcome: &Outcome, facts: &RunFacts) -> Result<Rendered, R
     plots.extend(profile_plot(outcome, &agg));
     put("figures.csv", figures_table(&plots)?.to_csv());
     for (name, svg) in render(&plots)? {
+        put(&name, svg);
+    }
+    if let Some((name, svg)) = importance_figure(outcome)? {
         put(&name, svg);
     }
     let manifest = manifest_json(outcome, facts, &files);
