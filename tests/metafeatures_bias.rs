@@ -35,8 +35,8 @@ impl System {
                 .collect();
             let a = s.iter().zip(&self.w).map(|(x, w)| x * w).sum::<f64>()
                 + self.sigma_a * rng.normal();
-            for i in 0..d {
-                next.push(0.9 * s[i] + self.b[i] * a + self.sigma_nu * rng.normal());
+            for (x, b) in s.iter().zip(&self.b) {
+                next.push(0.9 * x + b * a + self.sigma_nu * rng.normal());
             }
             obs.extend_from_slice(&s);
             act.push(a);
@@ -129,8 +129,8 @@ fn errors(d: usize, n: usize, horizon: usize, sigma_nu: f64, seed: u64) -> [f64;
     let phi = compute(&bt, Some(&bp), &cfg);
     let truth = closed_form(&now, &before);
     let mut e = [0.0; 18];
-    for i in 0..18 {
-        e[i] = phi[i] - truth[i];
+    for (e, (est, exact)) in e.iter_mut().zip(phi.iter().zip(&truth)) {
+        *e = est - exact;
     }
     e
 }
@@ -159,11 +159,11 @@ fn the_estimates_against_their_analytic_values_are_pinned() {
     for (name, sigma_nu, want) in RECORDED {
         let (_, d, n, horizon) = ENVS.iter().copied().find(|e| e.0 == name).expect("env");
         let got = errors(d, n, horizon, sigma_nu, 7);
-        for i in 0..18 {
-            if (got[i] - want[i]).abs() > 6e-5 {
+        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+            if (g - w).abs() > 6e-5 {
                 report += &format!(
                     "{name} σ_ν = {sigma_nu} {}: error {:.4}, recorded {:.4}\n",
-                    NAMES[i], got[i], want[i]
+                    NAMES[i], g, w
                 );
             }
         }
