@@ -2,7 +2,7 @@
 //! aggregate section of `summary.md`, the performance-profile figure and the claims on the
 //! probability of improvement, all from one [`Aggregates`] computed from the outcome.
 //!
-//! **Scores.** A run's score is its [`score`] under `aggregates.metric` (a diverged run
+//! **Scores.** A run's score is its [`queries::score`] under `aggregates.metric` (a diverged run
 //! scores −∞: the worst outcome, never dropped). With `normalise = "fixed_range"` every
 //! score of architecture a becomes (x − w_a) / (b_a − w_a), where b_a and w_a are the
 //! highest and lowest mean score, over its finite runs, of a's fixed-λ methods on the test
