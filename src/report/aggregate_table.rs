@@ -37,6 +37,7 @@ use super::aggregates::{
 use super::error::ReportError;
 use super::figures::{method_colour, percent};
 use super::fmt::{fmt_f64, fmt_sig, DIGITS};
+use super::intervals::finite_part;
 use super::svg::{LinePlot, Series};
 use super::table::{Cell, Table};
 use super::tables::push;
@@ -140,9 +141,9 @@ pub struct Aggregates {
     pub claims: Vec<AggregateVerdict>,
 }
 
-/// Means over the finite entries (NaN for none).
+/// The mean over the finite entries (NaN for none).
 fn finite_mean(xs: &[f64]) -> f64 {
-    let f: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
+    let (f, _) = finite_part(xs);
     f.iter().sum::<f64>() / f.len() as f64
 }
 

@@ -105,25 +105,17 @@ fn records(text: &str) -> Result<(Record, Vec<Record>), String> {
     Ok((header, records))
 }
 
-fn column(header: &Record, name: &str) -> Result<usize, String> {
-    header
-        .fields
-        .iter()
-        .position(|f| f == name)
-        .ok_or_else(|| format!("no column `{name}`"))
-}
-
 /// Per architecture of replicate 0, meta − best fixed and meta − best schedule on test.
 fn headlines(text: &str) -> Result<Vec<Headline>, String> {
     let (header, rows) = records(text)?;
     let (c_rep, c_arch, c_role) = (
-        column(&header, "replicate")?,
-        column(&header, "architecture")?,
-        column(&header, "baseline_of")?,
+        header.column("replicate")?,
+        header.column("architecture")?,
+        header.column("baseline_of")?,
     );
     let (c_diff, c_ci) = (
-        column(&header, "meta_minus_method")?,
-        column(&header, "meta_minus_method_ci")?,
+        header.column("meta_minus_method")?,
+        header.column("meta_minus_method_ci")?,
     );
     let mut out: Vec<Headline> = Vec::new();
     for r in rows
@@ -181,7 +173,7 @@ fn flatten(path: &str, v: &toml::Value, out: &mut BTreeMap<String, String>) {
 /// Per claim, its verdict and binding row, from `claims.csv`'s text.
 fn claim_keys(text: &str) -> Result<BTreeMap<usize, ClaimKey>, String> {
     let (header, rows) = records(text)?;
-    let col = |name: &str| column(&header, name);
+    let col = |name: &str| header.column(name);
     let (c_claim, c_holds, c_arch) = (col("claim")?, col("claim_holds")?, col("architecture")?);
     let (c_diff, c_ci, c_lower, c_bound) = (
         col("meta_minus_baseline")?,
@@ -392,7 +384,7 @@ pub fn compare_plots(csv: &str) -> Result<Vec<(String, LinePlot)>, String> {
         .enumerate()
         .filter_map(|(i, c)| {
             let a = c.strip_suffix("_vs_best_fixed")?;
-            let ci = column(&header, &format!("{c}_ci")).ok();
+            let ci = header.column(&format!("{c}_ci")).ok();
             Some((a.to_string(), i, ci))
         })
         .collect();

@@ -185,10 +185,8 @@ pub fn importance_figure_from_csv(text: &str) -> Result<Option<String>, String> 
     }
     let col = |name: &str| {
         header
-            .fields
-            .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| format!("importance.csv: no column {name}"))
+            .column(name)
+            .map_err(|e| format!("importance.csv: {e}"))
     };
     let (ce, ci, cm, cp, cmodel) = (
         col("environment")?,

@@ -247,6 +247,16 @@ pub struct Record {
     pub fields: Vec<String>,
 }
 
+impl Record {
+    /// The index of the column `name` in this (header) record.
+    pub fn column(&self, name: &str) -> Result<usize, String> {
+        self.fields
+            .iter()
+            .position(|f| f == name)
+            .ok_or_else(|| format!("no column `{name}`"))
+    }
+}
+
 /// Parses RFC 4180 CSV (quoted fields may hold commas, `""` and line breaks; `\n` or `\r\n`
 /// line ends; a final line end is optional). Returns every record, the header included.
 pub fn parse_csv(text: &str) -> Result<Vec<Record>, CsvError> {
