@@ -61,6 +61,10 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
     },
+    /// Aggregate the test scores of several results (or golden) directories at once, one
+    /// stratum per environment × test architecture (aggregates.md on stdout; aggregates.csv,
+    /// aggregates.md and profile.svg into --out).
+    Aggregate(AggregateArgs),
     /// Print the column dictionary of the result tables (every CSV, or one).
     Columns {
         /// One table (`runs.csv`, …).
@@ -83,6 +87,29 @@ enum Command {
     Report(ReportArgs),
     /// Write an `sbatch --array` script per stage, chained with `afterok`.
     Slurm(SlurmArgs),
+}
+
+#[derive(Args, Debug)]
+struct AggregateArgs {
+    /// Results or golden directories (each with scores.csv).
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// Also write aggregates.csv, aggregates.md and profile.svg here.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// The seed the bootstrap streams derive from (a directory's master seed reproduces its
+    /// own aggregates.csv).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Bootstrap resamples per interval (100 to 100000; default: the spec's default).
+    #[arg(long)]
+    reps: Option<usize>,
+    /// Level of the percentile intervals, in (0, 1) (default: the spec's default).
+    #[arg(long)]
+    level: Option<f64>,
+    /// The optimality gap's γ (default: 1 for fixed_range scores, none for raw).
+    #[arg(long)]
+    gamma: Option<f64>,
 }
 
 /// A spec and how to resolve it.
@@ -415,6 +442,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
         }
         Command::Figures { dir, out } => render_figures(&dir, out.as_deref()),
         Command::Compare { dirs, out } => compare(&dirs, out.as_deref()),
+        Command::Aggregate(a) => aggregate(&a),
         Command::Columns { table, markdown } => {
             use trmeta::report::columns;
             if markdown {
@@ -576,6 +604,60 @@ fn compare(dirs: &[PathBuf], out: Option<&Path>) -> Result<(), Failure> {
             .map_err(|e| Failure::Other(format!("cannot create {}: {e}", out.display())))?;
         for (name, bytes) in [("compare.csv", table.to_csv()), ("compare.md", md)] {
             trmeta::store::write_atomic(&out.join(name), bytes.as_bytes())
+                .map_err(|e| Failure::Other(e.to_string()))?;
+        }
+    }
+    Ok(())
+}
+
+/// `trmeta aggregate`.
+fn aggregate(a: &AggregateArgs) -> Result<(), Failure> {
+    use trmeta::report::pooled::{pool, PoolSettings};
+    let defaults = experiment::AggregateSettings::default();
+    let reps = a.reps.unwrap_or(defaults.reps);
+    if !spec::AGGREGATE_REPS.contains(&reps) {
+        return Err(Failure::Usage(format!(
+            "--reps must be in {}..={}, found {reps}",
+            spec::AGGREGATE_REPS.start(),
+            spec::AGGREGATE_REPS.end()
+        )));
+    }
+    let level = a.level.unwrap_or(defaults.level);
+    if !(level > 0.0 && level < 1.0) {
+        return Err(Failure::Usage(format!(
+            "--level must be in (0, 1), found {level}"
+        )));
+    }
+    if let Some(g) = a.gamma.filter(|g| !g.is_finite()) {
+        return Err(Failure::Usage(format!("--gamma must be finite, found {g}")));
+    }
+    let dirs: Vec<(String, &Path)> = a
+        .dirs
+        .iter()
+        .map(|d| (d.display().to_string(), d.as_path()))
+        .collect();
+    let settings = PoolSettings {
+        seed: a.seed,
+        reps,
+        level,
+        gamma: a.gamma,
+    };
+    let failed = |e: trmeta::report::ReportError| Failure::Other(e.to_string());
+    let pooled = pool(&dirs, &settings).map_err(failed)?;
+    let md = pooled.markdown().map_err(failed)?;
+    print!("{md}");
+    if let Some(out) = &a.out {
+        std::fs::create_dir_all(out)
+            .map_err(|e| Failure::Other(format!("cannot create {}: {e}", out.display())))?;
+        let mut files = vec![
+            ("aggregates.csv", pooled.table().map_err(failed)?.to_csv()),
+            ("aggregates.md", md),
+        ];
+        if let Some(svg) = pooled.profile_svg().map_err(failed)? {
+            files.push(("profile.svg", svg));
+        }
+        for (name, text) in files {
+            trmeta::store::write_atomic(&out.join(name), text.as_bytes())
                 .map_err(|e| Failure::Other(e.to_string()))?;
         }
     }

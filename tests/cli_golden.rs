@@ -23,7 +23,7 @@ fn check_passes_after_bless_and_names_file_row_and_column_of_a_perturbed_number(
         dir.path(),
         &["bless", s.as_str(), "--profile", "smoke", "--quiet"],
     );
-    assert!(stdout(&out).contains("blessed 9 files"), "{}", stdout(&out));
+    assert!(stdout(&out).contains("blessed 10 files"), "{}", stdout(&out));
     let golden = dir.path().join("golden/minigolf/smoke");
     let mut names: Vec<String> = fs::read_dir(&golden)
         .expect("golden dir")
@@ -40,6 +40,7 @@ fn check_passes_after_bless_and_names_file_row_and_column_of_a_perturbed_number(
             "figures.csv",
             "importance.csv",
             "replicates.csv",
+            "scores.csv",
             "summary.md",
             "validation.csv"
         ]
@@ -47,7 +48,7 @@ fn check_passes_after_bless_and_names_file_row_and_column_of_a_perturbed_number(
 
     let out = ok_in(dir.path(), &check);
     assert!(
-        stdout(&out).starts_with("ok: 9 files match"),
+        stdout(&out).starts_with("ok: 10 files match"),
         "{}",
         stdout(&out)
     );
@@ -74,7 +75,7 @@ fn check_passes_after_bless_and_names_file_row_and_column_of_a_perturbed_number(
     assert!(diff.contains("row 2"), "{diff}");
     assert!(diff.contains("golden line 3"), "{diff}");
     assert!(diff.contains("return_mean"), "{diff}");
-    assert!(diff.contains("1 of 9 files differ"), "{diff}");
+    assert!(diff.contains("1 of 10 files differ"), "{diff}");
 
     // A tolerance wide enough accepts the perturbation.
     ok_in(dir.path(), &[&check[..], &["--tolerance", "1.0"]].concat());

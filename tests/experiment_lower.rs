@@ -162,3 +162,40 @@ fn every_spec_and_profile_lowers_to_its_task_distributions() {
         }
     }
 }
+
+#[test]
+fn method_labels_read_back() {
+    for m in [
+        Method::Meta,
+        Method::Random,
+        Method::Fixed(0.1),
+        Method::Fixed(1e-5),
+        Method::Fixed(3.0),
+        Method::Schedule {
+            lambda0: 0.3,
+            kappa: 0.9,
+        },
+        Method::Schedule {
+            lambda0: 10.0,
+            kappa: 0.95,
+        },
+    ] {
+        assert_eq!(
+            Method::from_label(&m.label()),
+            Some(m.clone()),
+            "{}",
+            m.label()
+        );
+    }
+    for bad in [
+        "best_fixed",
+        "fixed:",
+        "fixed:x",
+        "fixed:inf",
+        "schedule:1",
+        "schedule:ax0.9",
+        "Meta",
+    ] {
+        assert_eq!(Method::from_label(bad), None, "{bad}");
+    }
+}

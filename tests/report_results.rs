@@ -281,8 +281,9 @@ fn col(header: &[String], name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
 }
 
-const FILES: [&str; 18] = [
+const FILES: [&str; 19] = [
     "aggregates.csv",
+    "scores.csv",
     "importance.csv",
     "curves.csv",
     "runs.csv",
@@ -912,12 +913,12 @@ fn aggregates_follow_from_the_runs() {
         );
         assert_eq!(s.worst, mean(&scores(a, &worst)));
     }
-    let labels: Vec<&str> = agg.methods.iter().map(|m| m.label.as_str()).collect();
+    let labels: Vec<&str> = agg.methods.iter().map(|m| m.row.label.as_str()).collect();
     assert_eq!(
         labels,
         ["meta", "fixed:0.1", "fixed:1", "random", "best_fixed"]
     );
-    let row = |l: &str| agg.methods.iter().find(|m| m.label == l).unwrap();
+    let row = |l: &str| agg.methods.iter().find(|m| m.row.label == l).unwrap();
     // Normalised: the best fixed λ averages 1 and the worst 0 on every architecture.
     assert!((row("fixed:0.1").mean.value - 1.0).abs() < 1e-12);
     assert!(row("fixed:1").mean.value.abs() < 1e-12);
@@ -926,13 +927,13 @@ fn aggregates_follow_from_the_runs() {
             .iter()
             .map(|x| (x - s.worst) / (s.best - s.worst))
             .collect();
-        assert_eq!(row("meta").scores[a], want);
+        assert_eq!(row("meta").row.scores[a], want);
     }
     // The composite picks fixed:0.1 on both architectures: the same row, intervals included.
     let (b, f) = (row("best_fixed"), row("fixed:0.1"));
     assert_eq!(
-        (b.scores.clone(), b.mean, b.iqm, b.improvement),
-        (f.scores.clone(), f.mean, f.iqm, f.improvement)
+        (b.row.scores.clone(), b.mean, b.iqm, b.improvement),
+        (f.row.scores.clone(), f.mean, f.iqm, f.improvement)
     );
     // Random's run 3 diverges on the unseen architecture: −∞, the worst score.
     assert_eq!(row("random").mean.value, f64::NEG_INFINITY);
@@ -966,7 +967,11 @@ fn aggregates_follow_from_the_runs() {
     // The profile starts at every run above the lowest τ but the lowest and falls.
     for m in &agg.methods {
         let ys: Vec<f64> = m.profile.iter().map(|e| e.value).collect();
-        assert!(ys.windows(2).all(|w| w[0] >= w[1]), "{}: {ys:?}", m.label);
+        assert!(
+            ys.windows(2).all(|w| w[0] >= w[1]),
+            "{}: {ys:?}",
+            m.row.label
+        );
     }
     // Written: aggregates.csv one row per method, the summary's section, the profile figure,
     // the claims in claims.md; the optional failing claim does not fail the run, the
@@ -981,6 +986,49 @@ fn aggregates_follow_from_the_runs() {
         rows[1][p].parse::<f64>().unwrap(),
         row("fixed:0.1").improvement.unwrap().value
     );
+    // scores.csv: every score the aggregates read, raw and normalised, and where it came from.
+    let (header, rows) = csv(&read(dir.path(), "scores.csv"));
+    let c = |n: &str| col(&header, n);
+    let total: usize = agg
+        .methods
+        .iter()
+        .map(|m| m.row.scores.iter().map(Vec::len).sum::<usize>())
+        .sum();
+    assert_eq!(rows.len(), total);
+    let num = |t: &str| t.parse::<f64>().unwrap();
+    for (a, arch) in out.test.iter().enumerate() {
+        let of = |label: &str| -> Vec<&Vec<String>> {
+            rows.iter()
+                .filter(|r| r[c("method")] == label && r[c("architecture")] == arch.architecture)
+                .collect()
+        };
+        let meta = of("meta");
+        let raw: Vec<f64> = meta.iter().map(|r| num(&r[c("score")])).collect();
+        assert_eq!(raw, scores(a, &Method::Meta));
+        let s = &agg.scales[a];
+        for r in &meta {
+            assert_eq!(
+                (r[c("replicate")].as_str(), r[c("source")].as_str()),
+                ("0", "meta")
+            );
+            let x = num(&r[c("score")]);
+            assert_eq!(num(&r[c("normalised")]), (x - s.worst) / (s.best - s.worst));
+        }
+        let best = of("best_fixed");
+        assert!(best
+            .iter()
+            .all(|r| r[c("source")] == "fixed:0.1" && r[c("replicate")] == "all"));
+        let runs: Vec<String> = best.iter().map(|r| r[c("run")].clone()).collect();
+        let want: Vec<String> = arch.methods[0]
+            .runs
+            .iter()
+            .map(|r| r.run.to_string())
+            .collect();
+        assert_eq!(runs, want);
+    }
+    assert!(rows
+        .iter()
+        .any(|r| r[c("method")] == "random" && r[c("score")] == "-inf"));
     assert!(read(dir.path(), "summary.md").contains("## Aggregates over the test architectures"));
     assert!(read(dir.path(), "figures.csv").contains("figures/profile.svg"));
     let claims = read(dir.path(), "claims.md");

@@ -60,6 +60,7 @@ pub const GOLDEN_COPY: &[&str] = &[
     "figures.csv",
     "importance.csv",
     "replicates.csv",
+    "scores.csv",
     "summary.md",
     "validation.csv",
 ];

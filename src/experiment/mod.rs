@@ -297,6 +297,25 @@ impl Method {
         }
     }
 
+    /// The method of a [`Method::label`] (its inverse; `None` for any other text).
+    pub fn from_label(label: &str) -> Option<Method> {
+        let float = |t: &str| t.parse::<f64>().ok().filter(|x| x.is_finite());
+        match label {
+            "meta" => Some(Method::Meta),
+            "random" => Some(Method::Random),
+            _ => {
+                if let Some(l) = label.strip_prefix("fixed:") {
+                    return float(l).map(Method::Fixed);
+                }
+                let (l0, k) = label.strip_prefix("schedule:")?.split_once('x')?;
+                Some(Method::Schedule {
+                    lambda0: float(l0)?,
+                    kappa: float(k)?,
+                })
+            }
+        }
+    }
+
     /// The λ of a fixed-λ method.
     pub fn fixed_lambda(&self) -> Option<f64> {
         match self {
@@ -528,6 +547,23 @@ pub enum Normalisation {
     FixedRange,
     /// The scores themselves.
     Raw,
+}
+
+impl Normalisation {
+    /// The spec's word: `fixed_range` or `raw`.
+    pub fn word(self) -> &'static str {
+        match self {
+            Normalisation::FixedRange => "fixed_range",
+            Normalisation::Raw => "raw",
+        }
+    }
+
+    /// The word back ([`Normalisation::word`]'s inverse).
+    pub fn from_word(w: &str) -> Option<Normalisation> {
+        [Normalisation::FixedRange, Normalisation::Raw]
+            .into_iter()
+            .find(|n| n.word() == w)
+    }
 }
 
 /// The aggregate statistics of the report (`[aggregates]`): what is aggregated and how its

@@ -85,15 +85,47 @@ impl Estimate {
     };
 }
 
-/// One method's aggregates.
+/// Where one score comes from: the run, and for meta the replicate whose model drove it
+/// (a baseline's runs are shared by every replicate).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RunTag {
+    pub replicate: Option<usize>,
+    pub run: usize,
+}
+
+/// A method's (or a composite's) scores per stratum: what [`summarise`] aggregates.
 #[derive(Clone, Debug, PartialEq)]
-pub struct MethodAggregate {
+pub struct ScoreRow {
     /// `meta`, `fixed:0.1`, …, or a composite `best_fixed` / `best_schedule`.
     pub label: String,
     /// The method, `None` for a composite.
     pub method: Option<Method>,
-    /// Scores per stratum (architecture), normalised.
+    /// Per stratum, the label of the method whose runs the row holds.
+    pub sources: Vec<String>,
+    /// Per stratum, where each score comes from.
+    pub tags: Vec<Vec<RunTag>>,
+    /// Per stratum, the scores before normalisation.
+    pub raw: Vec<Vec<f64>>,
+    /// Per stratum, the normalised scores every statistic reads (equal to `raw` under
+    /// `raw` normalisation).
     pub scores: Vec<Vec<f64>>,
+}
+
+/// How the intervals are drawn: the stream's seed, resamples, level, and the optimality
+/// gap's γ (`None`: no gap).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bootstrap {
+    pub seed: u64,
+    pub reps: usize,
+    pub level: f64,
+    pub gamma: Option<f64>,
+}
+
+/// One method's aggregates.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MethodAggregate {
+    /// The scores aggregated (normalised in `row.scores`).
+    pub row: ScoreRow,
     pub mean: Estimate,
     pub median: Estimate,
     pub iqm: Estimate,
@@ -165,21 +197,42 @@ fn scale(arch: &TestArchitecture, o: &Outcome) -> Scale {
 }
 
 /// Meta's scores on architecture `a`: every replicate's runs, replicate 0 first.
-fn meta_scores(o: &Outcome, a: usize) -> Vec<f64> {
+fn meta_scores(o: &Outcome, a: usize) -> (Vec<RunTag>, Vec<f64>) {
     o.replicate_views()
         .iter()
-        .filter_map(|v| v.meta(a))
-        .flat_map(|m| run_scores(m, o.aggregates.metric))
-        .collect()
+        .filter_map(|v| Some((v.replicate, v.meta(a)?)))
+        .flat_map(|(replicate, m)| {
+            m.runs.iter().map(move |r| {
+                let tag = RunTag {
+                    replicate: Some(replicate),
+                    run: r.run,
+                };
+                (tag, queries::score(&r.log, o.aggregates.metric))
+            })
+        })
+        .unzip()
+}
+
+/// A baseline's scores: its runs, shared by every replicate.
+fn baseline_scores(m: &TestMethod, metric: Criterion) -> (Vec<RunTag>, Vec<f64>) {
+    let tags = m
+        .runs
+        .iter()
+        .map(|r| RunTag {
+            replicate: None,
+            run: r.run,
+        })
+        .collect();
+    (tags, run_scores(m, metric))
 }
 
 /// The seed of one bootstrap: the master seed, what is bootstrapped, and the method behind
 /// each selected stratum (so a composite that picks the same method everywhere draws the
 /// same resamples, and has the same intervals, as that method).
-fn stream(o: &Outcome, what: &str, row: &Row, strata: &[usize]) -> u64 {
+fn stream(seed: u64, what: &str, row: &ScoreRow, strata: &[usize]) -> u64 {
     let sources: Vec<&str> = strata.iter().map(|&s| row.sources[s].as_str()).collect();
     seed::derive(
-        o.seed,
+        seed,
         &coords![
             ("report", "aggregates"),
             ("statistic", what),
@@ -188,41 +241,43 @@ fn stream(o: &Outcome, what: &str, row: &Row, strata: &[usize]) -> u64 {
     )
 }
 
-/// A method's (or a composite's) scores per architecture.
-struct Row {
-    label: String,
-    /// `None` for a composite.
-    method: Option<Method>,
-    /// Per architecture, the label of the method whose runs the row holds.
-    sources: Vec<String>,
-    scores: Vec<Vec<f64>>,
-}
-
-/// The raw score rows of every method, then the composites.
-fn score_rows(o: &Outcome) -> Vec<Row> {
+/// The raw score rows of every method, then the composites (`scores` still raw).
+fn score_rows(o: &Outcome) -> Vec<ScoreRow> {
     let metric = o.aggregates.metric;
     let Some(first) = o.test.first() else {
         return Vec::new();
     };
+    let row = |label: String, method: Option<Method>, sources, parts: Vec<(Vec<RunTag>, _)>| {
+        let (tags, raw): (Vec<_>, Vec<Vec<f64>>) = parts.into_iter().unzip();
+        ScoreRow {
+            label,
+            method,
+            sources,
+            tags,
+            scores: raw.clone(),
+            raw,
+        }
+    };
     let mut out = Vec::new();
     for m in &first.methods {
-        let scores = o
+        let parts = o
             .test
             .iter()
             .enumerate()
             .map(|(a, arch)| match &m.method {
                 Method::Meta => meta_scores(o, a),
                 method => queries::method(arch, method)
-                    .map(|x| run_scores(x, metric))
+                    .map(|x| baseline_scores(x, metric))
                     .unwrap_or_default(),
             })
             .collect();
-        out.push(Row {
-            label: m.method.label(),
-            method: Some(m.method.clone()),
-            sources: vec![m.method.label(); o.test.len()],
-            scores,
-        });
+        let sources = vec![m.method.label(); o.test.len()];
+        out.push(row(
+            m.method.label(),
+            Some(m.method.clone()),
+            sources,
+            parts,
+        ));
     }
     type Pick = for<'a> fn(&'a TestArchitecture, Criterion) -> Option<&'a TestMethod>;
     let composites: [(&str, Pick); 2] = [
@@ -232,12 +287,9 @@ fn score_rows(o: &Outcome) -> Vec<Row> {
     for (label, pick) in composites {
         let picked: Option<Vec<&TestMethod>> = o.test.iter().map(|a| pick(a, metric)).collect();
         if let Some(picked) = picked {
-            out.push(Row {
-                label: label.into(),
-                method: None,
-                sources: picked.iter().map(|m| m.method.label()).collect(),
-                scores: picked.iter().map(|m| run_scores(m, metric)).collect(),
-            });
+            let sources = picked.iter().map(|m| m.method.label()).collect();
+            let parts = picked.iter().map(|m| baseline_scores(m, metric)).collect();
+            out.push(row(label.into(), None, sources, parts));
         }
     }
     out
@@ -249,18 +301,17 @@ fn select(rows: &[Vec<f64>], strata: &[usize]) -> Vec<Vec<f64>> {
 }
 
 /// P(meta > `base`) over `strata`, with its interval.
-fn improvement(o: &Outcome, meta: &Row, base: &Row, strata: &[usize]) -> Estimate {
+fn improvement(b: &Bootstrap, meta: &ScoreRow, base: &ScoreRow, strata: &[usize]) -> Estimate {
     let (x, y) = (select(&meta.scores, strata), select(&base.scores, strata));
     if x.iter().chain(&y).any(Vec::is_empty) {
         return Estimate::NONE;
     }
-    let a = &o.aggregates;
     let ci = stratified_bootstrap(
         &[&x, &y],
         |s| vec![probability_of_improvement(&s[0], &s[1])],
-        a.reps,
-        a.level,
-        stream(o, "improvement", base, strata),
+        b.reps,
+        b.level,
+        stream(b.seed, "improvement", base, strata),
     );
     Estimate {
         value: probability_of_improvement(&x, &y),
@@ -269,40 +320,18 @@ fn improvement(o: &Outcome, meta: &Row, base: &Row, strata: &[usize]) -> Estimat
     }
 }
 
-/// The aggregates of `o` (see the module doc).
-pub fn aggregates(o: &Outcome) -> Aggregates {
-    let a = &o.aggregates;
-    let scales: Vec<Scale> = match a.normalisation {
-        Normalisation::FixedRange => o.test.iter().map(|arch| scale(arch, o)).collect(),
-        Normalisation::Raw => Vec::new(),
-    };
-    let normalise = |rows: Vec<Vec<f64>>| -> Vec<Vec<f64>> {
-        if scales.is_empty() {
-            return rows;
-        }
-        rows.into_iter()
-            .zip(&scales)
-            .map(|(r, s)| {
-                r.into_iter()
-                    .map(|x| (x - s.worst) / (s.best - s.worst))
-                    .collect()
-            })
-            .collect()
-    };
-    let rows: Vec<Row> = score_rows(o)
-        .into_iter()
-        .map(|r| Row {
-            scores: normalise(r.scores),
-            ..r
-        })
-        .collect();
-    let all: Vec<usize> = (0..o.test.len()).collect();
+/// The aggregates of score rows whose strata line up (row `s` of every method is the same
+/// stratum): per method its statistics with their intervals, P(meta > method) when a row is
+/// meta's, and the performance profile's thresholds. Every number is a sequential function
+/// of the rows and `b`.
+pub fn summarise(rows: &[ScoreRow], b: &Bootstrap) -> (Vec<MethodAggregate>, Vec<f64>) {
+    let strata = rows.first().map_or(0, |r| r.scores.len());
+    let all: Vec<usize> = (0..strata).collect();
     let taus = profile_taus(rows.iter().flat_map(|r| r.scores.iter().flatten().copied()));
     let meta = rows.iter().find(|r| r.method == Some(Method::Meta));
-    let gamma = a.gamma;
     let stats = |m: &[Vec<f64>]| -> Vec<f64> {
         let mut v = vec![mean(m), median(m), interquartile_mean(m)];
-        v.push(gamma.map_or(f64::NAN, |g| optimality_gap(m, g)));
+        v.push(b.gamma.map_or(f64::NAN, |g| optimality_gap(m, g)));
         v.extend(performance_profile(m, &taus));
         v
     };
@@ -316,9 +345,9 @@ pub fn aggregates(o: &Outcome) -> Aggregates {
                 stratified_bootstrap(
                     &[&row.scores],
                     |s| stats(&s[0]),
-                    a.reps,
-                    a.level,
-                    stream(o, "scores", row, &all),
+                    b.reps,
+                    b.level,
+                    stream(b.seed, "scores", row, &all),
                 )
             };
             let est = |i: usize| Estimate {
@@ -328,28 +357,64 @@ pub fn aggregates(o: &Outcome) -> Aggregates {
             };
             let improvement = match meta {
                 Some(meta) if row.method != Some(Method::Meta) => {
-                    Some(improvement(o, meta, row, &all))
+                    Some(improvement(b, meta, row, &all))
                 }
                 _ => None,
             };
             MethodAggregate {
-                label: row.label.clone(),
-                method: row.method.clone(),
-                scores: row.scores.clone(),
+                row: row.clone(),
                 mean: est(0),
                 median: est(1),
                 iqm: est(2),
-                optimality_gap: gamma.map(|_| est(3)),
+                optimality_gap: b.gamma.map(|_| est(3)),
                 improvement,
                 profile: (0..taus.len()).map(|i| est(4 + i)).collect(),
             }
         })
         .collect();
+    (methods, taus)
+}
+
+/// The aggregates of `o` (see the module doc).
+pub fn aggregates(o: &Outcome) -> Aggregates {
+    let a = &o.aggregates;
+    let scales: Vec<Scale> = match a.normalisation {
+        Normalisation::FixedRange => o.test.iter().map(|arch| scale(arch, o)).collect(),
+        Normalisation::Raw => Vec::new(),
+    };
+    let normalise = |rows: &[Vec<f64>]| -> Vec<Vec<f64>> {
+        if scales.is_empty() {
+            return rows.to_vec();
+        }
+        rows.iter()
+            .zip(&scales)
+            .map(|(r, s)| {
+                r.iter()
+                    .map(|x| (x - s.worst) / (s.best - s.worst))
+                    .collect()
+            })
+            .collect()
+    };
+    let rows: Vec<ScoreRow> = score_rows(o)
+        .into_iter()
+        .map(|r| ScoreRow {
+            scores: normalise(&r.raw),
+            ..r
+        })
+        .collect();
+    let b = Bootstrap {
+        seed: o.seed,
+        reps: a.reps,
+        level: a.level,
+        gamma: a.gamma,
+    };
+    let (methods, taus) = summarise(&rows, &b);
+    let meta = rows.iter().find(|r| r.method == Some(Method::Meta));
     let claims = a
         .claims
         .iter()
         .enumerate()
-        .map(|(i, c)| verdict(o, &rows, meta, i, c))
+        .map(|(i, c)| verdict(o, &b, &rows, meta, i, c))
         .collect();
     Aggregates {
         methods,
@@ -362,8 +427,9 @@ pub fn aggregates(o: &Outcome) -> Aggregates {
 /// One aggregate claim's verdict.
 fn verdict(
     o: &Outcome,
-    rows: &[Row],
-    meta: Option<&Row>,
+    b: &Bootstrap,
+    rows: &[ScoreRow],
+    meta: Option<&ScoreRow>,
     i: usize,
     c: &AggregateClaim,
 ) -> AggregateVerdict {
@@ -379,7 +445,7 @@ fn verdict(
         other => r.method.is_none() && r.label == baseline_label(other),
     });
     let improvement = match (meta, base) {
-        (Some(meta), Some(base)) if !strata.is_empty() => improvement(o, meta, base, &strata),
+        (Some(meta), Some(base)) if !strata.is_empty() => improvement(b, meta, base, &strata),
         _ => Estimate::NONE,
     };
     AggregateVerdict {
@@ -425,16 +491,11 @@ fn profile_taus(scores: impl Iterator<Item = f64>) -> Vec<f64> {
         .collect()
 }
 
-/// The words of the normalisation (`aggregates.csv`'s last column, the summary).
-fn normalisation_words(o: &Outcome) -> &'static str {
-    match o.aggregates.normalisation {
-        Normalisation::FixedRange => "fixed_range",
-        Normalisation::Raw => "raw",
-    }
-}
-
 /// `aggregates.csv`: one row per method and composite.
-pub fn aggregates_table(o: &Outcome, agg: &Aggregates) -> Result<Table, ReportError> {
+pub fn aggregates_table(
+    normalisation: Normalisation,
+    agg: &Aggregates,
+) -> Result<Table, ReportError> {
     let mut t = Table::new(&AGGREGATE_COLUMNS);
     let f = |v: f64| Cell::Float(v);
     let opt = |e: Option<Estimate>| -> [Cell; 3] {
@@ -448,12 +509,13 @@ pub fn aggregates_table(o: &Outcome, agg: &Aggregates) -> Result<Table, ReportEr
         }
     };
     for m in &agg.methods {
-        let scores: usize = m.scores.iter().map(Vec::len).sum();
-        let diverged = m.scores.iter().flatten().filter(|x| !x.is_finite()).count();
+        let scores = &m.row.scores;
+        let count: usize = scores.iter().map(Vec::len).sum();
+        let diverged = scores.iter().flatten().filter(|x| !x.is_finite()).count();
         let mut row = vec![
-            Cell::from(m.label.as_str()),
-            Cell::from(m.scores.len()),
-            Cell::from(scores),
+            Cell::from(m.row.label.as_str()),
+            Cell::from(scores.len()),
+            Cell::from(count),
             Cell::from(diverged),
         ];
         for e in [m.mean, m.median, m.iqm] {
@@ -461,8 +523,53 @@ pub fn aggregates_table(o: &Outcome, agg: &Aggregates) -> Result<Table, ReportEr
         }
         row.extend(opt(m.optimality_gap));
         row.extend(opt(m.improvement));
-        row.push(Cell::from(normalisation_words(o)));
+        row.push(Cell::from(normalisation.word()));
         push(&mut t, "aggregates.csv", row)?;
+    }
+    Ok(t)
+}
+
+/// The columns of `scores.csv`.
+pub const SCORE_COLUMNS: [&str; 10] = [
+    "environment",
+    "architecture",
+    "seen_in_training",
+    "method",
+    "source",
+    "replicate",
+    "run",
+    "score",
+    "normalised",
+    "normalisation",
+];
+
+/// `scores.csv`: every score the aggregates read, one row per (method or composite,
+/// architecture, replicate, run), in the order the bootstrap reads them; `trmeta aggregate`
+/// pools these files across experiments.
+pub fn scores_table(o: &Outcome, agg: &Aggregates) -> Result<Table, ReportError> {
+    let mut t = Table::new(&SCORE_COLUMNS);
+    for m in &agg.methods {
+        let r = &m.row;
+        for (a, arch) in o.test.iter().enumerate() {
+            for ((tag, &raw), &x) in r.tags[a].iter().zip(&r.raw[a]).zip(&r.scores[a]) {
+                push(
+                    &mut t,
+                    "scores.csv",
+                    vec![
+                        Cell::from(o.env.as_str()),
+                        Cell::from(arch.architecture.as_str()),
+                        Cell::from(arch.seen_in_training),
+                        Cell::from(r.label.as_str()),
+                        Cell::from(r.sources[a].as_str()),
+                        tag.replicate.map_or(Cell::from("all"), Cell::from),
+                        Cell::from(tag.run),
+                        Cell::Float(raw),
+                        Cell::Float(x),
+                        Cell::from(o.aggregates.normalisation.word()),
+                    ],
+                )?;
+            }
+        }
     }
     Ok(t)
 }
@@ -532,6 +639,12 @@ pub fn aggregate_section(o: &Outcome, agg: &Aggregates) -> Result<String, Report
         );
     }
     s.push('\n');
+    s.push_str(&methods_markdown(agg, "summary.md")?);
+    Ok(s)
+}
+
+/// The Markdown table of every method's aggregates (the summary's and `trmeta aggregate`'s).
+pub fn methods_markdown(agg: &Aggregates, file: &str) -> Result<String, ReportError> {
     let mut t = Table::new(&[
         "method",
         "mean",
@@ -543,9 +656,9 @@ pub fn aggregate_section(o: &Outcome, agg: &Aggregates) -> Result<String, Report
     for m in &agg.methods {
         push(
             &mut t,
-            "summary.md",
+            file,
             vec![
-                Cell::from(m.label.as_str()),
+                Cell::from(m.row.label.as_str()),
                 Cell::Text(interval_text(m.mean)),
                 Cell::Text(interval_text(m.median)),
                 Cell::Text(interval_text(m.iqm)),
@@ -554,22 +667,32 @@ pub fn aggregate_section(o: &Outcome, agg: &Aggregates) -> Result<String, Report
             ],
         )?;
     }
-    s.push_str(&t.to_markdown());
-    Ok(s)
+    Ok(t.to_markdown())
+}
+
+/// The performance profile of `o`'s aggregates (see [`profile_figure`]).
+pub fn profile_plot(o: &Outcome, agg: &Aggregates) -> Option<(String, LinePlot)> {
+    let title = format!("{}: performance profile over the test architectures", o.env);
+    profile_figure(&title, o.aggregates.normalisation, o.aggregates.level, agg)
 }
 
 /// The performance profile: per method, the fraction of runs whose (normalised) score is
-/// above τ, with its bootstrap band.
-pub fn profile_plot(o: &Outcome, agg: &Aggregates) -> Option<(String, LinePlot)> {
+/// above τ, with its bootstrap band (composites are not drawn: each is some method's runs).
+pub fn profile_figure(
+    title: &str,
+    normalisation: Normalisation,
+    level: f64,
+    agg: &Aggregates,
+) -> Option<(String, LinePlot)> {
     if agg.taus.is_empty() {
         return None;
     }
     let methods: Vec<Method> = agg
         .methods
         .iter()
-        .filter_map(|m| m.method.clone())
+        .filter_map(|m| m.row.method.clone())
         .collect();
-    let x_label = match o.aggregates.normalisation {
+    let x_label = match normalisation {
         Normalisation::FixedRange => "τ (score normalised by the worst and best fixed λ)",
         Normalisation::Raw => "τ (score)",
     };
@@ -577,9 +700,9 @@ pub fn profile_plot(o: &Outcome, agg: &Aggregates) -> Option<(String, LinePlot)>
         .methods
         .iter()
         .filter_map(|m| {
-            let method = m.method.as_ref()?;
+            let method = m.row.method.as_ref()?;
             Some(Series {
-                name: m.label.clone(),
+                name: m.row.label.clone(),
                 points: agg
                     .taus
                     .iter()
@@ -594,11 +717,11 @@ pub fn profile_plot(o: &Outcome, agg: &Aggregates) -> Option<(String, LinePlot)>
     Some((
         "figures/profile.svg".into(),
         LinePlot {
-            title: format!("{}: performance profile over the test architectures", o.env),
+            title: title.to_string(),
             x_label: x_label.into(),
             y_label: format!(
                 "fraction of runs above τ ({}% bootstrap CI)",
-                percent(o.aggregates.level)
+                percent(level)
             ),
             series,
             log_y: false,

@@ -186,6 +186,24 @@ pub const TABLES: &[TableDoc] = &[
         ],
     },
     TableDoc {
+        file: "scores.csv",
+        doc: "Every score the aggregates read: one row per (method or composite, test architecture, \
+              replicate, run), in the order the bootstrap reads them. `trmeta aggregate` pools these \
+              files across experiments (one stratum per environment × architecture).",
+        columns: &[
+            c("environment", Text, "the environment"),
+            c("architecture", Text, "the test architecture (a stratum)"),
+            c("seen_in_training", Bool, "whether the meta-dataset was collected with this architecture"),
+            c("method", Text, "the method, or `best_fixed` / `best_schedule`"),
+            c("source", Text, "the method whose runs these are (a composite's pick on this architecture; else the method)"),
+            c("replicate", Text, "meta's replicate whose model drove the run (`0`, `1`, …); `all` for a baseline, whose runs every replicate shares"),
+            c("run", Int, "the test run (task, initial policy and rollout noise shared by every method)"),
+            c("score", Float, "the run's score under `aggregates.metric` (−inf when it diverged)"),
+            c("normalised", Float, "the score as aggregated: (score − worst)/(best − worst) under `fixed_range`, the score under `raw`"),
+            c("normalisation", Text, "`fixed_range` or `raw`"),
+        ],
+    },
+    TableDoc {
         file: "importance.csv",
         doc: "One row per input of replicate 0's chosen FQI model (the metafeatures it sees, then \
               `log10_lambda`): what the meta-model relies on (the book's \"Aggregates\" chapter).",

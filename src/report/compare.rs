@@ -17,7 +17,7 @@ use std::path::Path;
 use super::error::ReportError;
 use super::fmt::DIGITS;
 use super::svg::{LinePlot, Series};
-use super::table::{parse_csv, Cell, Record, Table};
+use super::table::{header_and_rows, Cell, Table};
 
 /// What one results directory contributes.
 #[derive(Clone, Debug, PartialEq)]
@@ -56,7 +56,7 @@ pub struct ClaimKey {
 /// Reads `manifest.json` and `claims.csv` of the results directory `dir`.
 pub fn read_entry(label: &str, dir: &Path) -> Result<Entry, ReportError> {
     let bad = |what: &str, m: String| {
-        ReportError::Inconsistent(format!("{}: {what}: {m}", dir.join(what).display()))
+        ReportError::Input(format!("{}: {what}: {m}", dir.join(what).display()))
     };
     let read =
         |name: &str| std::fs::read_to_string(dir.join(name)).map_err(|e| bad(name, e.to_string()));
@@ -81,33 +81,9 @@ pub fn read_entry(label: &str, dir: &Path) -> Result<Entry, ReportError> {
     })
 }
 
-/// A float cell of a CSV record: empty is `None`; `inf`, `-inf` as written by `fmt_f64`.
-fn number(r: &Record, c: usize) -> Result<Option<f64>, String> {
-    let s = r.fields.get(c).map(String::as_str).unwrap_or("");
-    match s {
-        "" => Ok(None),
-        "inf" => Ok(Some(f64::INFINITY)),
-        "-inf" => Ok(Some(f64::NEG_INFINITY)),
-        _ => s
-            .parse()
-            .map(Some)
-            .map_err(|_| format!("line {}: `{s}` is not a number", r.line)),
-    }
-}
-
-/// The header and rows of a CSV text, and a column finder.
-fn records(text: &str) -> Result<(Record, Vec<Record>), String> {
-    let mut records = parse_csv(text).map_err(|e| e.to_string())?;
-    if records.is_empty() {
-        return Err("empty file".into());
-    }
-    let header = records.remove(0);
-    Ok((header, records))
-}
-
 /// Per architecture of replicate 0, meta − best fixed and meta − best schedule on test.
 fn headlines(text: &str) -> Result<Vec<Headline>, String> {
-    let (header, rows) = records(text)?;
+    let (header, rows) = header_and_rows(text)?;
     let (c_rep, c_arch, c_role) = (
         header.column("replicate")?,
         header.column("architecture")?,
@@ -131,7 +107,7 @@ fn headlines(text: &str) -> Result<Vec<Headline>, String> {
             });
         }
         let roles = r.fields.get(c_role).cloned().unwrap_or_default();
-        let value = (number(r, c_diff)?, number(r, c_ci)?);
+        let value = (r.number(c_diff)?, r.number(c_ci)?);
         if let Some(h) = out.iter_mut().find(|h| h.architecture == arch) {
             for role in roles.split(';') {
                 match role {
@@ -172,7 +148,7 @@ fn flatten(path: &str, v: &toml::Value, out: &mut BTreeMap<String, String>) {
 
 /// Per claim, its verdict and binding row, from `claims.csv`'s text.
 fn claim_keys(text: &str) -> Result<BTreeMap<usize, ClaimKey>, String> {
-    let (header, rows) = records(text)?;
+    let (header, rows) = header_and_rows(text)?;
     let col = |name: &str| header.column(name);
     let (c_claim, c_holds, c_arch) = (col("claim")?, col("claim_holds")?, col("architecture")?);
     let (c_diff, c_ci, c_lower, c_bound) = (
@@ -187,8 +163,8 @@ fn claim_keys(text: &str) -> Result<BTreeMap<usize, ClaimKey>, String> {
         let k: usize = field(c_claim)
             .parse()
             .map_err(|_| format!("line {}: bad claim number", r.line))?;
-        let lower = number(&r, c_lower)?;
-        let bound = number(&r, c_bound)?;
+        let lower = r.number(c_lower)?;
+        let bound = r.number(c_bound)?;
         let margin = match (lower, bound) {
             (Some(l), Some(b)) => Some(l - b),
             _ => None,
@@ -196,8 +172,8 @@ fn claim_keys(text: &str) -> Result<BTreeMap<usize, ClaimKey>, String> {
         let key = ClaimKey {
             holds: field(c_holds) == "true",
             architecture: field(c_arch),
-            diff: number(&r, c_diff)?,
-            ci: number(&r, c_ci)?,
+            diff: r.number(c_diff)?,
+            ci: r.number(c_ci)?,
             margin,
         };
         // The binding row: no test at all first, then the smallest margin (first on ties).
@@ -325,10 +301,6 @@ pub fn compare_markdown(title: &str, table: &Table) -> String {
 /// array of numbers of one length that differ in exactly one position, that position's number
 /// (a λ range swept at its upper end plots against the upper end). `None` when the column is
 /// not numeric. Returns the axis label with it.
-fn cell(r: &Record, i: usize) -> &str {
-    r.fields.get(i).map(String::as_str).unwrap_or("")
-}
-
 fn numeric_axis(name: &str, texts: &[&str]) -> Option<(String, Vec<f64>)> {
     if let Ok(xs) = texts
         .iter()
@@ -372,7 +344,7 @@ fn numeric_axis(name: &str, texts: &[&str]) -> Option<(String, Vec<f64>)> {
 /// difference over the test runs with its interval as a band) against it, one series per
 /// test architecture and combination of the other spec values. `(file name, plot)` pairs.
 pub fn compare_plots(csv: &str) -> Result<Vec<(String, LinePlot)>, String> {
-    let (header, rows) = records(csv)?;
+    let (header, rows) = header_and_rows(csv)?;
     let cols = &header.fields;
     let first_arch = cols
         .iter()
@@ -390,7 +362,7 @@ pub fn compare_plots(csv: &str) -> Result<Vec<(String, LinePlot)>, String> {
         .collect();
     let mut out = Vec::new();
     for &v in &values {
-        let texts: Vec<&str> = rows.iter().map(|r| cell(r, v)).collect();
+        let texts: Vec<&str> = rows.iter().map(|r| r.text(v)).collect();
         let Some((label, xs)) = numeric_axis(&cols[v], &texts) else {
             continue;
         };
@@ -399,14 +371,14 @@ pub fn compare_plots(csv: &str) -> Result<Vec<(String, LinePlot)>, String> {
             let rest: Vec<String> = values
                 .iter()
                 .filter(|&&o| o != v)
-                .map(|&o| format!("{} = {}", cols[o], cell(r, o)))
+                .map(|&o| format!("{} = {}", cols[o], r.text(o)))
                 .collect();
             for (arch, c, ci) in &archs {
-                let Some(d) = number(r, *c)? else {
+                let Some(d) = r.number(*c)? else {
                     continue;
                 };
                 let h = match ci {
-                    Some(ci) => number(r, *ci)?.unwrap_or(0.0),
+                    Some(ci) => r.number(*ci)?.unwrap_or(0.0),
                     None => 0.0,
                 };
                 let mut key = arch.clone();

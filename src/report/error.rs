@@ -15,6 +15,9 @@ pub enum ReportError {
     Io(StoreError),
     /// The outcome does not fit the spec or is internally inconsistent.
     Inconsistent(String),
+    /// A results directory read back (`trmeta compare`, `trmeta aggregate`) is missing a
+    /// file or holds one that does not parse, or directories that cannot be put together.
+    Input(String),
     /// A statistic could not be computed.
     Stats { what: String, source: StatsError },
     /// A figure could not be drawn.
@@ -28,6 +31,7 @@ impl fmt::Display for ReportError {
         match self {
             ReportError::Io(e) => write!(f, "cannot write results: {e}"),
             ReportError::Inconsistent(m) => write!(f, "inconsistent outcome: {m}"),
+            ReportError::Input(m) => write!(f, "{m}"),
             ReportError::Stats { what, source } => write!(f, "{what}: {source}"),
             ReportError::Plot { file, source } => write!(f, "figure {file}: {source}"),
             ReportError::Table { file, source } => write!(f, "table {file}: {source}"),

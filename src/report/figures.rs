@@ -283,16 +283,9 @@ pub fn plots_from_csv(text: &str) -> Result<Vec<(String, LinePlot)>, String> {
         ));
     }
     let num = |r: &Record, i: usize| -> Result<f64, String> {
-        let v = &r.fields[i];
-        if v.is_empty() {
-            return Ok(f64::NAN);
-        }
-        v.parse::<f64>().map_err(|_| {
-            format!(
-                "figures.csv line {}: `{v}` in `{}` is not a number",
-                r.line, FIGURE_COLUMNS[i]
-            )
-        })
+        r.number(i)
+            .map(|x| x.unwrap_or(f64::NAN))
+            .map_err(|e| format!("figures.csv: {e} in `{}`", FIGURE_COLUMNS[i]))
     };
     let mut out: Vec<(String, LinePlot)> = Vec::new();
     for r in rows {

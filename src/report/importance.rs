@@ -196,12 +196,9 @@ pub fn importance_figure_from_csv(text: &str) -> Result<Option<String>, String> 
         col("model")?,
     );
     let num = |r: &super::table::Record, c: usize| -> Result<f64, String> {
-        let cell = r.fields.get(c).map(String::as_str).unwrap_or("");
-        if cell.is_empty() {
-            return Ok(f64::NAN);
-        }
-        cell.parse()
-            .map_err(|_| format!("importance.csv: bad number {cell:?}"))
+        r.number(c)
+            .map(|x| x.unwrap_or(f64::NAN))
+            .map_err(|e| format!("importance.csv: {e}"))
     };
     let mut inputs = Vec::new();
     let (mut imp, mut perm) = (Vec::new(), Vec::new());

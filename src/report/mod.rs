@@ -39,6 +39,7 @@ pub mod fmt;
 pub mod importance;
 pub mod intervals;
 pub mod manifest;
+pub mod pooled;
 pub mod replicates;
 pub mod stats;
 pub mod summary;

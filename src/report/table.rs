@@ -255,6 +255,35 @@ impl Record {
             .position(|f| f == name)
             .ok_or_else(|| format!("no column `{name}`"))
     }
+
+    /// The float in column `c`: empty is `None`; `inf`, `-inf` as written by `fmt_f64`.
+    pub fn number(&self, c: usize) -> Result<Option<f64>, String> {
+        let s = self.fields.get(c).map(String::as_str).unwrap_or("");
+        match s {
+            "" => Ok(None),
+            "inf" => Ok(Some(f64::INFINITY)),
+            "-inf" => Ok(Some(f64::NEG_INFINITY)),
+            _ => s
+                .parse()
+                .map(Some)
+                .map_err(|_| format!("line {}: `{s}` is not a number", self.line)),
+        }
+    }
+
+    /// The text in column `c` (empty when the record is short).
+    pub fn text(&self, c: usize) -> &str {
+        self.fields.get(c).map(String::as_str).unwrap_or("")
+    }
+}
+
+/// The header and the rows of a CSV text (an error for an empty one).
+pub fn header_and_rows(text: &str) -> Result<(Record, Vec<Record>), String> {
+    let mut records = parse_csv(text).map_err(|e| e.to_string())?;
+    if records.is_empty() {
+        return Err("empty file".into());
+    }
+    let header = records.remove(0);
+    Ok((header, records))
 }
 
 /// Parses RFC 4180 CSV (quoted fields may hold commas, `""` and line breaks; `\n` or `\r\n`

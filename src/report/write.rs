@@ -10,6 +10,7 @@
 //! | `dataset.csv` | the meta-dataset ⟨φ_t, λ_t, l_t, φ_{t+1}, last⟩ with session metadata |
 //! | `replicates.csv` | per (replicate, architecture, method): score mean and CI, meta − method paired over runs, which claim baseline it is (see [`super::replicates`]) |
 //! | `aggregates.csv` | per method: mean, median, IQM, optimality gap of the normalised scores and P(meta > method), with stratified bootstrap intervals (see [`super::aggregate_table`]) |
+//! | `scores.csv` | per (method or composite, architecture, replicate, run): the raw and normalised score the aggregates read (`trmeta aggregate` pools it across experiments) |
 //! | `importance.csv` | per input of replicate 0's chosen model (metafeatures, log10 λ): impurity and permutation importance with ranks (see [`super::importance`]) |
 //! | `summary.md` | per architecture and method: mean and final return with CI, best fixed λ, paired meta − best fixed; the aggregates; the importances |
 //! | `claims.md` | each `[[claims]]` and `aggregates.claims` entry evaluated (see [`super::claims`]) |
@@ -44,7 +45,8 @@ use crate::outcome::Outcome;
 use crate::store::sha256_hex;
 
 use super::aggregate_table::{
-    aggregate_section, aggregates, aggregates_table, claims_section, profile_plot, AggregateVerdict,
+    aggregate_section, aggregates, aggregates_table, claims_section, profile_plot, scores_table,
+    AggregateVerdict,
 };
 use super::claims::{self, ClaimVerdict};
 use super::error::ReportError;
@@ -130,7 +132,11 @@ pub fn render_results(outcome: &Outcome, facts: &RunFacts) -> Result<Rendered, R
     put("dataset.csv", dataset_table(outcome)?.to_csv());
     put("replicates.csv", replicates_table(outcome)?.to_csv());
     let agg = aggregates(outcome);
-    put("aggregates.csv", aggregates_table(outcome, &agg)?.to_csv());
+    put(
+        "aggregates.csv",
+        aggregates_table(outcome.aggregates.normalisation, &agg)?.to_csv(),
+    );
+    put("scores.csv", scores_table(outcome, &agg)?.to_csv());
     put("importance.csv", importance_table(outcome)?.to_csv());
     put(
         "summary.md",

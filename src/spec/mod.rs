@@ -35,7 +35,7 @@ pub use sweep::{
     describe as describe_overrides, load_sweep, sweep_names, sweep_of_text, Sweep, SweepPoint,
 };
 pub use types::*;
-pub use validate::{MAX_HIDDEN_LAYERS, MAX_HIDDEN_WIDTH};
+pub use validate::{AGGREGATE_REPS, MAX_HIDDEN_LAYERS, MAX_HIDDEN_WIDTH};
 
 use de::NodeDe;
 use error::Sources;

@@ -17,6 +17,7 @@ pub const TABLES: &[&str] = &[
     "dataset.csv",
     "importance.csv",
     "runs.csv",
+    "scores.csv",
     "summary.md",
     "validation.csv",
     "validation_runs.csv",

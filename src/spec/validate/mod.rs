@@ -786,8 +786,8 @@ fn selector(c: &mut Checker, pol: &PolicySpec, at: &[String], sel: &Architecture
     }
 }
 
-/// The bounds of the bootstrap resamples of `[aggregates]`.
-const AGGREGATE_REPS: std::ops::RangeInclusive<usize> = 100..=100_000;
+/// The bounds of the bootstrap resamples of `[aggregates]` (and of `trmeta aggregate --reps`).
+pub const AGGREGATE_REPS: std::ops::RangeInclusive<usize> = 100..=100_000;
 
 /// `[aggregates]`: its numbers, a normalisation the test grid can give, and claims whose
 /// baseline the test runs.
