@@ -35,6 +35,7 @@ fn trpo_config() -> TrpoConfig {
         line_search_steps: 10,
         gae_lambda: 0.97,
         baseline: Baseline::Linear,
+        fisher_subsample: 1,
     }
 }
 

@@ -68,6 +68,7 @@ fn trpo_update(c: &mut Criterion) {
         line_search_steps: 10,
         gae_lambda: 0.97,
         baseline: Baseline::Linear,
+        fisher_subsample: 1,
     };
     let (_, report) = step(&policy, &batch, 0.01, &cfg);
     assert!(report.accepted, "{report:?}");
@@ -97,6 +98,14 @@ fn trpo_update(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("update_mlp3x64_10k_samples_10cg", |b| {
         b.iter(|| step(&policy, &batch, 0.01, &cfg))
+    });
+    // `inner.fisher_subsample = 5`: the conjugate gradient's products on every fifth sample.
+    let sub = TrpoConfig {
+        fisher_subsample: 5,
+        ..cfg.clone()
+    };
+    group.bench_function("update_mlp3x64_10k_samples_10cg_fisher_subsample_5", |b| {
+        b.iter(|| step(&policy, &batch, 0.01, &sub))
     });
     group.finish();
 }

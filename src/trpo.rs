@@ -51,6 +51,11 @@ pub struct TrpoConfig {
     /// λ of GAE (1 = Monte-Carlo returns minus the baseline).
     pub gae_lambda: f64,
     pub baseline: Baseline,
+    /// The Fisher-vector products (conjugate gradient and the step's xᵀFx) use every k-th
+    /// sample of the batch, from the first (OpenAI Baselines' TRPO uses k = 5); 1 = every
+    /// sample, the exact product. The gradient, surrogate and line-search KL always use the
+    /// whole batch.
+    pub fisher_subsample: usize,
 }
 
 /// What one update did.
@@ -123,14 +128,18 @@ pub fn step(policy: &Policy, batch: &Batch, lambda: f64, cfg: &TrpoConfig) -> (P
     //    information, i.e. the Hessian of the mean KL at θ_old ("an iterative conjugate
     //    gradient optimization to find the search direction, to approximate the natural
     //    gradient", §2).
-    let x = conjugate_gradient(&old, &g, cfg);
+    let sub_obs: Option<Vec<f64>> = (cfg.fisher_subsample > 1)
+        .then(|| every_kth_row(&batch.obs, batch.obs_dim, cfg.fisher_subsample));
+    let sub = sub_obs.as_deref().map(|o| policy.forward_cache(o));
+    let fisher = sub.as_ref().unwrap_or(&old);
+    let x = conjugate_gradient(fisher, &g, cfg);
     if !all_finite(&x) {
         return stays("non-finite conjugate-gradient solution", true);
     }
 
     // 4. The full step β·x with ½ (βx)ᵀF(βx) = λ: the quadratic model of the constraint
     //    D_KL(π_t ‖ π_{t+1}) ≤ λ of eq. (3) is tight there.
-    let x_fx = dot(&x, &old.fisher_vector_product(&x));
+    let x_fx = dot(&x, &fisher.fisher_vector_product(&x));
     if !x_fx.is_finite() {
         return stays("non-finite xᵀFx", true);
     }
@@ -432,6 +441,11 @@ fn conjugate_gradient(old: &ForwardCache<'_>, g: &[f64], cfg: &TrpoConfig) -> Ve
 // Helpers
 // ---------------------------------------------------------------------------------------
 
+/// Rows 0, k, 2k, … of a row-major matrix with `cols` columns.
+fn every_kth_row(m: &[f64], cols: usize, k: usize) -> Vec<f64> {
+    m.chunks_exact(cols).step_by(k).flatten().copied().collect()
+}
+
 /// Σ_k a_k b_k in index order.
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
@@ -487,6 +501,7 @@ mod tests {
             line_search_steps: 10,
             gae_lambda: 0.97,
             baseline,
+            fisher_subsample: 1,
         }
     }
 
@@ -744,6 +759,78 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// `fisher_subsample = k` computes the Fisher-vector products on rows 0, k, 2k, … only:
+    /// on a batch whose every sample appears k times in a row, that subsample holds each
+    /// distinct sample once, so F (a mean over samples) and hence the step are those of the
+    /// exact product, up to rounding; on an ordinary batch the step differs, and the line
+    /// search (on every sample) still keeps the KL within λ.
+    #[test]
+    fn a_fisher_subsample_is_every_kth_sample() {
+        let k = 5;
+        let p = policy(&[8], 3, 50);
+        let base = regression_batch(&p, 120, 51);
+        let rep = |v: &[f64], w: usize| -> Vec<f64> {
+            v.chunks_exact(w)
+                .flat_map(|row| std::iter::repeat_n(row, k).flatten().copied())
+                .collect()
+        };
+        let n = base.len() * k;
+        let repeated = Batch {
+            obs: rep(&base.obs, 3),
+            next_obs: rep(&base.next_obs, 3),
+            actions: rep(&base.actions, 1),
+            rewards: rep(&base.rewards, 1),
+            returns: rep(&base.returns, 1),
+            timesteps: vec![0; n],
+            terminal: vec![true; n],
+            traj_starts: (0..=n).collect(),
+            ..base.clone()
+        };
+        let v: Vec<f64> = (0..p.params().len())
+            .map(|i| (i as f64 * 0.37).sin())
+            .collect();
+        let f_rep = p.fisher_vector_product(&repeated.obs, &v);
+        let f_sub = p.fisher_vector_product(&every_kth_row(&repeated.obs, 3, k), &v);
+        let f_base = p.fisher_vector_product(&base.obs, &v);
+        assert_eq!(f_sub, f_base, "the subsample is the base batch");
+        let fs = f_rep.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for (x, y) in f_rep.iter().zip(&f_sub) {
+            assert!((x - y).abs() <= 1e-13 * fs, "{x} vs {y}");
+        }
+        // The spec's damping 0.1 keeps (F + δI) well conditioned, so the conjugate gradient
+        // does not amplify the rounding of the two F's (with δ = 1e-3 it does, to 1e-4).
+        let exact = TrpoConfig {
+            cg_damping: 0.1,
+            ..config(Algorithm::Xtrpo, Baseline::None)
+        };
+        let sub = TrpoConfig {
+            fisher_subsample: k,
+            ..exact.clone()
+        };
+        let lambda = 0.05;
+        let (a, ra) = step(&p, &repeated, lambda, &exact);
+        let (b, rb) = step(&p, &repeated, lambda, &sub);
+        assert!(ra.accepted && rb.accepted, "{ra:?} {rb:?}");
+        let scale = a.params().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for (x, y) in a.params().iter().zip(b.params()) {
+            assert!((x - y).abs() <= 1e-9 * scale, "{x} vs {y}");
+        }
+        // An ordinary batch: another step, within the trust region all the same.
+        let (c, rc) = step(&p, &base, lambda, &exact);
+        let (d, rd) = step(&p, &base, lambda, &sub);
+        assert!(rc.accepted && rd.accepted);
+        assert_ne!(c.params(), d.params());
+        let kl = p.mean_kl(&d, &base.obs);
+        assert!(kl <= lambda && kl > 0.0, "KL {kl} vs λ {lambda}");
+        // k larger than the batch: the first sample alone, still a finite step.
+        let one = TrpoConfig {
+            fisher_subsample: 1000,
+            ..exact
+        };
+        let (_, r1) = step(&p, &base, lambda, &one);
+        assert!(!r1.non_finite, "{r1:?}");
     }
 
     /// Four samples at z = 1 rewarded, one at z = 3 punished, three at z = 0 punished: the

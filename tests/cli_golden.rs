@@ -23,7 +23,11 @@ fn check_passes_after_bless_and_names_file_row_and_column_of_a_perturbed_number(
         dir.path(),
         &["bless", s.as_str(), "--profile", "smoke", "--quiet"],
     );
-    assert!(stdout(&out).contains("blessed 10 files"), "{}", stdout(&out));
+    assert!(
+        stdout(&out).contains("blessed 10 files"),
+        "{}",
+        stdout(&out)
+    );
     let golden = dir.path().join("golden/minigolf/smoke");
     let mut names: Vec<String> = fs::read_dir(&golden)
         .expect("golden dir")

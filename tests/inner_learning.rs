@@ -80,6 +80,7 @@ fn learn(s: &Setting, hidden: &[usize], iterations: usize, seed: u64) -> (f64, f
         line_search_steps: 10,
         gae_lambda: s.gae_lambda,
         baseline: Baseline::Linear,
+        fisher_subsample: 1,
     };
     let before = evaluate(&env, &policy, s, seed + 1);
     let horizon = s.kind.default_horizon();

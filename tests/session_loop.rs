@@ -25,6 +25,7 @@ fn config(steps: usize) -> SessionConfig {
             line_search_steps: 6,
             gae_lambda: 1.0,
             baseline: Baseline::Linear,
+            fisher_subsample: 1,
         },
         metafeatures: MetafeatureConfig {
             k: 3,

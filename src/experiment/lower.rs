@@ -183,6 +183,7 @@ fn trpo_config(inner: &spec::InnerSpec) -> TrpoConfig {
             spec::BaselineName::None => Baseline::None,
             spec::BaselineName::Linear => Baseline::Linear,
         },
+        fisher_subsample: inner.fisher_subsample,
     }
 }
 

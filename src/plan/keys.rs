@@ -82,6 +82,14 @@ struct Inner {
     line_search_steps: usize,
     gae_lambda: f64,
     baseline: &'static str,
+    /// Only when not 1, so every key of an exact-product spec is what it was before the
+    /// field existed.
+    #[serde(skip_serializing_if = "is_one")]
+    fisher_subsample: usize,
+}
+
+fn is_one(k: &usize) -> bool {
+    *k == 1
 }
 
 /// What every learning session reads, whatever its stage.
@@ -121,6 +129,7 @@ fn session(x: &Experiment) -> Session {
                 Baseline::None => "none",
                 Baseline::Linear => "linear",
             },
+            fisher_subsample: t.fisher_subsample,
         },
         knn_k: s.metafeatures.k,
         sample_cap: s.metafeatures.sample_cap,

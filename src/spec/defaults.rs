@@ -29,6 +29,11 @@ pub(crate) fn cg_tolerance() -> f64 {
     1e-10
 }
 
+/// `inner.fisher_subsample`: 1, the exact Fisher-vector product over the whole batch.
+pub(crate) fn fisher_subsample() -> usize {
+    1
+}
+
 /// `inner.line_search_steps`: 10, Spinning Up's `backtrack_iters`.
 pub(crate) fn line_search_steps() -> usize {
     10

@@ -41,6 +41,13 @@ pub struct InnerSpec {
     /// (the prototype).
     #[serde(default = "defaults::baseline")]
     pub baseline: BaselineName,
+    /// The Fisher-vector products of the conjugate gradient use every k-th sample of the
+    /// batch (OpenAI Baselines' TRPO: 5), a cheaper approximation of the natural gradient;
+    /// the gradient and the line search's KL still use every sample. Default 1: the exact
+    /// product, as the paper profiles run.
+    #[serde(default = "defaults::fisher_subsample")]
+    #[schemars(range(min = 1, max = 1000))]
+    pub fisher_subsample: usize,
 }
 
 /// TRPO variant.

@@ -457,6 +457,16 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
             "a few halvings (the customary 10)",
         );
     }
+    if !(1..=MAX_FISHER_SUBSAMPLE).contains(&inner.fisher_subsample) {
+        c.err(
+            p(&["inner", "fisher_subsample"]),
+            format!(
+                "must be in 1..={MAX_FISHER_SUBSAMPLE}, found {}",
+                inner.fisher_subsample
+            ),
+            "1 (every sample, the exact product) or 5 (OpenAI Baselines' every fifth)",
+        );
+    }
     c.field(p(&["inner", "cg_damping"]), inner.cg_damping);
     c.field(p(&["inner", "cg_tolerance"]), inner.cg_tolerance);
     c.field(p(&["inner", "gae_lambda"]), inner.gae_lambda);
@@ -867,6 +877,9 @@ pub const MAX_HIDDEN_LAYERS: usize = 16;
 /// The most conjugate-gradient iterations per update: each costs a Fisher-vector product
 /// (the work estimate assumes the customary 10), and CG has converged long before.
 pub const MAX_CG_ITERATIONS: usize = 1000;
+
+/// The largest `inner.fisher_subsample` stride.
+pub const MAX_FISHER_SUBSAMPLE: usize = 1000;
 
 /// The most halvings of a line search: past 2⁻⁶⁰ a step no longer changes any parameter.
 pub const MAX_LINE_SEARCH_STEPS: usize = 60;
