@@ -13,6 +13,8 @@ for spec in elikoeidis minigolf cartpole; do
   diff -r "$tmp/figures/$spec" "book/src/figures/$spec" \
     || { echo "book/src/figures/$spec differs from what golden/$spec/paper renders: run bash book/render.sh"; exit 1; }
 done
+diff -r "$tmp/figures/pooled" "book/src/figures/pooled" \
+  || { echo "book/src/figures/pooled differs from what trmeta aggregate golden/*/paper renders: run bash book/render.sh"; exit 1; }
 diff -r "$tmp/figures/sweeps" "book/src/figures/sweeps" \
   || { echo "book/src/figures/sweeps differs from what golden/sweeps renders: run bash book/render.sh"; exit 1; }
 diff -r "$tmp/generated" book/src/generated \

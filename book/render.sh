@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Renders what the book shows from the committed paper golden alone (no run): the figures of
-# each spec (`trmeta figures golden/<spec>/paper`) and the front page's status table (the
+# each spec (`trmeta figures golden/<spec>/paper`), the aggregates pooled over the three
+# (`trmeta aggregate golden/*/paper`: aggregates.md, aggregates.csv, profile.svg) and the front page's status table (the
 # summary table of every golden claims.md). The chapters include golden's claims.md and
 # summary.md directly. Usage: bash book/render.sh [OUT]  (default: book/src; CI renders into
 # a temporary directory and compares it with the committed files).
@@ -21,6 +22,12 @@ for sweep in minigolf/paper/lambda-range; do
   rm -f "$dir"/*.svg
   target/release/trmeta figures "golden/sweeps/$sweep" --out "$dir" 2>/dev/null
 done
+# The aggregates over the three environments at once, from the paper golden's scores.csv.
+dir="$out/figures/pooled"
+mkdir -p "$dir"
+rm -f "$dir"/*
+target/release/trmeta aggregate golden/elikoeidis/paper golden/minigolf/paper golden/cartpole/paper \
+  --out "$dir" >/dev/null
 mkdir -p "$out/generated"
 python3 - "$out/generated/status.md" <<'PY'
 import re, sys
