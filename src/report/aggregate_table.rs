@@ -631,16 +631,20 @@ pub fn aggregate_section(o: &Outcome, agg: &Aggregates) -> Result<String, Report
         percent(a.level),
         a.reps
     );
-    if let Some(g) = a.gamma {
-        let _ = writeln!(
-            s,
-            "- optimality gap: γ − mean(min(x, γ)) with γ = {}",
-            fmt_f64(g)
-        );
-    }
+    s.push_str(&gap_line(a.gamma));
     s.push('\n');
     s.push_str(&methods_markdown(agg, "summary.md")?);
     Ok(s)
+}
+
+/// The bullet stating the optimality gap's γ (empty without one).
+pub fn gap_line(gamma: Option<f64>) -> String {
+    gamma.map_or(String::new(), |g| {
+        format!(
+            "- optimality gap: γ − mean(min(x, γ)) with γ = {}\n",
+            fmt_f64(g)
+        )
+    })
 }
 
 /// The Markdown table of every method's aggregates (the summary's and `trmeta aggregate`'s).

@@ -23,12 +23,11 @@ use std::path::Path;
 use crate::experiment::{Method, Normalisation};
 
 use super::aggregate_table::{
-    aggregates_table, methods_markdown, profile_figure, summarise, Aggregates, Bootstrap, RunTag,
-    ScoreRow, SCORE_COLUMNS,
+    aggregates_table, gap_line, methods_markdown, profile_figure, summarise, Aggregates, Bootstrap,
+    RunTag, ScoreRow, SCORE_COLUMNS,
 };
 use super::error::ReportError;
 use super::figures::percent;
-use super::fmt::fmt_f64;
 use super::table::{header_and_rows, Table};
 use super::tables::push;
 
@@ -383,13 +382,7 @@ impl Pooled {
             b.reps,
             b.seed
         );
-        if let Some(g) = b.gamma {
-            let _ = writeln!(
-                s,
-                "- optimality gap: γ − mean(min(x, γ)) with γ = {}",
-                fmt_f64(g)
-            );
-        }
+        s.push_str(&gap_line(b.gamma));
         s.push('\n');
         s.push_str(&methods_markdown(&self.aggregates, "aggregates.md")?);
         Ok(s)
