@@ -33,6 +33,7 @@ pub mod aggregates;
 pub mod claims;
 pub mod columns;
 pub mod compare;
+pub mod crossed;
 pub mod error;
 pub mod figures;
 pub mod fmt;
