@@ -43,6 +43,7 @@ fn check_passes_after_bless_and_names_file_row_and_column_of_a_perturbed_number(
             "dataset.csv.sha256",
             "figures.csv",
             "importance.csv",
+            "pooled.csv",
             "replicates.csv",
             "scores.csv",
             "summary.md",
@@ -52,7 +53,7 @@ fn check_passes_after_bless_and_names_file_row_and_column_of_a_perturbed_number(
 
     let out = ok_in(dir.path(), &check);
     assert!(
-        stdout(&out).starts_with("ok: 10 files match"),
+        stdout(&out).starts_with("ok: 11 files match"),
         "{}",
         stdout(&out)
     );

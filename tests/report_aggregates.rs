@@ -22,7 +22,9 @@ fn a_fixed_matrix_by_hand() {
     // each end leaves 0.3 0.4 0.5 0.6 (scipy.stats.trim_mean(x, 0.25) = 0.45).
     let a = m(&[&[0.1, 0.4, 0.9, 0.3], &[0.8, 0.2, 0.6, 0.5]]);
     assert_eq!(interquartile_mean(&a), (0.3 + 0.4 + 0.5 + 0.6) / 4.0);
-    assert_eq!(median(&a), (0.4 + 0.5) / 2.0);
+    // rliable's median: of the strata's means 0.425 and 0.525.
+    let means = [(0.1 + 0.4 + 0.9 + 0.3) / 4.0, (0.8 + 0.2 + 0.6 + 0.5) / 4.0];
+    assert_eq!(median(&a), (means[0] + means[1]) / 2.0);
     let all = [0.1, 0.4, 0.9, 0.3, 0.8, 0.2, 0.6, 0.5];
     assert_eq!(mean(&a), all.iter().sum::<f64>() / 8.0);
     // Optimality gap at γ = 0.5: 0.5 − mean(0.1, 0.4, 0.5, 0.3, 0.5, 0.2, 0.5, 0.5).
@@ -40,6 +42,28 @@ fn a_fixed_matrix_by_hand() {
     let d = m(&[&[f64::NEG_INFINITY, 1.0, 2.0, 3.0]]);
     assert_eq!(interquartile_mean(&d), 1.5);
     assert_eq!(mean(&d), f64::NEG_INFINITY);
+}
+
+#[test]
+fn every_point_estimate_on_a_three_stratum_matrix_by_hand() {
+    // Three strata of 3, 2 and 4 runs (rliable's tasks), and a baseline with 1, 2 and 1.
+    let x = m(&[&[0.2, 0.4, 0.9], &[0.1, 0.3], &[0.6, 1.0, 0.8, 1.2]]);
+    let y = m(&[&[0.4], &[0.3, 0.0], &[0.8]]);
+    // Mean of all nine scores: 5.5 / 9.
+    assert!((mean(&x) - 5.5 / 9.0).abs() < 1e-15);
+    // Median over strata of the strata's means 0.5, 0.2, 0.9: 0.5 (the median of all nine
+    // scores would be 0.6).
+    assert!((median(&x) - 0.5).abs() < 1e-15, "{}", median(&x));
+    // IQM: sorted 0.1 0.2 | 0.3 0.4 0.6 0.8 0.9 | 1.0 1.2, ⌊9/4⌋ = 2 trimmed each end: 3.0 / 5.
+    assert!((interquartile_mean(&x) - 0.6).abs() < 1e-15);
+    // Optimality gap at γ = 1: 1 − mean(0.2, 0.4, 0.9, 0.1, 0.3, 0.6, 1, 0.8, 1) = 1 − 5.3 / 9.
+    assert!((optimality_gap(&x, 1.0) - (1.0 - 5.3 / 9.0)).abs() < 1e-15);
+    // P(X > Y) per stratum: {0.2, 0.4, 0.9} vs 0.4: 0 + ½ + 1 of 3; {0.1, 0.3} vs {0.3, 0}:
+    // (0 + 1) + (½ + 1) of 4; {0.6, 1, 0.8, 1.2} vs 0.8: 0 + 1 + ½ + 1 of 4. Their mean:
+    assert_eq!(
+        probability_of_improvement(&x, &y),
+        (1.5 / 3.0 + 2.5 / 4.0 + 2.5 / 4.0) / 3.0
+    );
 }
 
 #[test]

@@ -291,6 +291,7 @@ const FILES: [&str; 19] = [
     "validation_runs.csv",
     "dataset.csv",
     "replicates.csv",
+    "pooled.csv",
     "summary.md",
     "claims.md",
     "claims.csv",
@@ -816,11 +817,13 @@ fn replicates_that_disagree_follow_the_stated_rule() {
     assert_eq!(v.replicates.len(), 4);
     let passing: Vec<bool> = v.replicates.iter().map(|r| r.holds).collect();
     assert_eq!(passing, [false, true, true, true]);
-    // Pooled: the replicates' mean differences −1.25, 0.25, 0.35, 0.45 (mean −0.05, s ≈ 0.80)
-    // give an interval around −0.05 ± 0.94 over 4 replicates: the pooled test fails.
-    let p = v.pooled[0].paired.unwrap();
-    assert_eq!(p.n, 4);
-    assert!((p.mean_diff + 0.05).abs() < 1e-9, "{p:?}");
+    // Pooled: the crossed design of 4 replicates × the runs, its replicate means −1.25, 0.25,
+    // 0.35, 0.45 (grand mean −0.05): an interval around −0.05 that the replicates' spread
+    // alone keeps wide: the pooled test fails.
+    let p = v.pooled[0].crossed.unwrap();
+    assert_eq!((p.replicates, v.pooled[0].dropped_runs), (4, 0));
+    assert!((p.mean + 0.05).abs() < 1e-9, "{p:?}");
+    assert!(p.var_replicate > 0.0 && p.lo() < 0.0, "{p:?}");
     assert!(!v.pooled_holds() && !v.holds);
     // 3 of 4 replicates pass: enough for a fraction of 0.75, not for 1.
     assert!(verdict(HoldsIf::Replicates, 0.75).holds);

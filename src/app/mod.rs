@@ -59,6 +59,7 @@ pub const GOLDEN_COPY: &[&str] = &[
     "curves.csv",
     "figures.csv",
     "importance.csv",
+    "pooled.csv",
     "replicates.csv",
     "scores.csv",
     "summary.md",

@@ -2,7 +2,8 @@
 //! architecture, its runs the columns), as Agarwal et al. (NeurIPS 2021, "Deep RL at the
 //! Edge of the Statistical Precipice") define them and their `rliable` library computes them:
 //!
-//! - **mean** and **median** of all scores;
+//! - **mean** of all scores, and **median**: the median over strata of the per-stratum mean
+//!   scores (rliable's `aggregate_median`; with one stratum, the mean);
 //! - **interquartile mean** (IQM): the mean of the middle 50% of all scores, trimming
 //!   ⌊0.25·n⌋ from each end of the sorted scores (scipy's `trim_mean(x, 0.25)`);
 //! - **optimality gap** at γ: γ − mean(min(x, γ)), how far scores fall short of γ;
@@ -43,9 +44,11 @@ pub fn mean(m: &[Vec<f64>]) -> f64 {
     mean_of(&flat(m).collect::<Vec<_>>())
 }
 
-/// The median of every score (the mean of the two middle ones for an even count).
+/// rliable's median: the median over strata of each stratum's mean score (the mean of the
+/// two middle ones for an even count of strata; one stratum: its mean). A stratum without
+/// scores has no mean (NaN, sorted last).
 pub fn median(m: &[Vec<f64>]) -> f64 {
-    let v = sorted(flat(m));
+    let v = sorted(m.iter().map(|r| mean_of(r)));
     let n = v.len();
     if n == 0 {
         return f64::NAN;
@@ -171,12 +174,14 @@ mod tests {
         // 1..=8 in two strata: IQM trims 2 from each end: mean(3, 4, 5, 6) = 4.5.
         let a = m(&[&[8.0, 1.0, 5.0, 3.0], &[2.0, 7.0, 4.0, 6.0]]);
         assert_eq!(interquartile_mean(&a), 4.5);
+        // The strata's means 4.25 and 4.75: their median 4.5.
         assert_eq!(median(&a), 4.5);
         assert_eq!(mean(&a), 4.5);
         // 1..=10: ⌊10/4⌋ = 2 trimmed each end, mean(3..=8) = 5.5; an outlier does not move it.
         let b = m(&[&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 1e9]]);
         assert_eq!(interquartile_mean(&b), 5.5);
-        assert_eq!(median(&b), 5.5);
+        // One stratum: the median over strata is its mean, which the outlier does move.
+        assert_eq!(median(&b), mean(&b));
         // Optimality gap at γ = 1: 1 − mean(0.5, 1, 0.8) = 1 − 2.3/3.
         let c = m(&[&[0.5, 1.2], &[0.8]]);
         assert!((optimality_gap(&c, 1.0) - (1.0 - 2.3 / 3.0)).abs() < 1e-15);

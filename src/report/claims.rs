@@ -20,13 +20,24 @@
 //! (and fails when it selects none).
 //!
 //! **Replicates.** The test is run per replicate (its own model and, `best_by =
-//! "validation"`, its own best fixed λ) and pooled: per architecture, each replicate's mean
-//! paired difference is one unit, and the same bound is tested on the t-interval over
-//! replicates (δ relative to the mean of the replicates' baseline means). The claim's
-//! `holds_if` decides: the pooled test (default), at least `replicate_fraction` of the
-//! replicates passing, or both. With one replicate, the verdict is that replicate's test.
-
-use std::fmt::Write as _;
+//! "validation"`, its own best fixed λ) and pooled. The pooled test is on the crossed design
+//! replicate × test run ([`super::crossed`]): the differences d_rj = meta_rj − baseline_rj of
+//! every replicate r on every run j, with the interval of their grand mean from the
+//! variance components of replicates, runs and their interaction (Satterthwaite df). It
+//! estimates the mean over the meta-learning's randomness *and* the task distribution, not
+//! given the drawn test tasks, so its interval is wider than a t-interval over the replicate
+//! means and differs by baseline. δ is relative to the mean of the replicates' baseline
+//! means. Divergence in the design: meta diverging on any run of any replicate fails the
+//! pooled test there (as it fails each replicate's); a baseline diverging (score −∞) where
+//! meta did not makes the expected difference +∞, so a non-inferiority claim holds there,
+//! and a superiority claim is tested on the runs where every replicate's pair is finite (the
+//! runs left out are counted). The claim's `holds_if` decides: the pooled test (default), at
+//! least `replicate_fraction` of the replicates passing, or both. With one replicate, the
+//! verdict is that replicate's test.
+//!
+//! **Decided or not** ([`super::decide`]): each row a verdict rests on also says whether its
+//! interval clears the bound (holds), lies below it (refuted) or straddles it (undecided), and
+//! for an undecided one how many test runs would decide it.
 
 use crate::experiment::{BaselineKind, BestBy, Claim, ClaimTest, HoldsIf, Method};
 use crate::outcome::queries::{
@@ -34,10 +45,12 @@ use crate::outcome::queries::{
 };
 use crate::outcome::{Outcome, ReplicateView, TestArchitecture};
 
+use super::crossed::CrossedCi;
+use super::decide::{decisiveness, Decision, Decisiveness};
 use super::error::ReportError;
-use super::fmt::{fmt_ci, fmt_f64, fmt_sig, DIGITS};
-use super::intervals::{ci_of_finite, finite_part, paired_finite};
-use super::stats::{paired, Ci, Paired};
+use super::fmt::{fmt_ci, fmt_sig, DIGITS};
+use super::intervals::{ci_of_finite, crossed_finite, differences, finite_part, paired_finite};
+use super::stats::{Ci, Paired};
 use super::table::{Cell, Table};
 
 /// A claim tested on one architecture in one replicate.
@@ -59,6 +72,8 @@ pub struct ArchVerdict {
     /// The paired difference meta − baseline (over the runs where both are finite).
     pub paired: Option<Paired>,
     pub holds: bool,
+    /// Holds, refuted or undecided, and what would decide it.
+    pub decided: Decisiveness,
     /// The comparison in words, with its numbers.
     pub reason: String,
 }
@@ -72,16 +87,20 @@ pub struct ReplicateVerdict {
     pub architectures: Vec<ArchVerdict>,
 }
 
-/// The pooled test of a claim on one architecture: each replicate's mean paired difference
-/// one unit.
+/// The pooled test of a claim on one architecture: the crossed design replicate × run of
+/// meta − baseline.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PooledVerdict {
     pub architecture: String,
-    /// The replicates' mean paired differences as pairs with 0 (n = replicates used).
-    pub paired: Option<Paired>,
+    /// The crossed design's interval (over the runs where every replicate's pair is finite).
+    pub crossed: Option<CrossedCi>,
+    /// Runs left out of the design: some replicate's pair is not finite there.
+    pub dropped_runs: usize,
     /// δ in return units (0 for superiority).
     pub delta: f64,
     pub holds: bool,
+    /// Holds, refuted or undecided, and what would decide it.
+    pub decided: Decisiveness,
     pub reason: String,
 }
 
@@ -165,13 +184,55 @@ impl ClaimVerdict {
     }
 }
 
-/// One row a verdict rests on: (architecture, baseline label, paired test, δ, holds).
-type BasisRow<'a> = (&'a str, Option<&'a str>, Option<&'a Paired>, f64, bool);
+/// One row a verdict rests on: replicate 0's test on an architecture (one replicate) or the
+/// pooled test (several).
+pub struct BasisRow<'a> {
+    pub architecture: &'a str,
+    /// The baseline's label (`None` for the pooled row, whose baseline is per replicate).
+    pub baseline: Option<&'a str>,
+    /// The interval: the crossed design, or replicate 0's paired test as a one-replicate one.
+    pub interval: Option<CrossedCi>,
+    pub delta: f64,
+    pub holds: bool,
+    pub decided: Decisiveness,
+}
+
+impl ClaimVerdict {
+    /// The rows the verdict rests on, in order (`level`: the test's interval level).
+    pub fn basis(&self, level: f64) -> Vec<BasisRow<'_>> {
+        if self.replicates.len() >= 2 {
+            return self
+                .pooled
+                .iter()
+                .map(|p| BasisRow {
+                    architecture: &p.architecture,
+                    baseline: None,
+                    interval: p.crossed,
+                    delta: p.delta,
+                    holds: p.holds,
+                    decided: p.decided,
+                })
+                .collect();
+        }
+        self.architectures()
+            .iter()
+            .map(|a| BasisRow {
+                architecture: &a.architecture,
+                baseline: a.baseline.as_deref(),
+                interval: a.paired.map(|p| CrossedCi::one_replicate(&p, level)),
+                delta: a.delta,
+                holds: a.holds,
+                decided: a.decided,
+            })
+            .collect()
+    }
+}
 
 /// `claims.csv`: per claim, the rows its verdict rests on — replicate 0's architectures with
 /// one replicate, the pooled test per architecture with several — each with meta − baseline,
-/// its interval and the bound its lower end must clear. `trmeta compare` reads it.
-pub fn claims_table(verdicts: &[ClaimVerdict]) -> Result<Table, ReportError> {
+/// its interval, the bound its lower end must clear, the decision and the runs that would
+/// decide an undecided one. `trmeta compare` reads it.
+pub fn claims_table(verdicts: &[ClaimVerdict], level: f64) -> Result<Table, ReportError> {
     let mut t = Table::new(&[
         "claim",
         "kind",
@@ -180,76 +241,62 @@ pub fn claims_table(verdicts: &[ClaimVerdict]) -> Result<Table, ReportError> {
         "basis",
         "architecture",
         "baseline",
+        "replicates",
         "pairs",
         "meta_minus_baseline",
         "ci",
         "lower",
+        "upper",
         "bound",
         "holds",
+        "decision",
+        "runs_to_decide",
+        "replicates_to_decide",
     ]);
     for v in verdicts {
         let pooled = v.replicates.len() >= 2;
-        let rows: Vec<BasisRow<'_>> = if pooled {
-            v.pooled
-                .iter()
-                .map(|p| {
-                    (
-                        p.architecture.as_str(),
-                        None,
-                        p.paired.as_ref(),
-                        p.delta,
-                        p.holds,
-                    )
-                })
-                .collect()
-        } else {
-            v.architectures()
-                .iter()
-                .map(|a| {
-                    (
-                        a.architecture.as_str(),
-                        a.baseline.as_deref(),
-                        a.paired.as_ref(),
-                        a.delta,
-                        a.holds,
-                    )
-                })
-                .collect()
-        };
         let basis = if pooled {
             format!("pooled over {} replicates", v.replicates.len())
         } else {
             "replicate 0".to_string()
         };
-        for (arch, baseline, paired, delta, holds) in rows {
-            let baseline = match (pooled, baseline) {
+        for row in v.basis(level) {
+            let baseline = match (pooled, row.baseline) {
                 (true, _) => "per replicate".to_string(),
                 (false, Some(b)) => b.to_string(),
                 (false, None) => "none".to_string(),
             };
-            let (pairs, diff, ci, lower) = match paired {
-                Some(p) => (
-                    p.n,
-                    Cell::from(p.mean_diff),
-                    Cell::from(p.half_width),
-                    Cell::from(p.mean_diff - p.half_width),
+            let (replicates, pairs, diff, ci, lower, upper) = match row.interval {
+                Some(c) => (
+                    c.replicates,
+                    c.runs,
+                    Cell::from(c.mean),
+                    Cell::from(c.half_width),
+                    Cell::from(c.lo()),
+                    Cell::from(c.hi()),
                 ),
-                None => (0, empty(), empty(), empty()),
+                None => (0, 0, empty(), empty(), empty(), empty()),
             };
+            let count = |n: Option<usize>| Cell::from(n.unwrap_or(0));
             t.push(vec![
                 v.number.into(),
                 v.claim.kind.name().into(),
                 v.required.into(),
                 v.holds.into(),
                 basis.as_str().into(),
-                arch.into(),
+                row.architecture.into(),
                 baseline.into(),
+                replicates.into(),
                 pairs.into(),
                 diff,
                 ci,
                 lower,
-                (0.0 - delta).into(),
-                holds.into(),
+                upper,
+                (0.0 - row.delta).into(),
+                row.holds.into(),
+                row.decided.decision.name().into(),
+                count(row.decided.runs_to_decide),
+                count(row.decided.replicates_to_decide),
             ])
             .map_err(|source| ReportError::Table {
                 file: "claims.csv".into(),
@@ -262,20 +309,6 @@ pub fn claims_table(verdicts: &[ClaimVerdict]) -> Result<Table, ReportError> {
 
 fn empty() -> Cell {
     Cell::Text(String::new())
-}
-
-/// The bound a claim's test puts on the lower end of the paired interval, in words.
-fn bound_text(claim: &Claim) -> String {
-    match (claim.kind.test(), claim.delta) {
-        (ClaimTest::Superiority, _) => "> 0".into(),
-        (ClaimTest::NonInferiority, Some(crate::experiment::Delta::Relative(r))) => {
-            format!("> −{}·|baseline mean|", fmt_f64(r))
-        }
-        (ClaimTest::NonInferiority, Some(crate::experiment::Delta::Absolute(d))) => {
-            format!("> −{}", fmt_f64(d))
-        }
-        (ClaimTest::NonInferiority, None) => "> −0".into(),
-    }
 }
 
 /// Evaluates every claim of the outcome, in spec order.
@@ -366,6 +399,7 @@ fn on_architecture(
         delta: 0.0,
         paired: None,
         holds: false,
+        decided: by_rule(Decision::Undecided),
         reason: String::new(),
     };
     let Some(meta) = view.meta(a) else {
@@ -398,11 +432,17 @@ fn on_architecture(
     }
     if v.meta_diverged > 0 {
         v.reason = format!("meta diverged in {} of {} runs", v.meta_diverged, x.len());
+        v.decided = by_rule(Decision::Refuted);
         return Ok(v);
     }
     let non_inferiority = claim.kind.test() == ClaimTest::NonInferiority;
     if v.base_diverged > 0 && non_inferiority {
         v.holds = !x.is_empty();
+        v.decided = by_rule(if v.holds {
+            Decision::Holds
+        } else {
+            Decision::Undecided
+        });
         v.reason = format!(
             "{label} diverged in {} of {} runs (score −∞)",
             v.base_diverged,
@@ -421,6 +461,11 @@ fn on_architecture(
     let lo = p.mean_diff - p.half_width;
     let threshold = if non_inferiority { -v.delta } else { 0.0 };
     v.holds = lo > threshold;
+    v.decided = decided(
+        &CrossedCi::one_replicate(&p, outcome.ci_level),
+        threshold,
+        &what,
+    )?;
     v.reason = format!(
         "meta − {label} = {} over {} pairs: lower end {} {} {}",
         fmt_ci(p.mean_diff, p.half_width, DIGITS),
@@ -440,31 +485,43 @@ fn pool(
     replicates: &[ReplicateVerdict],
 ) -> Result<Vec<PooledVerdict>, ReportError> {
     let non_inferiority = claim.kind.test() == ClaimTest::NonInferiority;
+    let views = outcome.replicate_views();
     let mut out = Vec::new();
     for (k, &a) in selected.iter().enumerate() {
         let arch = &outcome.test[a];
         let per: Vec<&ArchVerdict> = replicates.iter().map(|r| &r.architectures[k]).collect();
         let mut v = PooledVerdict {
             architecture: arch.architecture.clone(),
-            paired: None,
+            crossed: None,
+            dropped_runs: 0,
             delta: 0.0,
             holds: false,
+            decided: by_rule(Decision::Undecided),
             reason: String::new(),
         };
         if let Some(r) = per.iter().position(|p| p.meta_diverged > 0) {
             v.reason = format!("meta diverged in replicate {}", replicates[r].replicate);
+            v.decided = by_rule(Decision::Refuted);
             out.push(v);
             continue;
         }
-        let diffs: Vec<f64> = per
-            .iter()
-            .filter_map(|p| p.paired.map(|d| d.mean_diff))
-            .collect();
-        if diffs.len() < per.len() {
+        // Every replicate's meta − baseline, run by run.
+        let mut rows = Vec::new();
+        for view in &views {
+            let meta = view.meta(a);
+            let base = baseline_of(claim, view, arch).and_then(|b| method(arch, &b));
+            if let (Some(m), Some(b)) = (meta, base) {
+                rows.push(differences(
+                    &run_scores(m, claim.metric),
+                    &run_scores(b, claim.metric),
+                ));
+            }
+        }
+        if rows.len() < views.len() {
             v.reason = format!(
-                "{} of {} replicates have no paired difference",
-                per.len() - diffs.len(),
-                per.len()
+                "{} of {} replicates have no meta or baseline sessions",
+                views.len() - rows.len(),
+                views.len()
             );
             out.push(v);
             continue;
@@ -474,19 +531,39 @@ fn pool(
             let mean = base_means.iter().sum::<f64>() / base_means.len().max(1) as f64;
             v.delta = d.resolve(mean);
         }
-        let zeros = vec![0.0; diffs.len()];
-        let p = paired(&diffs, &zeros, outcome.ci_level).map_err(|source| ReportError::Stats {
-            what: format!("pooled claim on {}", arch.architecture),
-            source,
-        })?;
-        v.paired = Some(p);
-        let lo = p.mean_diff - p.half_width;
+        let base_diverged: usize = per.iter().map(|p| p.base_diverged).sum();
+        if base_diverged > 0 && non_inferiority {
+            v.holds = true;
+            v.decided = by_rule(Decision::Holds);
+            v.reason = format!(
+                "the baseline diverged in {base_diverged} runs over the replicates (score −∞)"
+            );
+            out.push(v);
+            continue;
+        }
+        let what = format!("pooled claim on {}", arch.architecture);
+        let Some((ci, dropped)) = crossed_finite(&rows, outcome.ci_level, &what)? else {
+            v.reason = "no run where every replicate's pair is finite".into();
+            out.push(v);
+            continue;
+        };
+        v.crossed = Some(ci);
+        v.dropped_runs = dropped;
+        let lo = ci.lo();
         let threshold = if non_inferiority { -v.delta } else { 0.0 };
-        v.holds = p.n >= 2 && lo > threshold;
+        v.holds = lo > threshold;
+        v.decided = decided(&ci, threshold, &what)?;
         v.reason = format!(
-            "mean over {} replicates {}: lower end {} {} {}",
-            p.n,
-            fmt_ci(p.mean_diff, p.half_width, DIGITS),
+            "{} replicates × {} runs{}: {} (df {}): lower end {} {} {}",
+            ci.replicates,
+            ci.runs,
+            if dropped > 0 {
+                format!(" ({dropped} left out)")
+            } else {
+                String::new()
+            },
+            fmt_ci(ci.mean, ci.half_width, DIGITS),
+            fmt_sig(ci.df, 3),
             fmt_sig(lo, DIGITS),
             if v.holds { ">" } else { "≤" },
             fmt_sig(threshold, DIGITS)
@@ -496,229 +573,22 @@ fn pool(
     Ok(out)
 }
 
-/// A fraction as a percentage: `90` for 0.9 (no rounding noise), else 3 significant digits.
-fn percent(fraction: f64) -> String {
-    let pct = 100.0 * fraction;
-    if (pct - pct.round()).abs() < 1e-9 {
-        format!("{}", pct.round())
-    } else {
-        fmt_sig(pct, 3)
+/// A decision a rule made (a divergence), or no data left undecided: no interval, no count.
+fn by_rule(decision: Decision) -> Decisiveness {
+    Decisiveness {
+        decision,
+        replicates: 0,
+        runs: 0,
+        half_width: f64::NAN,
+        runs_to_decide: None,
+        replicates_to_decide: None,
     }
 }
 
-fn ci_cell(ci: Option<Ci>) -> Cell {
-    Cell::Text(match ci {
-        Some(c) => fmt_ci(c.mean, c.half_width, DIGITS),
-        None => "—".into(),
+/// The decision of an interval against the test's bound.
+fn decided(ci: &CrossedCi, bound: f64, what: &str) -> Result<Decisiveness, ReportError> {
+    decisiveness(ci, bound).map_err(|source| ReportError::Stats {
+        what: what.to_string(),
+        source,
     })
-}
-
-fn paired_cell(p: Option<Paired>) -> Cell {
-    Cell::Text(match p {
-        Some(p) => format!(
-            "{} (p = {})",
-            fmt_ci(p.mean_diff, p.half_width, DIGITS),
-            fmt_sig(p.p_value, 3)
-        ),
-        None => "—".into(),
-    })
-}
-
-fn verdict_cell(holds: bool) -> Cell {
-    Cell::from(if holds { "holds" } else { "fails" })
-}
-
-/// The claim's baseline and how it is chosen, for the overview table.
-fn chosen_by(c: &Claim) -> &'static str {
-    match c.kind.baseline() {
-        BaselineKind::Random => "—",
-        _ => match c.best_by {
-            BestBy::Validation => "validation",
-            BestBy::Test => "test",
-        },
-    }
-}
-
-fn delta_text(c: &Claim) -> String {
-    match c.delta {
-        None => "—".into(),
-        Some(crate::experiment::Delta::Absolute(d)) => fmt_f64(d),
-        Some(crate::experiment::Delta::Relative(r)) => format!("{}·|baseline|", fmt_f64(r)),
-    }
-}
-
-/// `claims.md`: the definition of the tests, an overview table, then per claim its note,
-/// its per-architecture (and, with replicates, per-replicate and pooled) numbers.
-pub fn render(outcome: &Outcome, verdicts: &[ClaimVerdict]) -> String {
-    let mut o = String::new();
-    let replicates = outcome.replicate_count();
-    let _ = writeln!(o, "# Claims: {}\n", outcome.name);
-    let required = verdicts.iter().filter(|v| v.required).count();
-    let failing = verdicts.iter().filter(|v| v.required && !v.holds).count();
-    let _ = writeln!(
-        o,
-        "{} claims, {required} required; required claims failing: {failing}.",
-        verdicts.len()
-    );
-    if verdicts.is_empty() {
-        return o;
-    }
-    let level = percent(outcome.ci_level);
-    let _ = writeln!(
-        o,
-        "\nEach claim is a test on the paired differences meta − baseline of its metric over \
-         the {} test runs of each selected architecture (run r of every method shares its task, \
-         initial policy and rollout noise), with the two-sided {level}% Student-t interval of \
-         their mean: non-inferiority (`meta_ge_*`) holds when the interval's lower end is above \
-         −δ, superiority (`meta_beats_*`) when it is above 0. Meta diverging on any run fails \
-         the claim there; a baseline diverging (score −∞) where meta does not loses to it.",
-        outcome.test_runs
-    );
-    if replicates >= 2 {
-        let _ = writeln!(
-            o,
-            "\n{replicates} replicates (each its own meta-dataset, FQI grid, validation and \
-             model; the test runs and baselines shared). The pooled test takes each \
-             replicate's mean paired difference as one unit (a t-interval over the \
-             replicates). Since every replicate meets the same test runs, the pooled interval \
-             measures the meta-learning's own variation (meta-dataset, fit, validation) given \
-             these test tasks, not the sampling of the tasks, which each replicate's own test \
-             measures: a pooled verdict can hold where no single replicate's does. A claim's \
-             `holds if` says whether the pooled test, the fraction of replicates passing, or \
-             both decide."
-        );
-    }
-    o.push('\n');
-    let mut t = Table::new(&[
-        "#",
-        "kind",
-        "architectures",
-        "metric",
-        "baseline chosen on",
-        "δ",
-        "holds if",
-        "required",
-        "verdict",
-    ]);
-    for v in verdicts {
-        let c = &v.claim;
-        let holds_if = if replicates < 2 {
-            "—".to_string()
-        } else {
-            match c.holds_if {
-                HoldsIf::Pooled => "pooled".to_string(),
-                h => format!(
-                    "{} (≥ {}% of replicates)",
-                    h.name(),
-                    percent(c.replicate_fraction)
-                ),
-            }
-        };
-        let row = vec![
-            Cell::from(v.number),
-            Cell::from(c.kind.name()),
-            Cell::Text(c.architectures.text()),
-            Cell::from(c.metric.name()),
-            Cell::from(chosen_by(c)),
-            Cell::Text(delta_text(c)),
-            Cell::Text(holds_if),
-            Cell::from(if v.required { "yes" } else { "no" }),
-            verdict_cell(v.holds),
-        ];
-        // Every row has the header's width.
-        let _ = t.push(row);
-    }
-    o.push_str(&t.to_markdown());
-    for v in verdicts {
-        render_claim(&mut o, v, replicates);
-    }
-    o
-}
-
-fn render_claim(o: &mut String, v: &ClaimVerdict, replicates: usize) {
-    let _ = writeln!(
-        o,
-        "\n## Claim {}: {} ({}) — {}\n",
-        v.number,
-        v.claim.kind.name(),
-        if v.required { "required" } else { "optional" },
-        if v.holds { "holds" } else { "fails" }
-    );
-    if !v.claim.note.is_empty() {
-        let _ = writeln!(o, "> {}\n", v.claim.note.replace('\n', " "));
-    }
-    let _ = writeln!(
-        o,
-        "Test: lower end of the paired interval of meta − baseline {}.\n",
-        bound_text(&v.claim)
-    );
-    if v.architectures().is_empty() {
-        let _ = writeln!(o, "The claim selects no test architecture, so it fails.");
-        return;
-    }
-    let mut head = vec![
-        "architecture",
-        "seen",
-        "baseline",
-        "meta",
-        "baseline value",
-        "diverged (meta, baseline)",
-        "meta − baseline (paired)",
-        "verdict",
-        "why",
-    ];
-    if replicates >= 2 {
-        head.insert(0, "replicate");
-    }
-    let mut t = Table::new(&head);
-    for r in &v.replicates {
-        for a in &r.architectures {
-            let mut row = vec![
-                Cell::from(a.architecture.as_str()),
-                Cell::from(if a.seen_in_training { "yes" } else { "no" }),
-                Cell::Text(a.baseline.clone().unwrap_or_else(|| "—".into())),
-                ci_cell(a.meta),
-                ci_cell(a.base),
-                Cell::Text(format!("{}, {}", a.meta_diverged, a.base_diverged)),
-                paired_cell(a.paired),
-                verdict_cell(a.holds),
-                Cell::Text(a.reason.clone()),
-            ];
-            if replicates >= 2 {
-                row.insert(0, Cell::from(r.replicate));
-            }
-            let _ = t.push(row);
-        }
-    }
-    o.push_str(&t.to_markdown());
-    if replicates < 2 {
-        return;
-    }
-    let _ = writeln!(o, "\nPooled over replicates:\n");
-    let mut t = Table::new(&[
-        "architecture",
-        "mean paired difference over replicates",
-        "δ",
-        "verdict",
-        "why",
-    ]);
-    for p in &v.pooled {
-        let _ = t.push(vec![
-            Cell::from(p.architecture.as_str()),
-            paired_cell(p.paired),
-            Cell::Text(fmt_sig(p.delta, DIGITS)),
-            verdict_cell(p.holds),
-            Cell::Text(p.reason.clone()),
-        ]);
-    }
-    o.push_str(&t.to_markdown());
-    let _ = writeln!(
-        o,
-        "\nReplicates passing: {} of {}; pooled test: {}; verdict under `holds_if = \"{}\"`: {}.",
-        v.replicates_passing(),
-        v.replicates.len(),
-        if v.pooled_holds() { "holds" } else { "fails" },
-        v.claim.holds_if.name(),
-        if v.holds { "holds" } else { "fails" }
-    );
 }

@@ -127,12 +127,17 @@ pub const TABLES: &[TableDoc] = &[
             c("basis", Text, "`replicate 0` or `pooled over <R> replicates`"),
             c("architecture", Text, "the test architecture"),
             c("baseline", Text, "the compared method (`fixed:0.3`, `random`); `per replicate` when pooled; `none` if there is none"),
-            c("pairs", Int, "pairs of the paired test (test runs, or replicates when pooled); 0 if none"),
-            c("meta_minus_baseline", Float, "mean paired difference meta − baseline of the claim's metric"),
-            c("ci", Float, "half-width of its two-sided t-interval at test.ci_level"),
+            c("replicates", Int, "replicates in the test's design (1 for replicate 0's paired test); 0 if no test"),
+            c("pairs", Int, "test runs in the design (pairs finite in every replicate); 0 if none"),
+            c("meta_minus_baseline", Float, "mean difference meta − baseline of the claim's metric over the design"),
+            c("ci", Float, "half-width of its interval at test.ci_level (paired t; pooled: crossed design replicate × run, Satterthwaite df)"),
             c("lower", Float, "the interval's lower end"),
+            c("upper", Float, "the interval's upper end"),
             c("bound", Float, "what the lower end must exceed: −δ (non-inferiority) or 0 (superiority)"),
             c("holds", Bool, "whether the test holds on this architecture"),
+            c("decision", Text, "`holds` (lower > bound), `refuted` (upper < bound) or `undecided` (the interval straddles the bound)"),
+            c("runs_to_decide", Int, "undecided only: the test runs of the smallest design found whose projected half-width is under |estimate − bound| (more runs at the same replicates; else more replicates at the same runs; else both scaled alike); 0 when decided or out of reach (10⁶ runs)"),
+            c("replicates_to_decide", Int, "undecided only: that design's replicates; 0 otherwise"),
         ],
     },
     TableDoc {
@@ -157,6 +162,31 @@ pub const TABLES: &[TableDoc] = &[
         ],
     },
     TableDoc {
+        file: "pooled.csv",
+        doc: "One row per (test architecture, method), then each replicate's best fixed λ on validation \
+              (`best_fixed_validation`): the method's score and meta − method pooled over the crossed \
+              design replicate × test run (two-way random-effects variance components, Satterthwaite df; \
+              runs not finite in every replicate left out). With one replicate, the paired t-test over runs.",
+        columns: &[
+            c("architecture", Text, "the test architecture"),
+            c("seen_in_training", Bool, "whether it is in q"),
+            c("method", Text, "the method, or `best_fixed_validation` (each replicate's own best fixed λ)"),
+            c("baseline_of", Text, "the claim roles it plays in every replicate, `;`-separated: `meta`, `best_fixed_validation`, `best_fixed_test`, `random`, `best_schedule_test`; `none` if none"),
+            c("replicates", Int, "replicates in the design"),
+            c("runs", Int, "test runs in the design (finite in every replicate)"),
+            c("dropped_runs", Int, "test runs left out (not finite in some replicate)"),
+            c("score_mean", Float, "the method's mean score over the design"),
+            c("score_ci", Float, "its interval's half-width"),
+            c("meta_minus_method", Float, "mean of meta − method over the design (empty for meta)"),
+            c("meta_minus_method_ci", Float, "its interval's half-width (empty for meta)"),
+            c("df", Float, "Satterthwaite degrees of freedom of the difference's interval (meta's row: of the score's)"),
+            c("p_value", Float, "two-sided p-value of meta − method against 0 (empty for meta)"),
+            c("var_replicate", Float, "the variance component of replicates (truncated at 0), of the difference (meta's row: of its score)"),
+            c("var_run", Float, "the variance component of test runs (truncated at 0)"),
+            c("var_residual", Float, "the interaction/residual variance component"),
+        ],
+    },
+    TableDoc {
         file: "aggregates.csv",
         doc: "One row per method, then the composites `best_fixed` and `best_schedule` (each test \
               architecture's best on its test runs): aggregate statistics of the runs' scores over the \
@@ -170,7 +200,7 @@ pub const TABLES: &[TableDoc] = &[
             c("mean", Float, "the mean normalised score (−inf when a run diverged)"),
             c("mean_lo", Float, "its interval's lower end"),
             c("mean_hi", Float, "its interval's upper end"),
-            c("median", Float, "the median normalised score"),
+            c("median", Float, "the median over the test architectures of their mean normalised score (rliable's)"),
             c("median_lo", Float, "its interval's lower end"),
             c("median_hi", Float, "its interval's upper end"),
             c("iqm", Float, "the interquartile mean: the mean of the middle half of the sorted scores (⌊n/4⌋ trimmed each end)"),

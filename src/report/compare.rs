@@ -28,16 +28,17 @@ pub struct Entry {
     pub spec: BTreeMap<String, String>,
     /// Per claim number, its verdict and its binding row.
     pub claims: BTreeMap<usize, ClaimKey>,
-    /// Replicate 0's meta − best fixed λ and meta − best schedule (both chosen on test) per
-    /// test architecture, from `replicates.csv`, in its order.
+    /// Meta − best fixed λ and meta − best schedule (both chosen on test) per test
+    /// architecture, pooled over the replicates (`pooled.csv`; replicate 0 of `replicates.csv`
+    /// in a directory without it), in its order.
     pub headline: Vec<Headline>,
 }
 
-/// Meta against the best baselines on one architecture (replicate 0).
+/// Meta against the best baselines on one architecture (pooled over the replicates).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Headline {
     pub architecture: String,
-    /// meta − best fixed λ on test: (mean paired difference, CI half-width).
+    /// meta − best fixed λ on test: (mean difference, CI half-width).
     pub vs_best_fixed: (Option<f64>, Option<f64>),
     /// meta − best schedule on test, when the spec has schedules.
     pub vs_best_schedule: (Option<f64>, Option<f64>),
@@ -72,7 +73,13 @@ pub fn read_entry(label: &str, dir: &Path) -> Result<Entry, ReportError> {
     let mut leaves = BTreeMap::new();
     flatten("", &toml::Value::Table(spec), &mut leaves);
     let claims = claim_keys(&read("claims.csv")?).map_err(|m| bad("claims.csv", m))?;
-    let headline = headlines(&read("replicates.csv")?).map_err(|m| bad("replicates.csv", m))?;
+    // Pooled over the replicates; a directory written before `pooled.csv` existed gives
+    // replicate 0's paired numbers.
+    let headline = if dir.join("pooled.csv").is_file() {
+        headlines(&read("pooled.csv")?, false).map_err(|m| bad("pooled.csv", m))?
+    } else {
+        headlines(&read("replicates.csv")?, true).map_err(|m| bad("replicates.csv", m))?
+    };
     Ok(Entry {
         label: label.to_string(),
         spec: leaves,
@@ -81,11 +88,16 @@ pub fn read_entry(label: &str, dir: &Path) -> Result<Entry, ReportError> {
     })
 }
 
-/// Per architecture of replicate 0, meta − best fixed and meta − best schedule on test.
-fn headlines(text: &str) -> Result<Vec<Headline>, String> {
+/// Per architecture, meta − best fixed and meta − best schedule on test: of `pooled.csv`, or
+/// of replicate 0's rows of `replicates.csv` (`replicate_0`).
+fn headlines(text: &str, replicate_0: bool) -> Result<Vec<Headline>, String> {
     let (header, rows) = header_and_rows(text)?;
-    let (c_rep, c_arch, c_role) = (
-        header.column("replicate")?,
+    let c_rep = if replicate_0 {
+        Some(header.column("replicate")?)
+    } else {
+        None
+    };
+    let (c_arch, c_role) = (
         header.column("architecture")?,
         header.column("baseline_of")?,
     );
@@ -96,7 +108,7 @@ fn headlines(text: &str) -> Result<Vec<Headline>, String> {
     let mut out: Vec<Headline> = Vec::new();
     for r in rows
         .iter()
-        .filter(|r| r.fields.get(c_rep).map(String::as_str) == Some("0"))
+        .filter(|r| c_rep.is_none_or(|c| r.fields.get(c).map(String::as_str) == Some("0")))
     {
         let arch = r.fields.get(c_arch).cloned().unwrap_or_default();
         if !out.iter().any(|h| h.architecture == arch) {
@@ -340,7 +352,7 @@ fn numeric_axis(name: &str, texts: &[&str]) -> Option<(String, Vec<f64>)> {
 
 /// The figures of a comparison, from `compare.csv` alone (so `trmeta figures` renders them
 /// from a committed table): one per numeric spec-value column (those between `point` and the
-/// first `<arch>_vs_best_fixed`), meta − best fixed λ on test (replicate 0, the mean paired
+/// first `<arch>_vs_best_fixed`), meta − best fixed λ on test (pooled over the replicates, the mean
 /// difference over the test runs with its interval as a band) against it, one series per
 /// test architecture and combination of the other spec values. `(file name, plot)` pairs.
 pub fn compare_plots(csv: &str) -> Result<Vec<(String, LinePlot)>, String> {

@@ -52,7 +52,7 @@
 //! Every function is pure and sequential (fixed summation order, `libm`-free arithmetic and
 //! [`super::stats`]' t distribution): the same values give the same bits on every CPU.
 
-use super::stats::{t_quantile, t_two_sided_p, StatsError};
+use super::stats::{t_quantile, t_two_sided_p, Paired, StatsError};
 
 /// The pooled interval of a crossed design (R ≥ 2 replicates × n ≥ 1 runs).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,6 +81,28 @@ pub struct CrossedCi {
 }
 
 impl CrossedCi {
+    /// One replicate's paired test as a design of one replicate: the replicate effect is not
+    /// seen (0), the run and residual variance are one (the differences' s², as the run
+    /// component), df n − 1: [`CrossedCi::half_width_at`] then projects the paired t-interval
+    /// to other run counts.
+    pub fn one_replicate(p: &Paired, level: f64) -> CrossedCi {
+        let n = p.n as f64;
+        CrossedCi {
+            replicates: 1,
+            runs: p.n,
+            mean: p.mean_diff,
+            var_replicate: 0.0,
+            var_run: p.std_dev * p.std_dev,
+            var_residual: 0.0,
+            se: p.std_dev / n.sqrt(),
+            df: n - 1.0,
+            half_width: p.half_width,
+            t: p.t,
+            p_value: p.p_value,
+            level,
+        }
+    }
+
     /// Lower end, `mean − half_width`.
     pub fn lo(&self) -> f64 {
         self.mean - self.half_width
@@ -266,6 +288,14 @@ pub fn replicates_to_decide(
     gap: f64,
 ) -> Result<Option<usize>, StatsError> {
     smallest(|r| ci.half_width_at(r, runs), 2, MAX_RUNS, gap)
+}
+
+/// The smallest factor k ≥ 2 by which scaling both the replicates and the runs (R k × n k)
+/// brings the projected half-width below `gap` — for a gap that neither more runs nor more
+/// replicates alone can close — or `None` beyond [`MAX_RUNS`] runs.
+pub fn scale_to_decide(ci: &CrossedCi, gap: f64) -> Result<Option<usize>, StatsError> {
+    let (r, n) = (ci.replicates.max(1), ci.runs.max(1));
+    smallest(|k| ci.half_width_at(r * k, n * k), 2, MAX_RUNS / n, gap)
 }
 
 /// The smallest k in [lo, hi] with `half(k) < gap`, for a `half` that decreases in k, by

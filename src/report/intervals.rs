@@ -24,6 +24,7 @@
 use crate::outcome::queries::{lambda_at, return_at};
 use crate::outcome::TestMethod;
 
+use super::crossed::{crossed, CrossedCi};
 use super::error::ReportError;
 use super::stats::{mean_ci, paired, Ci, Paired};
 
@@ -80,6 +81,81 @@ pub fn paired_finite(
             what: what.to_string(),
             source,
         })
+}
+
+/// `a − b` run by run, NaN where either is not finite (a diverged run has no difference: the
+/// callers' divergence rules decide what it means).
+pub fn differences(a: &[f64], b: &[f64]) -> Vec<f64> {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            if x.is_finite() && y.is_finite() {
+                x - y
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
+}
+
+/// The pooled interval of the crossed design `rows` (one row per replicate, run j of every
+/// row the same test run) over the **complete runs**, those finite in every replicate, and
+/// how many runs were left out. `None` without a row or a complete run.
+///
+/// Leaving out a run in every replicate keeps the design balanced (what the ANOVA needs) and
+/// pairs stay pairs; the callers count the runs left out and apply their own rule for what a
+/// divergence means (see `claims`). A design without a replicate dimension — one row, or rows
+/// that are bit for bit the same (a baseline shared by every replicate, meta's step 0) — is
+/// the t-interval over its runs ([`CrossedCi::one_replicate`]), `replicates` still counting
+/// the rows.
+pub fn crossed_finite(
+    rows: &[Vec<f64>],
+    level: f64,
+    what: &str,
+) -> Result<Option<(CrossedCi, usize)>, ReportError> {
+    let runs = rows.iter().map(Vec::len).min().unwrap_or(0);
+    let complete: Vec<usize> = (0..runs)
+        .filter(|&j| rows.iter().all(|row| row[j].is_finite()))
+        .collect();
+    if complete.is_empty() {
+        return Ok(None);
+    }
+    let stats = |source| ReportError::Stats {
+        what: what.to_string(),
+        source,
+    };
+    let design: Vec<Vec<f64>> = rows
+        .iter()
+        .map(|row| complete.iter().map(|&j| row[j]).collect())
+        .collect();
+    let same = design.iter().all(|row| {
+        row.iter()
+            .zip(&design[0])
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+    });
+    let ci = if same {
+        let zeros = vec![0.0; design[0].len()];
+        let p = paired(&design[0], &zeros, level).map_err(stats)?;
+        CrossedCi {
+            replicates: rows.len(),
+            ..CrossedCi::one_replicate(&p, level)
+        }
+    } else {
+        crossed(&design, level).map_err(stats)?
+    };
+    Ok(Some((ci, runs - complete.len())))
+}
+
+/// A [`CrossedCi`] as a [`Ci`] over its runs, for the curve writers: `n` the runs, the mean
+/// and half-width the design's, `std_dev` the `se·√n` that gives the design's standard error
+/// as `s/√n`.
+pub fn crossed_as_ci(c: &CrossedCi) -> Ci {
+    Ci {
+        n: c.runs,
+        mean: c.mean,
+        std_dev: c.se * (c.runs as f64).sqrt(),
+        half_width: c.half_width,
+    }
 }
 
 /// The statistics of one (architecture, method, step).

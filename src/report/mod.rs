@@ -31,9 +31,11 @@
 pub mod aggregate_table;
 pub mod aggregates;
 pub mod claims;
+pub mod claims_md;
 pub mod columns;
 pub mod compare;
 pub mod crossed;
+pub mod decide;
 pub mod error;
 pub mod figures;
 pub mod fmt;

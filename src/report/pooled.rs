@@ -9,9 +9,9 @@
 //! `fixed_range` scores with `raw` ones, or `raw` scores of different environments (returns on
 //! different scales), is refused with an error.
 //!
-//! **Weights.** As within one experiment: the mean, median and IQM pool every score, so a
-//! stratum with more runs (meta's strata hold every replicate's) weighs more; P(meta > m)
-//! averages its strata with equal weight.
+//! **Weights.** As within one experiment: the mean and IQM pool every score, so a stratum
+//! with more runs (meta's strata hold every replicate's) weighs more; the median (of the
+//! strata's means) and P(meta > m) weigh every stratum alike.
 //!
 //! **Seeds.** The bootstrap streams are derived, exactly as within an experiment, from a
 //! seed (`--seed`, 0 by default) and the methods behind the strata: pooling one directory

@@ -9,12 +9,13 @@
 //! | `validation_runs.csv` | per (candidate, task, architecture, run, step): the validation sessions |
 //! | `dataset.csv` | the meta-dataset ⟨φ_t, λ_t, l_t, φ_{t+1}, last⟩ with session metadata |
 //! | `replicates.csv` | per (replicate, architecture, method): score mean and CI, meta − method paired over runs, which claim baseline it is (see [`super::replicates`]) |
+//! | `pooled.csv` | per (architecture, method): score and meta − method pooled over the crossed design replicate × test run, with df, p-value and variance components (see [`super::replicates`]) |
 //! | `aggregates.csv` | per method: mean, median, IQM, optimality gap of the normalised scores and P(meta > method), with stratified bootstrap intervals (see [`super::aggregate_table`]) |
 //! | `scores.csv` | per (method or composite, architecture, replicate, run): the raw and normalised score the aggregates read (`trmeta aggregate` pools it across experiments) |
 //! | `importance.csv` | per input of replicate 0's chosen model (metafeatures, log10 λ): impurity and permutation importance with ranks (see [`super::importance`]) |
 //! | `summary.md` | per architecture and method: mean and final return with CI, best fixed λ, paired meta − best fixed; the aggregates; the importances |
 //! | `claims.md` | each `[[claims]]` and `aggregates.claims` entry evaluated (see [`super::claims`]) |
-//! | `claims.csv` | the rows each claim's verdict rests on, with their numbers (`trmeta compare` reads it) |
+//! | `claims.csv` | the rows each claim's verdict rests on, with their numbers, decision and the runs that would decide it (`trmeta compare` reads it) |
 //! | `figures/<arch>-return.svg`, `figures/<arch>-lambda.svg` | return curves and λ_t per step with CI bands |
 //! | `figures/profile.svg` | the performance profile: per method, the fraction of runs above τ, with bootstrap bands |
 //! | `figures/importance.svg` | the chosen model's importances per input (bars; from `importance.csv`, so `trmeta figures` redraws it) |
@@ -49,11 +50,12 @@ use super::aggregate_table::{
     AggregateVerdict,
 };
 use super::claims::{self, ClaimVerdict};
+use super::claims_md;
 use super::error::ReportError;
 use super::figures::{figures_table, plots, render};
 use super::importance::{importance_figure, importance_section, importance_table};
 use super::manifest::{manifest_json, RunFacts};
-use super::replicates::replicates_table;
+use super::replicates::{pooled_rows, pooled_table, replicates_table};
 use super::summary::summary_markdown;
 use super::tables::{
     curves_table, dataset_table, runs_table, validation_runs_table, validation_table,
@@ -131,6 +133,7 @@ pub fn render_results(outcome: &Outcome, facts: &RunFacts) -> Result<Rendered, R
     );
     put("dataset.csv", dataset_table(outcome)?.to_csv());
     put("replicates.csv", replicates_table(outcome)?.to_csv());
+    put("pooled.csv", pooled_table(&pooled_rows(outcome)?)?.to_csv());
     let agg = aggregates(outcome);
     put(
         "aggregates.csv",
@@ -138,18 +141,22 @@ pub fn render_results(outcome: &Outcome, facts: &RunFacts) -> Result<Rendered, R
     );
     put("scores.csv", scores_table(outcome, &agg)?.to_csv());
     put("importance.csv", importance_table(outcome)?.to_csv());
+    let verdicts = claims::evaluate(outcome)?;
     put(
         "summary.md",
         summary_markdown(outcome)?
             + &aggregate_section(outcome, &agg)?
-            + &importance_section(outcome)?,
+            + &importance_section(outcome)?
+            + &claims_md::decided_section(&verdicts, level),
     );
-    let verdicts = claims::evaluate(outcome)?;
     put(
         "claims.md",
-        claims::render(outcome, &verdicts) + &claims_section(&agg),
+        claims_md::render(outcome, &verdicts) + &claims_section(&agg),
     );
-    put("claims.csv", claims::claims_table(&verdicts)?.to_csv());
+    put(
+        "claims.csv",
+        claims::claims_table(&verdicts, outcome.ci_level)?.to_csv(),
+    );
     // The figures and the table of what they draw, from one set of plots: `trmeta figures`
     // renders the same SVGs from figures.csv alone.
     let mut plots = plots(outcome)?;
