@@ -20,6 +20,7 @@ use trmeta::outcome::{
     CandidateScore, ChosenModel, CollectRecord, Outcome, ReplicateOutcome, TestArchitecture,
     TestMethod, TestRecord, ValidationRecord, ValidationSummary,
 };
+use trmeta::report::decide::Decision;
 use trmeta::report::table::parse_csv;
 use trmeta::report::{render_results, write_results, ReportError, RunFacts};
 use trmeta::session::{SessionLog, StepLog, Stopped};
@@ -281,7 +282,7 @@ fn col(header: &[String], name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
 }
 
-const FILES: [&str; 19] = [
+const FILES: [&str; 20] = [
     "aggregates.csv",
     "scores.csv",
     "importance.csv",
@@ -940,7 +941,8 @@ fn aggregates_follow_from_the_runs() {
     );
     // Random's run 3 diverges on the unseen architecture: −∞, the worst score.
     assert_eq!(row("random").mean.value, f64::NEG_INFINITY);
-    assert!(row("random").median.value.is_finite());
+    // rliable's median is of the two strata's means, one of them −∞: their mean, −∞.
+    assert_eq!(row("random").median.value, f64::NEG_INFINITY);
     // P(meta > method) from its definition, on the raw scores.
     for label in ["fixed:0.1", "fixed:1", "random"] {
         let m = out.test[0]
@@ -1084,4 +1086,98 @@ fn importances_are_written_with_their_ranks() {
         "{summary}"
     );
     assert!(summary.contains("4 transitions"), "{summary}");
+}
+
+#[test]
+fn a_diverged_run_in_the_crossed_design_follows_the_stated_rule() {
+    // Three replicates (meta shifted by 0, +0.5, +0.7); random's run 3 on the unseen
+    // architecture diverged, in every replicate alike (the baselines are shared).
+    let base = spec(&[]);
+    let out = with_replicates(&outcome(&base), &[0.5, 0.7]);
+    let verdict = |kind: ClaimKind, delta: Option<Delta>| {
+        let mut s = base.clone();
+        let mut c = claim(kind, delta, BestBy::Validation);
+        c.architectures = Selector::Unseen;
+        s.claims = vec![c];
+        first_verdict(&out, &s)
+    };
+    // Superiority: tested on the 29 runs finite in every replicate, the run left out counted.
+    let beats = verdict(ClaimKind::MetaBeatsRandom, None);
+    let p = &beats.pooled[0];
+    let c = p.crossed.expect("an interval over the complete runs");
+    assert_eq!((c.replicates, c.runs, p.dropped_runs), (3, 29, 1));
+    assert!(p.reason.contains("1 left out"), "{}", p.reason);
+    // Non-inferiority: the baseline's −∞ makes the expected difference +∞: holds by rule.
+    let ge = verdict(ClaimKind::MetaGeRandom, Some(Delta::Absolute(0.1)));
+    let p = &ge.pooled[0];
+    assert!(p.holds && p.crossed.is_none(), "{p:?}");
+    assert_eq!(p.decided.decision, Decision::Holds);
+    // Meta diverging on one run of one replicate fails the pooled test, refuted by rule.
+    let mut bad = out.clone();
+    let meta = &mut bad.replicates[1].meta[1];
+    meta.runs[4].log.stopped = Some(Stopped {
+        step: 2,
+        reason: "chooser returned lambda NaN at step 2".into(),
+    });
+    meta.runs[4].log.steps.truncate(2);
+    let mut s = base.clone();
+    let mut c = claim(
+        ClaimKind::MetaGeRandom,
+        Some(Delta::Absolute(100.0)),
+        BestBy::Validation,
+    );
+    c.architectures = Selector::Unseen;
+    s.claims = vec![c];
+    let v = first_verdict(&bad, &s);
+    let p = &v.pooled[0];
+    assert!(!p.holds && !v.holds, "{p:?}");
+    assert_eq!(p.decided.decision, Decision::Refuted);
+    assert!(
+        p.reason.contains("meta diverged in replicate 2"),
+        "{}",
+        p.reason
+    );
+}
+
+#[test]
+fn pooled_csv_differs_by_baseline_and_counts_the_test_runs_variance() {
+    // Meta shifted by constants across replicates: the differences to any baseline share the
+    // run effect of that baseline, so the pooled half-widths differ by baseline, and none is
+    // below the one-replicate paired interval's run variance alone.
+    let base = spec(&[]);
+    let out = with_replicates(&outcome(&base), &[0.2, -0.1, 0.4]);
+    let r = render_results(&rekey(&out, &base), &RunFacts::new()).unwrap();
+    let (h, rows) = csv(std::str::from_utf8(r.file("pooled.csv").unwrap()).unwrap());
+    let (arch, method, reps, runs, ci) = (
+        col(&h, "architecture"),
+        col(&h, "method"),
+        col(&h, "replicates"),
+        col(&h, "runs"),
+        col(&h, "meta_minus_method_ci"),
+    );
+    let linear: Vec<&Vec<String>> = rows.iter().filter(|r| r[arch] == "linear").collect();
+    let half = |m: &str| -> f64 {
+        linear.iter().find(|r| r[method] == m).unwrap()[ci]
+            .parse()
+            .unwrap()
+    };
+    assert!(linear.iter().all(|r| r[reps] == "4" && r[runs] == "30"));
+    assert_ne!(half("fixed:0.1"), half("random"));
+    // Each replicate's own paired half-width against fixed:0.1 (replicates.csv).
+    let (h2, rows2) = csv(std::str::from_utf8(r.file("replicates.csv").unwrap()).unwrap());
+    let own: Vec<f64> = rows2
+        .iter()
+        .filter(|r| r[col(&h2, "architecture")] == "linear" && r[col(&h2, "method")] == "fixed:0.1")
+        .map(|r| r[col(&h2, "meta_minus_method_ci")].parse().unwrap())
+        .collect();
+    assert_eq!(own.len(), 4);
+    // Additive shifts leave the interaction of replicate 0 in every replicate: the pooled
+    // interval keeps the run variance, so it is no narrower than a replicate's paired one
+    // (up to the t quantile's df).
+    assert!(
+        half("fixed:0.1") >= 0.9 * own[0],
+        "{} vs {}",
+        half("fixed:0.1"),
+        own[0]
+    );
 }
