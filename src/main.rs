@@ -597,7 +597,7 @@ fn compare(dirs: &[PathBuf], out: Option<&Path>) -> Result<(), Failure> {
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| Failure::Other(e.to_string()))?;
     let table = compare_table(&entries, &[]);
-    let md = compare_markdown("Comparison", &table);
+    let md = compare_markdown("Comparison", &table, &entries);
     print!("{md}");
     if let Some(out) = out {
         std::fs::create_dir_all(out)

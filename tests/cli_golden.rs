@@ -24,7 +24,7 @@ fn check_passes_after_bless_and_names_file_row_and_column_of_a_perturbed_number(
         &["bless", s.as_str(), "--profile", "smoke", "--quiet"],
     );
     assert!(
-        stdout(&out).contains("blessed 10 files"),
+        stdout(&out).contains("blessed 11 files"),
         "{}",
         stdout(&out)
     );
@@ -80,7 +80,7 @@ fn check_passes_after_bless_and_names_file_row_and_column_of_a_perturbed_number(
     assert!(diff.contains("row 2"), "{diff}");
     assert!(diff.contains("golden line 3"), "{diff}");
     assert!(diff.contains("return_mean"), "{diff}");
-    assert!(diff.contains("1 of 10 files differ"), "{diff}");
+    assert!(diff.contains("1 of 11 files differ"), "{diff}");
 
     // A tolerance wide enough accepts the perturbation.
     ok_in(dir.path(), &[&check[..], &["--tolerance", "1.0"]].concat());

@@ -37,7 +37,9 @@ fn validate_accepts_every_spec_and_profile_with_ok_lines() {
         stdout.contains("ok specs/minigolf.toml --sweep lambda-range (3 points)"),
         "{stdout}"
     );
-    assert_eq!(stdout.lines().count(), 4 + 5 + 4 + 1, "{stdout}");
+    // cartpole: base + 3 profiles; elikoeidis: base + 4 profiles + the seeds sweep; minigolf:
+    // base + 4 profiles + the λ-range sweep.
+    assert_eq!(stdout.lines().count(), 4 + 6 + 6, "{stdout}");
 }
 
 #[test]

@@ -166,7 +166,7 @@ pub fn write_comparison(sweep: &Sweep, dir: &Path) -> Result<(), AppError> {
     let title = format!("Sweep `{}`", sweep.name);
     write_atomic(
         &dir.join("compare.md"),
-        compare_markdown(&title, &table).as_bytes(),
+        compare_markdown(&title, &table, &entries).as_bytes(),
     )?;
     let plots = compare_plots(&table.to_csv()).map_err(AppError::Other)?;
     if !plots.is_empty() {

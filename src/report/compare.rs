@@ -4,7 +4,9 @@
 //! from `claims.csv`).
 //!
 //! **A claim's key numbers.** Per claim number k: its verdict (`claim<k>_verdict`, `holds` or
-//! `fails`), and the row its verdict is closest to losing on, the *binding* architecture: the
+//! `fails`), the decision of its binding row (`claim<k>_decision`: `holds`, `refuted` or
+//! `undecided`; empty from a directory written before decisions), and the row its verdict is
+//! closest to losing on, the *binding* architecture: the
 //! one whose interval's lower end clears its bound by the least (`claim<k>_architecture`),
 //! with meta − baseline there (`claim<k>_diff`), the interval's half-width (`claim<k>_ci`)
 //! and the margin lower − bound (`claim<k>_margin`, negative where the claim fails). A row
@@ -52,6 +54,8 @@ pub struct ClaimKey {
     pub diff: Option<f64>,
     pub ci: Option<f64>,
     pub margin: Option<f64>,
+    /// `holds`, `refuted` or `undecided` (`None` in a directory written before decisions).
+    pub decision: Option<String>,
 }
 
 /// Reads `manifest.json` and `claims.csv` of the results directory `dir`.
@@ -169,6 +173,7 @@ fn claim_keys(text: &str) -> Result<BTreeMap<usize, ClaimKey>, String> {
         col("lower")?,
         col("bound")?,
     );
+    let c_decision = col("decision").ok();
     let mut out: BTreeMap<usize, ClaimKey> = BTreeMap::new();
     for r in rows {
         let field = |c: usize| r.fields.get(c).cloned().unwrap_or_default();
@@ -187,6 +192,7 @@ fn claim_keys(text: &str) -> Result<BTreeMap<usize, ClaimKey>, String> {
             diff: r.number(c_diff)?,
             ci: r.number(c_ci)?,
             margin,
+            decision: c_decision.map(field),
         };
         // The binding row: no test at all first, then the smallest margin (first on ties).
         let binds_more = |old: &ClaimKey| match (key.margin, old.margin) {
@@ -249,7 +255,7 @@ pub fn compare_table(entries: &[Entry], first: &[String]) -> Table {
         }
     }
     for k in &claims {
-        for part in ["verdict", "architecture", "diff", "ci", "margin"] {
+        for part in ["verdict", "decision", "architecture", "diff", "ci", "margin"] {
             columns.push(format!("claim{k}_{part}"));
         }
     }
@@ -278,12 +284,13 @@ pub fn compare_table(entries: &[Entry], first: &[String]) -> Table {
             match e.claims.get(k) {
                 Some(c) => {
                     row.push(if c.holds { "holds" } else { "fails" }.into());
+                    row.push(c.decision.as_deref().unwrap_or("").into());
                     row.push(c.architecture.as_str().into());
                     row.push(opt(c.diff));
                     row.push(opt(c.ci));
                     row.push(opt(c.margin));
                 }
-                None => row.extend((0..5).map(|_| Cell::Text(String::new()))),
+                None => row.extend((0..6).map(|_| Cell::Text(String::new()))),
             }
         }
         // Every row has the header's width by construction.
@@ -298,15 +305,20 @@ fn covers(axis: &str, leaf: &str) -> bool {
     leaf == axis || leaf.starts_with(&format!("{axis}.")) || leaf.starts_with(&format!("{axis}["))
 }
 
-/// `compare.md`: a title, what the columns mean, and the table.
-pub fn compare_markdown(title: &str, table: &Table) -> String {
-    format!(
+/// `compare.md`: a title, what the columns mean, the table, and — when the entries differ
+/// in the master seed alone — how stable the verdicts are across them
+/// ([`super::stability`]).
+pub fn compare_markdown(title: &str, table: &Table, entries: &[Entry]) -> String {
+    let body = format!(
         "# {title}\n\nOne row per results directory: the spec values that differ between them, then per \
          claim k its verdict and the architecture it is closest to failing on (the smallest margin = \
-         lower end of the paired interval of meta − baseline less the claim's bound), with meta − \
-         baseline there, the interval's half-width and the margin.\n\n{}",
+         lower end of the interval of meta − baseline less the claim's bound; pooled over \
+         replicates on the crossed design replicate × test run), whether that row is decided \
+         (`holds`, `refuted`, `undecided`), meta − baseline there, the interval's half-width and \
+         the margin. `*_vs_best_fixed` is meta − the best fixed λ on test, pooled the same way.\n\n{}",
         table.to_markdown()
-    )
+    );
+    body + &super::stability::section(entries)
 }
 
 /// The x value of every row for a spec-value column: its number, or, when every value is an

@@ -44,6 +44,7 @@ pub mod intervals;
 pub mod manifest;
 pub mod pooled;
 pub mod replicates;
+pub mod stability;
 pub mod stats;
 pub mod summary;
 pub mod svg;

@@ -98,8 +98,8 @@ pub struct ClaimSpec {
     /// Schedules are not validated: a `*_best_schedule` claim needs `best_by = "test"`.
     #[serde(default)]
     pub best_by: BestBy,
-    /// What "holds" means with replicates: `pooled` (the test over replicates, each
-    /// replicate's mean paired difference one unit; the default), `replicates` (at least
+    /// What "holds" means with replicates: `pooled` (the test on the crossed design
+    /// replicate × test run of meta − baseline; the default), `replicates` (at least
     /// `replicate_fraction` of the replicates pass their own test) or `both`. With one
     /// replicate every rule is that replicate's test.
     #[serde(default)]
