@@ -9,6 +9,7 @@ use crate::experiment::{BaselineKind, BestBy, Claim, ClaimTest, HoldsIf};
 use crate::outcome::Outcome;
 
 use super::claims::ClaimVerdict;
+use super::decide::Decision;
 use super::fmt::{fmt_ci, fmt_f64, fmt_sig, DIGITS};
 use super::stats::{Ci, Paired};
 use super::table::{Cell, Table};
@@ -135,6 +136,7 @@ pub fn render(outcome: &Outcome, verdicts: &[ClaimVerdict]) -> String {
         "holds if",
         "required",
         "verdict",
+        "decided?",
     ]);
     for v in verdicts {
         let c = &v.claim;
@@ -160,6 +162,7 @@ pub fn render(outcome: &Outcome, verdicts: &[ClaimVerdict]) -> String {
             Cell::Text(holds_if),
             Cell::from(if v.required { "yes" } else { "no" }),
             verdict_cell(v.holds),
+            Cell::Text(decided_summary(v, outcome.ci_level)),
         ];
         // Every row has the header's width.
         let _ = t.push(row);
@@ -169,6 +172,34 @@ pub fn render(outcome: &Outcome, verdicts: &[ClaimVerdict]) -> String {
         render_claim(&mut o, v, replicates, outcome.ci_level);
     }
     o
+}
+
+/// The overview's word on a claim's decisions: `every row holds`, or the rows that do not,
+/// grouped (`refuted: linear; undecided: mlp(1,16), mlp(2,32)`).
+fn decided_summary(v: &ClaimVerdict, level: f64) -> String {
+    let basis = v.basis(level);
+    if basis.is_empty() {
+        return "—".into();
+    }
+    let of = |d: Decision| -> Vec<&str> {
+        basis
+            .iter()
+            .filter(|r| r.decided.decision == d)
+            .map(|r| r.architecture)
+            .collect()
+    };
+    let parts: Vec<String> = [Decision::Refuted, Decision::Undecided]
+        .into_iter()
+        .filter_map(|d| {
+            let archs = of(d);
+            (!archs.is_empty()).then(|| format!("{}: {}", d.name(), archs.join(", ")))
+        })
+        .collect();
+    if parts.is_empty() {
+        "every row holds".into()
+    } else {
+        parts.join("; ")
+    }
 }
 
 /// The table of whether each row the verdict rests on is decided, and by how many runs an
