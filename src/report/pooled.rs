@@ -373,7 +373,7 @@ impl Pooled {
         );
         let _ = writeln!(
             s,
-            "- weights: mean, median and IQM pool every score (meta's strata hold every replicate's runs); P(meta > method) averages the strata"
+            "- weights: mean and IQM pool every score (meta's strata hold every replicate's runs); the median (of the strata's means) and P(meta > method) weigh the strata alike"
         );
         let _ = writeln!(
             s,
