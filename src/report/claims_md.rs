@@ -299,8 +299,13 @@ fn render_claim(o: &mut String, v: &ClaimVerdict, replicates: usize, level: f64)
     }
     let _ = writeln!(
         o,
-        "Test: lower end of the paired interval of meta − baseline {}.\n",
-        bound_text(&v.claim)
+        "Test: lower end of the interval of meta − baseline {}{}.\n",
+        bound_text(&v.claim),
+        if replicates >= 2 {
+            " (each replicate: paired over its runs; pooled: the crossed design replicate × run)"
+        } else {
+            " (paired over the runs)"
+        }
     );
     if v.architectures().is_empty() {
         let _ = writeln!(o, "The claim selects no test architecture, so it fails.");
