@@ -97,6 +97,16 @@ pub fn replace_dir(
 ) -> Result<(), StoreError> {
     recover(dir)?;
     let (parent, name) = split(dir)?;
+    // Only a directory is replaced as a set: a file (or a link) at `dir` is the user's.
+    if let Ok(meta) = fs::symlink_metadata(dir) {
+        if !meta.is_dir() {
+            return Err(StoreError::Io {
+                op: "use as a results directory",
+                path: dir.to_path_buf(),
+                source: io::Error::new(io::ErrorKind::AlreadyExists, "not a directory"),
+            });
+        }
+    }
     fs::create_dir_all(&parent).map_err(io_err("create directory", &parent))?;
     let staging = parent.join(format!(".{name}.new-{}", std::process::id()));
     if staging.exists() {

@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
-use trmeta::app::{self, AppError};
+use trmeta::app::{self, AppError, Layout};
 use trmeta::engine::{self, Options};
 use trmeta::experiment::{self, Experiment};
 use trmeta::plan::Stage;
@@ -230,7 +230,9 @@ impl GoldenArgs {
     /// The resolved spec and its golden directory.
     fn resolve(&self) -> Result<(Experiment, PathBuf), Failure> {
         let x = self.spec.load()?;
-        let golden = app::golden_dir(&self.golden, &x.name, self.spec.profile.as_deref());
+        let root = app::output_dir(&self.golden, "golden root", Layout::Root)?;
+        let golden = app::golden_dir(&root, &x.name, self.spec.profile.as_deref());
+        let golden = app::output_dir(&golden, "golden directory", Layout::Only(app::GOLDEN_FILES))?;
         Ok((x, golden))
     }
 
@@ -344,6 +346,12 @@ const STORE_DIR: &str = "runs";
 
 /// The golden root, relative to the working directory.
 const GOLDEN_DIR: &str = "golden";
+
+/// What `compare --out` writes.
+const COMPARE_FILES: &[&str] = &["compare.csv", "compare.md"];
+
+/// What `aggregate --out` writes.
+const AGGREGATE_FILES: &[&str] = &["aggregates.csv", "aggregates.md", "profile.svg"];
 
 /// The most worker threads a command accepts.
 const MAX_THREADS: usize = 1024;
@@ -523,6 +531,12 @@ fn print_stats(run: &engine::Run, quiet: bool) {
 /// `trmeta figures`: the SVGs of `dir/figures.csv`, written into `out` (default
 /// `dir/figures/`), each file atomically.
 fn render_figures(dir: &Path, out: Option<&Path>) -> Result<(), Failure> {
+    let out = app::output_dir(
+        &out.map(Path::to_path_buf)
+            .unwrap_or_else(|| dir.join("figures")),
+        "figures directory",
+        Layout::Svgs,
+    )?;
     let read = |name: &str| {
         let csv = dir.join(name);
         std::fs::read_to_string(&csv)
@@ -556,9 +570,6 @@ fn render_figures(dir: &Path, out: Option<&Path>) -> Result<(), Failure> {
         }
         svgs
     };
-    let out = out
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| dir.join("figures"));
     std::fs::create_dir_all(&out)
         .map_err(|e| Failure::Other(format!("cannot create {}: {e}", out.display())))?;
     for (file, svg) in &svgs {
@@ -591,6 +602,10 @@ fn ask_on_terminal(what: &str) -> bool {
 /// `trmeta compare`.
 fn compare(dirs: &[PathBuf], out: Option<&Path>) -> Result<(), Failure> {
     use trmeta::report::compare::{compare_markdown, compare_table, read_entry};
+    let out = match out {
+        Some(o) => Some(app::output_dir(o, "--out", Layout::Only(COMPARE_FILES))?),
+        None => None,
+    };
     let entries = dirs
         .iter()
         .map(|d| read_entry(&d.display().to_string(), d))
@@ -599,10 +614,10 @@ fn compare(dirs: &[PathBuf], out: Option<&Path>) -> Result<(), Failure> {
     let table = compare_table(&entries, &[]);
     let md = compare_markdown("Comparison", &table);
     print!("{md}");
-    if let Some(out) = out {
+    if let Some(out) = &out {
         std::fs::create_dir_all(out)
             .map_err(|e| Failure::Other(format!("cannot create {}: {e}", out.display())))?;
-        for (name, bytes) in [("compare.csv", table.to_csv()), ("compare.md", md)] {
+        for (name, bytes) in COMPARE_FILES.iter().zip([table.to_csv(), md]) {
             trmeta::store::write_atomic(&out.join(name), bytes.as_bytes())
                 .map_err(|e| Failure::Other(e.to_string()))?;
         }
@@ -642,19 +657,23 @@ fn aggregate(a: &AggregateArgs) -> Result<(), Failure> {
         level,
         gamma: a.gamma,
     };
+    let out = match &a.out {
+        Some(o) => Some(app::output_dir(o, "--out", Layout::Only(AGGREGATE_FILES))?),
+        None => None,
+    };
     let failed = |e: trmeta::report::ReportError| Failure::Other(e.to_string());
     let pooled = pool(&dirs, &settings).map_err(failed)?;
     let md = pooled.markdown().map_err(failed)?;
     print!("{md}");
-    if let Some(out) = &a.out {
+    if let Some(out) = &out {
         std::fs::create_dir_all(out)
             .map_err(|e| Failure::Other(format!("cannot create {}: {e}", out.display())))?;
         let mut files = vec![
-            ("aggregates.csv", pooled.table().map_err(failed)?.to_csv()),
-            ("aggregates.md", md),
+            (AGGREGATE_FILES[0], pooled.table().map_err(failed)?.to_csv()),
+            (AGGREGATE_FILES[1], md),
         ];
         if let Some(svg) = pooled.profile_svg().map_err(failed)? {
-            files.push(("profile.svg", svg));
+            files.push((AGGREGATE_FILES[2], svg));
         }
         for (name, text) in files {
             trmeta::store::write_atomic(&out.join(name), text.as_bytes())
@@ -666,8 +685,8 @@ fn aggregate(a: &AggregateArgs) -> Result<(), Failure> {
 
 impl RunArgs {
     /// The engine's options of this run (one experiment or every point of a sweep).
-    fn options(&self) -> Options {
-        let mut opts = Options::new(&self.store);
+    fn options(&self, store: &Path) -> Options {
+        let mut opts = Options::new(store);
         opts.threads = self.threads;
         opts.fresh = self.fresh;
         opts.shard = self.shard;
@@ -689,10 +708,17 @@ fn run_sweep(a: &RunArgs, sweep: &trmeta::spec::Sweep) -> Result<(), Failure> {
         .results
         .clone()
         .unwrap_or_else(|| app::default_results_dir(&name, profile, &a.spec.sets));
+    let results = app::output_dir(&results, "results directory", Layout::Root)?;
+    let dir = app::sweep_dir(&results, sweep);
+    app::output_dir(&dir, "sweep directory", Layout::Sweep)?;
+    for p in &sweep.points {
+        app::output_dir(&dir.join(&p.label), "results directory", Layout::Results)?;
+    }
+    let store = app::output_dir(&a.store, "store", Layout::Store)?;
     if !a.quiet {
         eprint!("{}", app::render_sharing(sweep, &app::sharing(&xs)));
     }
-    let opts = a.options();
+    let opts = a.options(&store);
     let r = app::run_sweep(sweep, &opts, &results, profile)?;
     for (p, run) in sweep.points.iter().zip(&r.points) {
         if let Some(w) = &run.written {
@@ -725,7 +751,9 @@ fn run(a: RunArgs) -> Result<(), Failure> {
         .results
         .clone()
         .unwrap_or_else(|| app::default_results_dir(&x.name, profile, &a.spec.sets));
-    let opts = a.options();
+    let results = app::output_dir(&results, "results directory", Layout::Results)?;
+    let store = app::output_dir(&a.store, "store", Layout::Store)?;
+    let opts = a.options(&store);
     let facts = app::gather_facts(profile, &a.spec.sets, a.threads);
     let r = app::run_and_write(&x, &opts, &results, &facts)?;
     print_stats(&r.run, a.quiet);
@@ -800,7 +828,11 @@ fn check(a: CheckArgs) -> Result<(), Failure> {
 fn bless(b: BlessArgs) -> Result<(), Failure> {
     let a = &b.golden;
     let (x, golden) = a.resolve()?;
-    let run = a.run(&x, b.store.as_deref())?;
+    let store = match &b.store {
+        Some(s) => Some(app::output_dir(s, "store", Layout::Store)?),
+        None => None,
+    };
+    let run = a.run(&x, store.as_deref())?;
     let diff = app::bless(&golden, &run)?;
     print!("{diff}");
     if !diff.ends_with('\n') {
@@ -822,8 +854,10 @@ fn report(a: ReportArgs) -> Result<(), Failure> {
         .results
         .clone()
         .unwrap_or_else(|| app::default_results_dir(&x.name, profile, &a.spec.sets));
+    let results = app::output_dir(&results, "results directory", Layout::Results)?;
+    let store = app::output_dir(&a.store, "store", Layout::Store)?;
     let facts = app::gather_facts(profile, &a.spec.sets, a.threads);
-    let w = app::report(&x, &a.store, &results, a.threads, &facts)?;
+    let w = app::report(&x, &store, &results, a.threads, &facts)?;
     for line in w.claim_lines() {
         println!("{line}");
     }
@@ -884,6 +918,10 @@ fn slurm(a: SlurmArgs) -> Result<(), Failure> {
         .logs
         .clone()
         .unwrap_or_else(|| Path::new("slurm-logs").join(&x.name));
+    app::output_dir(&logs, "--logs", Layout::Root)?;
+    if let Some(out) = &a.out {
+        app::output_file(out, "--out")?;
+    }
     let script = app::render_slurm(
         &plans,
         &app::SlurmOptions {

@@ -271,7 +271,7 @@ fn bless_then_compare_matches_and_reports_what_changed() {
     );
     write(a.path(), "sub/extra.md", "new\n");
     write(g.path(), "stale.md", "old\n");
-    let changed = bless(g.path(), a.path(), None).unwrap();
+    let changed = bless(g.path(), a.path(), None, |_| true).unwrap();
     assert!(
         changed.contains("curves.csv: 1 of 4 rows differ"),
         "{changed}"
@@ -281,18 +281,50 @@ fn bless_then_compare_matches_and_reports_what_changed() {
     assert!(!g.path().join("stale.md").exists());
     let c = compare_dirs(g.path(), a.path(), None, None).unwrap();
     assert!(c.is_match(), "{}", c.render());
-    assert_eq!(bless(g.path(), a.path(), None).unwrap(), "unchanged");
+    assert_eq!(
+        bless(g.path(), a.path(), None, |_| true).unwrap(),
+        "unchanged"
+    );
+}
+
+#[test]
+fn bless_never_removes_a_file_it_does_not_own() {
+    let (g, a) = pair();
+    write(g.path(), "notes.txt", "the user's\n");
+    write(g.path(), "stale.md", "old\n");
+    bless(g.path(), a.path(), None, |f| f == "stale.md").unwrap();
+    assert!(
+        !g.path().join("stale.md").exists(),
+        "an owned stale file goes"
+    );
+    assert_eq!(
+        std::fs::read_to_string(g.path().join("notes.txt")).unwrap(),
+        "the user's\n",
+        "a file bless did not write stays"
+    );
 }
 
 #[test]
 fn bless_with_a_file_list_copies_only_those_and_refuses_missing_ones() {
     let (g, a) = pair();
     write(a.path(), "runs.csv", "kept out of golden\n");
-    let out = bless(g.path(), a.path(), Some(&["curves.csv", "summary.md"])).unwrap();
+    let out = bless(
+        g.path(),
+        a.path(),
+        Some(&["curves.csv", "summary.md"]),
+        |_| true,
+    )
+    .unwrap();
     assert_eq!(out, "unchanged");
     assert!(!g.path().join("runs.csv").exists());
     let before = list_files(g.path()).unwrap();
-    let err = bless(g.path(), a.path(), Some(&["curves.csv", "claims.md"])).unwrap_err();
+    let err = bless(
+        g.path(),
+        a.path(),
+        Some(&["curves.csv", "claims.md"]),
+        |_| true,
+    )
+    .unwrap_err();
     assert!(err.to_string().contains("claims.md"), "{err}");
     assert_eq!(list_files(g.path()).unwrap(), before, "nothing written");
 }
@@ -364,6 +396,7 @@ fn golden_view_copies_tables_and_digests_the_dataset() {
         golden.path(),
         view.path(),
         Some(&["curves.csv", "dataset.csv.sha256"]),
+        |_| true,
     )
     .unwrap();
     let ok = ["curves.csv", "dataset.csv.sha256"];

@@ -48,6 +48,26 @@ fn a_new_set_replaces_the_old_and_carries_over_foreign_files() {
 }
 
 #[test]
+fn a_regular_file_where_the_set_goes_is_refused_and_stays_in_place() {
+    let root = tempfile::tempdir().expect("tempdir");
+    let dir = root.path().join("notes.txt");
+    fs::write(&dir, "the user's notes\n").expect("a user's file");
+    let err = replace_dir(&dir, &set("new", &[("a.csv", 10)]), |_| false)
+        .expect_err("a file is not a results directory");
+    assert!(err.to_string().contains("not a directory"), "{err}");
+    assert_eq!(fs::read_to_string(&dir).unwrap(), "the user's notes\n");
+    let siblings: Vec<String> = fs::read_dir(root.path())
+        .expect("readable")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        siblings,
+        ["notes.txt"],
+        "nothing renamed or staged beside it"
+    );
+}
+
+#[test]
 fn an_interrupted_fallback_swap_is_undone() {
     // Killed between the two renames of the fallback: the directory is missing and the old
     // set sits aside; recovery puts it back.

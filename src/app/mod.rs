@@ -25,8 +25,11 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+mod paths;
 mod slurm;
 mod sweep;
+
+pub use paths::{output_dir, output_file, Layout};
 
 pub use slurm::{render_slurm, SlurmOptions};
 pub use sweep::{
@@ -67,6 +70,22 @@ pub const GOLDEN_COPY: &[&str] = &[
 
 /// Result files golden keeps as a `<name>.sha256` digest line.
 pub const GOLDEN_DIGEST: &[&str] = &["dataset.csv"];
+
+/// Every file name `bless` writes into a golden directory: [`GOLDEN_COPY`] and each
+/// [`GOLDEN_DIGEST`] as `<name>.sha256`. A golden directory holding anything else is not
+/// trmeta's (bless refuses it), and bless removes only these names.
+pub const GOLDEN_FILES: &[&str] = &[
+    "aggregates.csv",
+    "claims.md",
+    "curves.csv",
+    "dataset.csv.sha256",
+    "figures.csv",
+    "importance.csv",
+    "replicates.csv",
+    "scores.csv",
+    "summary.md",
+    "validation.csv",
+];
 
 /// Why a subcommand failed.
 #[derive(Debug)]
@@ -342,8 +361,10 @@ pub fn check(
 /// Writes the run's golden view into `golden`; returns the diff of what changed or
 /// `"unchanged"`.
 pub fn bless(golden: &Path, run: &GoldenRun) -> Result<String, AppError> {
-    golden::bless(golden, run.view(), Some(&run.name_refs()))
-        .map_err(|e| AppError::Other(format!("bless {}: {e}", golden.display())))
+    golden::bless(golden, run.view(), Some(&run.name_refs()), |f| {
+        GOLDEN_FILES.contains(&f)
+    })
+    .map_err(|e| AppError::Other(format!("bless {}: {e}", golden.display())))
 }
 
 /// `trmeta report`: refuses unless every job of the plan is cached in `store_dir`, then runs
@@ -540,6 +561,17 @@ mod tests {
         assert!(parse_architecture("{ hidden = [0] }").is_err());
         assert!(parse_architecture("{ hiden = [4] }").is_err());
         assert!(parse_architecture("[16]").is_err());
+    }
+
+    #[test]
+    fn golden_files_are_the_copied_files_and_the_digests() {
+        let mut expected: Vec<String> = GOLDEN_COPY.iter().map(|f| f.to_string()).collect();
+        expected.extend(GOLDEN_DIGEST.iter().map(|f| format!("{f}.sha256")));
+        expected.sort();
+        assert_eq!(
+            GOLDEN_FILES,
+            expected.iter().map(String::as_str).collect::<Vec<_>>()
+        );
     }
 
     #[test]

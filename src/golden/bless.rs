@@ -9,10 +9,16 @@ use super::compare::{compare_dirs, list_files, read, with_path};
 use crate::store::write_atomic;
 
 /// Makes `golden` hold exactly the run's files: copies each file (all of `actual`'s, or
-/// `files`) atomically, removes golden files not among them, and returns the diff of what
+/// `files`) atomically, removes golden files not among them that are `owned` (names bless
+/// writes; any other file stays where it is), and returns the diff of what
 /// changed (as [`Comparison::render`](super::Comparison::render)) or `"unchanged"`. Nothing is written when a file to
 /// bless is missing from the run.
-pub fn bless(golden: &Path, actual: &Path, files: Option<&[&str]>) -> io::Result<String> {
+pub fn bless(
+    golden: &Path,
+    actual: &Path,
+    files: Option<&[&str]>,
+    owned: impl Fn(&str) -> bool,
+) -> io::Result<String> {
     let set: Vec<String> = match files {
         Some(list) => {
             let mut v: Vec<String> = list.iter().map(|s| s.to_string()).collect();
@@ -45,7 +51,7 @@ pub fn bless(golden: &Path, actual: &Path, files: Option<&[&str]>) -> io::Result
         }
     }
     for f in list_files(golden)? {
-        if !set.contains(&f) {
+        if !set.contains(&f) && owned(&f) {
             let p = golden.join(&f);
             fs::remove_file(&p).map_err(|e| with_path(e, "remove stale golden file", &p))?;
         }
