@@ -480,17 +480,12 @@ fn dispatch(command: Command) -> Result<(), Failure> {
                 return Ok(());
             }
             let x = a.spec.load()?;
-            let plan = trmeta::plan::build(&x);
-            print!(
-                "{}",
-                trmeta::plan::render(
-                    &plan,
-                    a.jobs,
-                    a.json,
-                    a.threads.unwrap_or_else(app::machine_threads)
-                )
-            );
-            if a.explain {
+            // The estimate needs no job: the plan is built only to list or explain them.
+            let plan = (a.jobs || a.explain).then(|| trmeta::plan::build(&x));
+            let threads = a.threads.unwrap_or_else(app::machine_threads);
+            let listed = if a.jobs { plan.as_ref() } else { None };
+            print!("{}", trmeta::plan::render(&x, listed, a.json, threads));
+            if let Some(plan) = plan.filter(|_| a.explain) {
                 let store = trmeta::store::Store::open(Path::new(STORE_DIR))
                     .map_err(|e| Failure::Other(format!("store: {e}")))?;
                 let ex = trmeta::engine::explain(&plan, &store)
@@ -700,7 +695,7 @@ impl RunArgs {
 fn run_sweep(a: &RunArgs, sweep: &trmeta::spec::Sweep) -> Result<(), Failure> {
     let xs = app::sweep_experiments(sweep);
     for x in &xs {
-        app::check_budget(&trmeta::plan::build(x), a.yes, ask_on_terminal)?;
+        app::check_budget(&trmeta::plan::estimate::counts(x), a.yes, ask_on_terminal)?;
     }
     let profile = a.spec.profile.as_deref();
     let name = xs.first().map(|x| x.name.clone()).unwrap_or_default();
@@ -744,8 +739,7 @@ fn run(a: RunArgs) -> Result<(), Failure> {
         return run_sweep(&a, &sweep);
     }
     let x = a.spec.load()?;
-    let plan = trmeta::plan::build(&x);
-    app::check_budget(&plan, a.yes, ask_on_terminal)?;
+    app::check_budget(&trmeta::plan::estimate::counts(&x), a.yes, ask_on_terminal)?;
     let profile = a.spec.profile.as_deref();
     let results = a
         .results
@@ -873,12 +867,9 @@ fn slurm(a: SlurmArgs) -> Result<(), Failure> {
             "--shards and --cpus must be at least 1".into(),
         ));
     }
-    let plans = match a.sweep.load(&a.spec)? {
-        Some(sweep) => app::sweep_experiments(&sweep)
-            .iter()
-            .map(trmeta::plan::build)
-            .collect(),
-        None => vec![trmeta::plan::build(&x)],
+    let xs = match a.sweep.load(&a.spec)? {
+        Some(sweep) => app::sweep_experiments(&sweep),
+        None => vec![x.clone()],
     };
     let binary = match &a.binary {
         Some(b) => b.clone(),
@@ -923,7 +914,7 @@ fn slurm(a: SlurmArgs) -> Result<(), Failure> {
         app::output_file(out, "--out")?;
     }
     let script = app::render_slurm(
-        &plans,
+        &xs,
         &app::SlurmOptions {
             binary: binary.display().to_string(),
             spec_path: a.spec.spec.display().to_string(),

@@ -203,7 +203,8 @@ fn an_unwritable_results_dir_is_a_clear_error_and_earlier_results_stay_intact() 
     let before = table_bytes(&smoke_results(dir.path()));
 
     // A read-only parent stops writes, except for root (tests often run as root): there a
-    // path below a regular file fails for everyone.
+    // directory under /proc, which no one can create. (A path under a regular file is refused
+    // before any work, exit 2: tests/cli_paths.rs.)
     let ro = dir.path().join("readonly");
     fs::create_dir(&ro).expect("mkdir");
     let mut perms = fs::metadata(&ro).expect("meta").permissions();
@@ -212,9 +213,7 @@ fn an_unwritable_results_dir_is_a_clear_error_and_earlier_results_stay_intact() 
     let target = if fs::write(ro.join("probe"), b"x").is_err() {
         ro.join("sub")
     } else {
-        let file = dir.path().join("somefile");
-        fs::write(&file, b"not a directory").expect("write");
-        file.join("sub")
+        Path::new("/proc/trmeta-no-such-dir/sub").to_path_buf()
     };
     let target = target.to_string_lossy().into_owned();
     let out = run_in(

@@ -6,7 +6,7 @@
 mod common;
 
 use trmeta::env::{Env, EnvKind};
-use trmeta::plan::estimate::{policy_params, stage_times};
+use trmeta::plan::estimate::{counts, policy_params, stage_times, StageTime};
 use trmeta::policy::{Activation, Architecture, Policy};
 use trmeta::rng::Rng;
 
@@ -38,21 +38,26 @@ fn policy_size_is_the_policy_rooms() {
     }
 }
 
+/// The stage times of the tiny spec with `sets`, on `threads` cores.
+fn times(sets: &[&str], threads: usize) -> [StageTime; 4] {
+    stage_times(&counts(&common::tiny_experiment(sets)), threads)
+}
+
 #[test]
 fn the_estimate_follows_the_work() {
-    let base = stage_times(&common::tiny_plan(&[]), 1);
+    let base = times(&[], 1);
     // Twice the test runs: twice the test time, nothing else moves.
-    let more = stage_times(&common::tiny_plan(&["test.runs=4"]), 1);
+    let more = times(&["test.runs=4"], 1);
     assert!((more[3].cpu_s / base[3].cpu_s - 2.0).abs() < 1e-9);
     for s in 0..3 {
         assert_eq!(more[s], base[s]);
     }
     // More trees: only training grows.
-    let trees = stage_times(&common::tiny_plan(&["fqi.trees=6"]), 1);
+    let trees = times(&["fqi.trees=6"], 1);
     assert!(trees[1].cpu_s > base[1].cpu_s);
     assert_eq!((trees[0], trees[2], trees[3]), (base[0], base[2], base[3]));
     // Two threads halve the wall time, not the CPU time.
-    let two = stage_times(&common::tiny_plan(&[]), 2);
+    let two = times(&[], 2);
     for (a, b) in two.iter().zip(&base) {
         assert_eq!(a.cpu_s, b.cpu_s);
         assert!((a.wall_s * 2.0 - b.wall_s).abs() <= 1e-12 * b.wall_s);

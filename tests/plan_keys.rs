@@ -20,6 +20,47 @@ fn jobs(p: &Plan, s: Stage) -> usize {
     p.stages()[s as usize].jobs.len()
 }
 
+/// The counts computed without jobs (what the budget, `plan` and the memory bound read) are
+/// the built plan's: its job counts and work exactly, the CPU estimate as the sum of every
+/// job's cost (to rounding: the counts add kinds of job, the plan each job).
+fn the_counts_are_the_plans(p: &Plan) {
+    use trmeta::plan::estimate::{counts, JobCost};
+    let c = counts(&p.experiment);
+    let x = &p.experiment;
+    fn sum<W: JobCost>(x: &trmeta::experiment::Experiment, jobs: &[plan::Job<W>]) -> f64 {
+        jobs.iter().map(|j| j.work.cost_s(x)).sum()
+    }
+    let per_job = [
+        sum(x, &p.collect.jobs),
+        sum(x, &p.train.jobs),
+        sum(x, &p.validate.jobs),
+        sum(x, &p.test.jobs),
+    ];
+    for (s, view) in p.stages().iter().enumerate() {
+        assert_eq!(c.jobs[s], view.jobs.len() as u64, "{}: stage {s}", x.name);
+        assert_eq!(c.work[s], view.estimate, "{}: stage {s}", x.name);
+        let close = (c.cpu_s[s] - per_job[s]).abs() <= 1e-9 * per_job[s].abs().max(1e-300);
+        assert!(
+            close,
+            "{}: stage {s}: {} vs {}",
+            x.name, c.cpu_s[s], per_job[s]
+        );
+    }
+    assert_eq!(c.job_count(), p.job_count() as u64);
+    assert_eq!(c.total(), p.total());
+}
+
+#[test]
+fn the_counts_of_the_tiny_plan_and_its_replicates_are_its_jobs() {
+    for sets in [
+        &[][..],
+        &["replicates=3"],
+        &["replicates=2", "test.random=false"],
+    ] {
+        the_counts_are_the_plans(&common::tiny_plan(sets));
+    }
+}
+
 #[test]
 fn job_counts_follow_the_spec() {
     let p = common::tiny_plan(&[]);
@@ -158,18 +199,18 @@ fn seeds_are_derived_from_named_coordinates() {
 #[test]
 fn render_lists_stages_and_jobs_as_text_and_json() {
     let p = common::tiny_plan(&[]);
-    let text = plan::render(&p, false, false, 2);
+    let text = plan::render(&p.experiment, None, false, 2);
     assert!(text.contains("collect"), "{text}");
     assert!(
         text.lines()
             .any(|l| l.starts_with("test") && l.contains(" 20 ")),
         "{text}"
     );
-    let with_jobs = plan::render(&p, true, false, 2);
+    let with_jobs = plan::render(&p.experiment, Some(&p), false, 2);
     let k = p.train.jobs[0].id.key.to_string();
     assert!(with_jobs.contains(&k));
     let json: serde_json::Value =
-        serde_json::from_str(&plan::render(&p, true, true, 2)).expect("valid JSON");
+        serde_json::from_str(&plan::render(&p.experiment, Some(&p), true, 2)).expect("valid JSON");
     assert_eq!(json["stages"][3]["job_count"], 20);
     assert_eq!(
         json["stages"][1]["jobs"][0]["key"],
@@ -182,7 +223,7 @@ fn render_lists_stages_and_jobs_as_text_and_json() {
 fn slurm_script_chains_one_array_per_stage_with_afterok() {
     let p = common::tiny_plan(&[]);
     let script = trmeta::app::render_slurm(
-        std::slice::from_ref(&p),
+        std::slice::from_ref(&p.experiment),
         &trmeta::app::SlurmOptions {
             binary: "trmeta".into(),
             spec_path: "specs/it's tiny.toml".into(),
@@ -295,8 +336,9 @@ fn every_spec_and_profile_plans_with_consistent_counts() {
                 "{} --profile {}\n{}",
                 path.display(),
                 profile.as_deref().unwrap_or("(none)"),
-                plan::render(&p, false, false, 2)
+                plan::render(&p.experiment, None, false, 2)
             );
+            the_counts_are_the_plans(&p);
         }
     }
 }

@@ -32,7 +32,7 @@ fn plan_text_snapshot() {
     let plan = trmeta::plan::build(&trmeta::experiment::lower(&spec("minigolf", "smoke")));
     insta::assert_snapshot!(
         "plan_minigolf_smoke",
-        without_version(&trmeta::plan::render(&plan, false, false, 2))
+        without_version(&trmeta::plan::render(&plan.experiment, None, false, 2))
     );
 }
 

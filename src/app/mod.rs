@@ -42,8 +42,8 @@ use crate::engine::{self, Options, Run};
 use crate::env::Env;
 use crate::experiment::Experiment;
 use crate::golden;
-use crate::plan::estimate::total_cpu_s;
-use crate::plan::{self, Plan, Stage};
+use crate::plan::estimate::{total_cpu_s, Counts};
+use crate::plan::{self, Stage};
 use crate::report::{self, RunFacts, Written};
 use crate::rng::Rng;
 use crate::rollout;
@@ -163,24 +163,26 @@ pub fn parse_stage(s: &str) -> Result<Stage, String> {
 }
 
 /// Refuses a plan estimated above [`BUDGET_CPU_S`] of CPU unless `yes` or `ask` (given what
-/// the plan costs) says to go on.
+/// the plan costs) says to go on. It reads the plan's [`Counts`] only, so a refusal costs
+/// no job, whatever the plan's size.
 pub fn check_budget(
-    plan: &Plan,
+    counts: &Counts,
     yes: bool,
     ask: impl FnOnce(&str) -> bool,
 ) -> Result<(), AppError> {
-    let cpu = total_cpu_s(plan);
+    let cpu = total_cpu_s(counts);
     if cpu <= BUDGET_CPU_S || yes {
         return Ok(());
     }
+    let total = counts.total();
     let what = format!(
         "the plan is estimated at {:.1} CPU-hours ({} jobs, {:.3e} environment steps, {} TRPO \
          updates, {} forests), over the budget of {:.0} CPU-hour",
         cpu / 3600.0,
-        plan.job_count(),
-        plan.total().env_steps as f64,
-        plan.total().trpo_updates,
-        plan.total().forests,
+        counts.job_count(),
+        total.env_steps as f64,
+        total.trpo_updates,
+        total.forests,
         BUDGET_CPU_S / 3600.0,
     );
     if ask(&what) {

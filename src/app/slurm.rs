@@ -8,8 +8,9 @@
 //! its absolute path (a `cargo build` binary is not on the nodes' PATH); every job logs to
 //! `<logs>/%x-%A_%a.out`; the script prints every job id.
 
-use crate::plan::estimate::{human_duration as duration, stage_times};
-use crate::plan::{Plan, VERSION};
+use crate::experiment::Experiment;
+use crate::plan::estimate::{counts, human_duration as duration, stage_times, Counts};
+use crate::plan::{Stage, VERSION};
 
 /// What `trmeta slurm` needs besides the plan: how the command line reproduces the spec.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -41,10 +42,11 @@ fn sh_quote(s: &str) -> String {
     format!("'{}'", s.replace('\'', "'\\''"))
 }
 
-/// The submission script of `plans`: one experiment's plan, or every point's of a sweep (the
-/// stages' job counts are the largest point's, their estimates the sum over points).
-pub fn render_slurm(plans: &[Plan], o: &SlurmOptions) -> String {
-    let Some(plan) = plans.first() else {
+/// The submission script of `xs`: one experiment, or every point of a sweep (the stages' job
+/// counts are the largest point's, their estimates the sum over points; from the plans'
+/// [`counts`], no job is built).
+pub fn render_slurm(xs: &[Experiment], o: &SlurmOptions) -> String {
+    let Some(first) = xs.first() else {
         return "#!/usr/bin/env bash
 # nothing to run
 "
@@ -63,7 +65,7 @@ pub fn render_slurm(plans: &[Plan], o: &SlurmOptions) -> String {
     let cpus = o.cpus.max(1);
     // Writing the script is the decision to run the plan: its tasks do not ask again.
     base.push_str(&format!(" --threads {cpus} --yes"));
-    let name = &plan.experiment.name;
+    let name = &first.name;
     let logs = sh_quote(&o.logs);
     let mut header = format!("#SBATCH --cpus-per-task={cpus}\n");
     for opt in &o.sbatch {
@@ -80,26 +82,16 @@ pub fn render_slurm(plans: &[Plan], o: &SlurmOptions) -> String {
     );
     let mut prev: Option<&str> = None;
     let mut stages = Vec::new();
-    let mut times = stage_times(plan, 1);
-    for other in &plans[1..] {
-        for (t, u) in times.iter_mut().zip(stage_times(other, 1)) {
-            t.cpu_s += u.cpu_s;
-        }
-    }
-    for sp in plan.stages() {
-        let stage = sp.stage.name();
-        let jobs = plans
-            .iter()
-            .map(|p| p.stages()[sp.stage as usize].jobs.len())
-            .max()
-            .unwrap_or(0);
-        let n = o.tasks.min(jobs).max(1);
-        let total: usize = plans
-            .iter()
-            .map(|p| p.stages()[sp.stage as usize].jobs.len())
-            .sum();
+    let all: Vec<Counts> = xs.iter().map(counts).collect();
+    for st in Stage::ALL {
+        let stage = st.name();
+        let i = st as usize;
+        let jobs = all.iter().map(|c| c.jobs[i]).max().unwrap_or(0);
+        let n = (o.tasks as u64).min(jobs).max(1);
+        let total: u64 = all.iter().map(|c| c.jobs[i]).sum();
         // The plan's estimate, so that `--time` can be chosen (and `--cpus` divides it).
-        let per_task_s = times[sp.stage as usize].cpu_s / n as f64;
+        let cpu_s: f64 = all.iter().map(|c| stage_times(c, 1)[i].cpu_s).sum();
+        let per_task_s = cpu_s / n as f64;
         let dep = prev
             .map(|p| format!(" --dependency=afterok:\"${p}\" --kill-on-invalid-dep=yes"))
             .unwrap_or_default();

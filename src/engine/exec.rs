@@ -227,8 +227,8 @@ impl<'a> Engine<'a> {
                     let entry = IndexEntry {
                         version: plan::VERSION.to_string(),
                         key: job.id.key.as_str().to_string(),
-                        fragment: job.id.fragment.clone(),
-                        inputs: job.id.inputs.clone(),
+                        fragment: job.id.fragment.to_string(),
+                        inputs: job.id.inputs.to_string(),
                     };
                     store.put_json(&index_key(name, &job.id), &entry)?;
                     pb.inc(units);

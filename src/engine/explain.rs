@@ -59,14 +59,14 @@ fn why_missing(name: &str, store: &Store, job: &JobId) -> Result<String, EngineE
             plan::VERSION
         ));
     }
-    if prev.fragment != job.fragment {
+    if *prev.fragment != *job.fragment {
         let a: serde_json::Value = serde_json::from_str(&prev.fragment).unwrap_or_default();
         let b: serde_json::Value = serde_json::from_str(&job.fragment).unwrap_or_default();
         let mut paths = Vec::new();
         diff_paths(&a, &b, String::new(), &mut paths);
         return Ok(format!("spec changed: {}", paths.join(", ")));
     }
-    if prev.inputs != job.inputs {
+    if *prev.inputs != *job.inputs {
         return Ok("inputs changed (an upstream job changed)".to_string());
     }
     Ok("artifact removed".to_string())

@@ -15,10 +15,10 @@
 //! paper-scale chapter compares it with measured runs.
 
 use crate::env::EnvKind;
-use crate::experiment::{Candidate, Experiment, Method};
+use crate::experiment::{Candidate, Experiment, FqiCandidate, Method};
 use crate::policy::Architecture;
 
-use super::{Collect, Job, Plan, Test, Train, Validate};
+use super::{Collect, Estimate, Test, Train, Validate};
 
 /// CPU seconds per sample and policy parameter of one session step (rollout + update).
 pub const SAMPLE_PARAM_S: f64 = 1.65e-9;
@@ -104,8 +104,8 @@ fn session_s(x: &Experiment, params: usize, steps: usize, phi: bool) -> f64 {
 pub const BUDGET_CPU_S: f64 = 3600.0;
 
 /// The estimated CPU seconds of the whole plan.
-pub fn total_cpu_s(plan: &Plan) -> f64 {
-    stage_times(plan, 1).iter().map(|t| t.cpu_s).sum()
+pub fn total_cpu_s(counts: &Counts) -> f64 {
+    counts.cpu_s.iter().sum()
 }
 
 /// The estimated CPU seconds of one job: what the plan's estimate sums and what progress
@@ -120,67 +120,171 @@ fn params_of(x: &Experiment, a: &Architecture) -> usize {
     policy_params(a, x.env.obs_dim(), x.env.act_dim())
 }
 
+/// A meta-dataset session with φ at every step, costed at q's expected policy size (the
+/// architecture is drawn when the job runs).
+fn collect_s(x: &Experiment) -> f64 {
+    let train = &x.architectures.train;
+    let total_w: f64 = train.iter().map(|w| w.weight).sum();
+    let mean_params: f64 = train
+        .iter()
+        .map(|w| w.weight / total_w * params_of(x, &w.architecture) as f64)
+        .sum();
+    session_s(x, mean_params.round() as usize, x.dataset.steps, true)
+}
+
+/// H forests of the candidate's trees on the replicate's tuples.
+fn train_s(x: &Experiment, c: &FqiCandidate) -> f64 {
+    let rows = (x.dataset.sessions * x.dataset.steps).max(2) as f64;
+    c.horizon as f64 * x.fqi.trees as f64 * rows * rows.log2() * TREE_ROW_S
+}
+
+/// A validation session on validation architecture `a`: φ for a model candidate, none for a
+/// fixed λ.
+fn validate_s(x: &Experiment, a: usize, model: bool) -> f64 {
+    let arch = &x.architectures.validation[a];
+    session_s(x, params_of(x, arch), x.validation.steps, model)
+}
+
+/// A test session on test architecture `a`: φ only for the meta-model.
+fn test_s(x: &Experiment, a: usize, method: &Method) -> f64 {
+    let arch = &x.architectures.test[a].architecture;
+    session_s(x, params_of(x, arch), x.test.steps, *method == Method::Meta)
+}
+
 impl JobCost for Collect {
-    /// A meta-dataset session with φ at every step, costed at q's expected policy size (the
-    /// architecture is drawn when the job runs).
     fn cost_s(&self, x: &Experiment) -> f64 {
-        let train = &x.architectures.train;
-        let total_w: f64 = train.iter().map(|w| w.weight).sum();
-        let mean_params: f64 = train
-            .iter()
-            .map(|w| w.weight / total_w * params_of(x, &w.architecture) as f64)
-            .sum();
-        session_s(x, mean_params.round() as usize, x.dataset.steps, true)
+        collect_s(x)
     }
 }
 
 impl JobCost for Train {
-    /// H forests of the candidate's trees on the replicate's tuples.
     fn cost_s(&self, x: &Experiment) -> f64 {
-        let rows = (x.dataset.sessions * x.dataset.steps).max(2) as f64;
-        self.candidate.horizon as f64 * x.fqi.trees as f64 * rows * rows.log2() * TREE_ROW_S
+        train_s(x, &self.candidate)
     }
 }
 
 impl JobCost for Validate {
-    /// A validation session: φ for a model candidate, none for a fixed λ.
     fn cost_s(&self, x: &Experiment) -> f64 {
-        let a = &x.architectures.validation[self.architecture];
-        let phi = matches!(self.candidate, Candidate::Model { .. });
-        session_s(x, params_of(x, a), x.validation.steps, phi)
-    }
-}
-
-impl JobCost for Test {
-    /// A test session: φ only for the meta-model.
-    fn cost_s(&self, x: &Experiment) -> f64 {
-        let a = &x.architectures.test[self.architecture].architecture;
-        session_s(
+        validate_s(
             x,
-            params_of(x, a),
-            x.test.steps,
-            self.method == Method::Meta,
+            self.architecture,
+            matches!(self.candidate, Candidate::Model { .. }),
         )
     }
 }
 
-/// The estimated CPU seconds of `jobs`.
-fn jobs_cpu_s<W: JobCost>(x: &Experiment, jobs: &[Job<W>]) -> f64 {
-    jobs.iter().map(|j| j.work.cost_s(x)).sum()
+impl JobCost for Test {
+    fn cost_s(&self, x: &Experiment) -> f64 {
+        test_s(x, self.architecture, &self.method)
+    }
 }
 
-/// The estimated CPU and wall time of each stage of `plan` (collect, train, validate, test):
-/// the sum of its jobs' [`JobCost`]s.
-pub fn stage_times(plan: &Plan, threads: usize) -> [StageTime; 4] {
-    let x = &plan.experiment;
-    let cpu = [
-        jobs_cpu_s(x, &plan.collect.jobs),
-        jobs_cpu_s(x, &plan.train.jobs),
-        jobs_cpu_s(x, &plan.validate.jobs),
-        jobs_cpu_s(x, &plan.test.jobs),
+/// A plan's sizes without its jobs: per stage (collect, train, validate, test) the job count,
+/// the work and the estimated CPU seconds, computed from the experiment's counts in time and
+/// memory independent of them (so a plan of millions of jobs is costed, and refused, before
+/// any job exists). [`build`](super::build) makes exactly these jobs; a test checks both
+/// agree on every spec.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Counts {
+    pub jobs: [u64; 4],
+    pub work: [Estimate; 4],
+    pub cpu_s: [f64; 4],
+}
+
+impl Counts {
+    /// Total jobs.
+    pub fn job_count(&self) -> u64 {
+        self.jobs.iter().fold(0u64, |a, &n| a.saturating_add(n))
+    }
+
+    /// The work of every stage added up.
+    pub fn total(&self) -> Estimate {
+        let mut t = Estimate::default();
+        for e in &self.work {
+            t.env_steps = t.env_steps.saturating_add(e.env_steps);
+            t.trpo_updates = t.trpo_updates.saturating_add(e.trpo_updates);
+            t.forests = t.forests.saturating_add(e.forests);
+        }
+        t
+    }
+}
+
+/// The [`Counts`] of `x`'s plan: each stage's jobs as the product of the counts that make
+/// them (replicates, sessions, the FQI grid, candidates × tasks × architectures × runs,
+/// test architectures × runs × methods), each kind of job costed once and multiplied.
+pub fn counts(x: &Experiment) -> Counts {
+    let n = |v: usize| v as u64;
+    let mul = |a: u64, b: u64| a.saturating_mul(b);
+    let r = n(x.replicates.max(1));
+    let models = n(x.fqi.candidates.len());
+    let fixed = n(x.test.fixed.len());
+    let metas = n(x
+        .test
+        .methods
+        .iter()
+        .filter(|m| **m == Method::Meta)
+        .count());
+    let val_archs = n(x.architectures.validation.len());
+    let test_archs = n(x.architectures.test.len());
+    let val_runs = mul(n(x.validation.tasks), n(x.validation.runs));
+    let runs = n(x.test.runs);
+    let jobs = [
+        mul(r, n(x.dataset.sessions)),
+        mul(r, models),
+        mul(mul(r, models + fixed), mul(val_runs, val_archs)),
+        mul(mul(test_archs, runs), n(x.test.methods.len()))
+            .saturating_add(mul(mul(r - 1, metas), mul(test_archs, runs))),
     ];
+    let per_val_runs = r as f64 * val_runs as f64;
+    let validate: f64 = (0..x.architectures.validation.len())
+        .map(|a| models as f64 * validate_s(x, a, true) + fixed as f64 * validate_s(x, a, false))
+        .sum();
+    let test: f64 = (0..x.architectures.test.len())
+        .map(|a| {
+            let all: f64 = x.test.methods.iter().map(|m| test_s(x, a, m)).sum();
+            all + (r - 1) as f64 * metas as f64 * test_s(x, a, &Method::Meta)
+        })
+        .sum();
+    let cpu_s = [
+        jobs[0] as f64 * collect_s(x),
+        r as f64 * x.fqi.candidates.iter().map(|c| train_s(x, c)).sum::<f64>(),
+        per_val_runs * validate,
+        runs as f64 * test,
+    ];
+    let forests = mul(r, x.fqi.candidates.iter().map(|c| n(c.horizon)).sum());
+    Counts {
+        jobs,
+        work: [
+            session_work(x, jobs[0], x.dataset.steps),
+            Estimate {
+                forests,
+                ..Estimate::default()
+            },
+            session_work(x, jobs[2], x.validation.steps),
+            session_work(x, jobs[3], x.test.steps),
+        ],
+        cpu_s,
+    }
+}
+
+/// Episode steps of `jobs` sessions, at most: (steps + 1) batches of N trajectories of T
+/// steps each, and their updates.
+fn session_work(x: &Experiment, jobs: u64, steps: usize) -> Estimate {
+    let per = (steps as u64 + 1)
+        .saturating_mul(x.session.trajectories as u64)
+        .saturating_mul(x.session.horizon as u64);
+    Estimate {
+        env_steps: jobs.saturating_mul(per),
+        trpo_updates: jobs.saturating_mul(steps as u64),
+        forests: 0,
+    }
+}
+
+/// The estimated CPU and wall time of each stage (collect, train, validate, test) of a plan
+/// of these [`Counts`] on `threads` cores.
+pub fn stage_times(counts: &Counts, threads: usize) -> [StageTime; 4] {
     let threads = threads.max(1) as f64;
-    cpu.map(|cpu_s| StageTime {
+    counts.cpu_s.map(|cpu_s| StageTime {
         cpu_s,
         wall_s: cpu_s / threads,
     })

@@ -45,6 +45,8 @@ pub mod estimate;
 mod keys;
 mod render;
 
+use std::sync::Arc;
+
 use serde::Serialize;
 
 pub use render::render;
@@ -117,10 +119,10 @@ pub struct JobId {
     pub key: Key,
     /// Canonical JSON of the fragment of the experiment the job reads.
     #[serde(skip)]
-    pub fragment: String,
+    pub fragment: Arc<str>,
     /// SHA-256 hex of the identities of its inputs (empty when it has none).
     #[serde(skip)]
-    pub inputs: String,
+    pub inputs: Arc<str>,
 }
 
 fn key_as_str<S: serde::Serializer>(k: &Key, s: S) -> Result<S::Ok, S::Error> {
@@ -300,8 +302,8 @@ fn job_id(
     stage: Stage,
     index: usize,
     coords: Vec<(String, CoordValue)>,
-    fragment: String,
-    inputs: String,
+    fragment: Arc<str>,
+    inputs: Arc<str>,
 ) -> JobId {
     let seed = derive(x.seed, &coords);
     let identity = keys::job_identity(stage, &coords, &fragment, &inputs);
@@ -315,16 +317,6 @@ fn job_id(
         key,
         fragment,
         inputs,
-    }
-}
-
-/// Episode steps of one session, at most: (steps + 1) batches of N trajectories of T steps.
-fn session_estimate(x: &Experiment, jobs: usize, steps: usize) -> Estimate {
-    let per = (steps as u64 + 1) * x.session.trajectories as u64 * x.session.horizon as u64;
-    Estimate {
-        env_steps: jobs as u64 * per,
-        trpo_updates: jobs as u64 * steps as u64,
-        forests: 0,
     }
 }
 
@@ -343,7 +335,9 @@ fn replicated(mut coords: Vec<(String, CoordValue)>, r: usize) -> Vec<(String, C
 pub fn build(x: &Experiment) -> Plan {
     let replicates = x.replicates.max(1);
     // collect
-    let collect_fragment = keys::collect_fragment(x);
+    // Jobs share their fragment and inputs (one allocation each, not one per job).
+    let none: Arc<str> = Arc::from("");
+    let collect_fragment: Arc<str> = keys::collect_fragment(x).into();
     let mut collect_jobs: Vec<Job<Collect>> = Vec::new();
     let mut collect_digests = Vec::new();
     for r in 0..replicates {
@@ -355,7 +349,7 @@ pub fn build(x: &Experiment) -> Plan {
                 collect_jobs.len(),
                 replicated(vec![text("stage", "collect"), int("session", i)], r),
                 collect_fragment.clone(),
-                String::new(),
+                none.clone(),
             );
             let base = id.seed;
             collect_jobs.push(Job {
@@ -371,9 +365,9 @@ pub fn build(x: &Experiment) -> Plan {
                 },
             });
         }
-        collect_digests.push(keys::digest(
+        collect_digests.push(Arc::<str>::from(keys::digest(
             collect_jobs[first..].iter().map(|j| &j.id.identity),
-        ));
+        )));
     }
 
     // train
@@ -393,7 +387,7 @@ pub fn build(x: &Experiment) -> Plan {
                         ],
                         r,
                     ),
-                    keys::train_fragment(x, &c),
+                    keys::train_fragment(x, &c).into(),
                     collect_digest.clone(),
                 ),
                 work: Train {
@@ -411,7 +405,7 @@ pub fn build(x: &Experiment) -> Plan {
     let mut choice_digests = Vec::new();
     for r in 0..replicates {
         let first = validate_jobs.len();
-        let mut candidates: Vec<(Candidate, String)> = train_jobs[r * models..(r + 1) * models]
+        let mut candidates: Vec<(Candidate, Arc<str>)> = train_jobs[r * models..(r + 1) * models]
             .iter()
             .map(|j| {
                 (
@@ -419,7 +413,7 @@ pub fn build(x: &Experiment) -> Plan {
                         index: j.work.model,
                         fqi: j.work.candidate,
                     },
-                    keys::digest([&j.id.identity]),
+                    keys::digest([&j.id.identity]).into(),
                 )
             })
             .collect();
@@ -427,7 +421,7 @@ pub fn build(x: &Experiment) -> Plan {
             x.test
                 .fixed
                 .iter()
-                .map(|&l| (Candidate::Fixed(l), String::new())),
+                .map(|&l| (Candidate::Fixed(l), none.clone())),
         );
         for (candidate, inputs) in &candidates {
             for task in 0..x.validation.tasks {
@@ -437,7 +431,7 @@ pub fn build(x: &Experiment) -> Plan {
                 );
                 for (a, arch) in x.architectures.validation.iter().enumerate() {
                     let label = arch.label();
-                    let fragment = keys::validate_fragment(x, arch);
+                    let fragment: Arc<str> = keys::validate_fragment(x, arch).into();
                     for run in 0..x.validation.runs {
                         let run_seed = derive(
                             x.seed,
@@ -487,7 +481,7 @@ pub fn build(x: &Experiment) -> Plan {
         }
         // The meta test jobs of replicate r depend on its every model and every model
         // validation (the choice).
-        choice_digests.push(keys::digest(
+        let choice: Arc<str> = keys::digest(
             train_jobs[r * models..(r + 1) * models]
                 .iter()
                 .map(|j| &j.id.identity)
@@ -497,7 +491,9 @@ pub fn build(x: &Experiment) -> Plan {
                         .filter(|j| matches!(j.work.candidate, Candidate::Model { .. }))
                         .map(|j| &j.id.identity),
                 ),
-        ));
+        )
+        .into();
+        choice_digests.push(choice);
     }
 
     // test: replicate 0 with every method, then each further replicate's meta sessions on
@@ -523,7 +519,7 @@ pub fn build(x: &Experiment) -> Plan {
                     let inputs = if meta {
                         choice_digest.clone()
                     } else {
-                        String::new()
+                        none.clone()
                     };
                     let index = test_jobs.len();
                     let id = job_id(
@@ -539,7 +535,7 @@ pub fn build(x: &Experiment) -> Plan {
                             ],
                             r,
                         ),
-                        keys::test_fragment(x, &arch.architecture, method),
+                        keys::test_fragment(x, &arch.architecture, method).into(),
                         inputs,
                     );
                     let method_seed = id.seed;
@@ -561,31 +557,23 @@ pub fn build(x: &Experiment) -> Plan {
         }
     }
 
-    let forests = replicates as u64
-        * x.fqi
-            .candidates
-            .iter()
-            .map(|c| c.horizon as u64)
-            .sum::<u64>();
+    let counts = estimate::counts(x);
     Plan {
         experiment: x.clone(),
         collect: StagePlan {
-            estimate: session_estimate(x, collect_jobs.len(), x.dataset.steps),
+            estimate: counts.work[0],
             jobs: collect_jobs,
         },
         train: StagePlan {
-            estimate: Estimate {
-                forests,
-                ..Estimate::default()
-            },
+            estimate: counts.work[1],
             jobs: train_jobs,
         },
         validate: StagePlan {
-            estimate: session_estimate(x, validate_jobs.len(), x.validation.steps),
+            estimate: counts.work[2],
             jobs: validate_jobs,
         },
         test: StagePlan {
-            estimate: session_estimate(x, test_jobs.len(), x.test.steps),
+            estimate: counts.work[3],
             jobs: test_jobs,
         },
     }

@@ -2,8 +2,9 @@
 
 use serde::Serialize;
 
-use super::estimate::{human_duration as duration, stage_times, BUDGET_CPU_S};
+use super::estimate::{counts, human_duration as duration, stage_times, BUDGET_CPU_S};
 use super::{Estimate, Plan, Stage, VERSION};
+use crate::experiment::Experiment;
 
 #[derive(Serialize)]
 struct PlanJson<'a> {
@@ -17,7 +18,7 @@ struct PlanJson<'a> {
 #[derive(Serialize)]
 struct StageJson {
     stage: Stage,
-    job_count: usize,
+    job_count: u64,
     env_steps: u64,
     trpo_updates: u64,
     forests: u64,
@@ -30,7 +31,7 @@ struct StageJson {
 
 #[derive(Serialize)]
 struct Totals {
-    job_count: usize,
+    job_count: u64,
     env_steps: u64,
     trpo_updates: u64,
 }
@@ -59,7 +60,7 @@ fn jobs_json(plan: &Plan, stage: Stage) -> serde_json::Value {
     v.unwrap_or_else(|e| serde_json::Value::String(format!("unserializable jobs: {e}")))
 }
 
-fn row(out: &mut String, name: &str, jobs: usize, e: &Estimate) {
+fn row(out: &mut String, name: &str, jobs: u64, e: &Estimate) {
     out.push_str(&format!(
         "{:<10} {:>8} {:>18} {:>14} {:>8}\n",
         name,
@@ -70,35 +71,35 @@ fn row(out: &mut String, name: &str, jobs: usize, e: &Estimate) {
     ));
 }
 
-/// The `trmeta plan` output: stages, job counts and estimates (work, then the estimated time
-/// on `threads` cores of this machine class); with `jobs`, every job's key, seed and
-/// coordinates; with `json`, the same as pretty JSON (a trailing newline either way).
-pub fn render(plan: &Plan, jobs: bool, json: bool, threads: usize) -> String {
-    let x = &plan.experiment;
-    let total = plan.total();
+/// The `trmeta plan` output of `x`: stages, job counts and estimates (work, then the
+/// estimated time on `threads` cores of this machine class), all from the plan's counts;
+/// with `jobs` (the built plan), every job's key, seed and coordinates; with `json`, the same
+/// as pretty JSON (a trailing newline either way).
+pub fn render(x: &Experiment, jobs: Option<&Plan>, json: bool, threads: usize) -> String {
+    let c = counts(x);
+    let total = c.total();
+    let times = stage_times(&c, threads);
     if json {
-        let times = stage_times(plan, threads);
         let doc = PlanJson {
             name: &x.name,
             seed: x.seed,
             version: VERSION,
-            stages: plan
-                .stages()
+            stages: Stage::ALL
                 .iter()
                 .zip(&times)
-                .map(|(s, t)| StageJson {
-                    stage: s.stage,
+                .map(|(&s, t)| StageJson {
+                    stage: s,
                     estimated_cpu_s: t.cpu_s,
                     estimated_wall_s: t.wall_s,
-                    job_count: s.jobs.len(),
-                    env_steps: s.estimate.env_steps,
-                    trpo_updates: s.estimate.trpo_updates,
-                    forests: s.estimate.forests,
-                    jobs: jobs.then(|| jobs_json(plan, s.stage)),
+                    job_count: c.jobs[s as usize],
+                    env_steps: c.work[s as usize].env_steps,
+                    trpo_updates: c.work[s as usize].trpo_updates,
+                    forests: c.work[s as usize].forests,
+                    jobs: jobs.map(|plan| jobs_json(plan, s)),
                 })
                 .collect(),
             total: Totals {
-                job_count: plan.job_count(),
+                job_count: c.job_count(),
                 env_steps: total.env_steps,
                 trpo_updates: total.trpo_updates,
             },
@@ -121,21 +122,20 @@ pub fn render(plan: &Plan, jobs: bool, json: bool, threads: usize) -> String {
         "{:<10} {:>8} {:>18} {:>14} {:>8}\n",
         "stage", "jobs", "env steps (max)", "trpo updates", "forests"
     ));
-    for s in plan.stages() {
-        row(&mut out, s.stage.name(), s.jobs.len(), &s.estimate);
+    for s in Stage::ALL {
+        row(&mut out, s.name(), c.jobs[s as usize], &c.work[s as usize]);
     }
-    row(&mut out, "total", plan.job_count(), &total);
-    let times = stage_times(plan, threads);
+    row(&mut out, "total", c.job_count(), &total);
     let cpu: f64 = times.iter().map(|t| t.cpu_s).sum();
     let wall: f64 = times.iter().map(|t| t.wall_s).sum();
     out.push_str(&format!(
         "\nestimated time on {threads} core(s) of this machine class (an estimate from \
          per-unit costs measured on it; see plan/estimate.rs):\n"
     ));
-    for (s, t) in plan.stages().iter().zip(&times) {
+    for (s, t) in Stage::ALL.iter().zip(&times) {
         out.push_str(&format!(
             "{:<10} {:>12} wall {:>12} CPU\n",
-            s.stage.name(),
+            s.name(),
             duration(t.wall_s),
             duration(t.cpu_s)
         ));
@@ -155,7 +155,7 @@ pub fn render(plan: &Plan, jobs: bool, json: bool, threads: usize) -> String {
             "this plan is within it"
         }
     ));
-    if jobs {
+    if let Some(plan) = jobs {
         for s in plan.stages() {
             out.push_str(&format!("\n[{}]\n", s.stage.name()));
             for j in &s.jobs {
