@@ -147,28 +147,65 @@ pub fn targets(
 /// Transitions per parallel job of [`max_next_q`].
 const NEXT_Q_BLOCK: usize = 32;
 
+/// The most rows (φ, log λ) one `predict_block` call routes when a grid is evaluated: the
+/// working memory is at most this many rows of features, whatever the grid's size (a row's
+/// value does not depend on the rows routed with it, so the bits are those of one call).
+pub const GRID_ROWS: usize = 4096;
+
+/// Q̂(φ_i, λ_j) for every (i, λ_j) of `phis` × `grid`, φ-major, [`GRID_ROWS`] rows at a time,
+/// each handed to `take(pair index, value)` in order.
+fn over_grid(q: &ExtraTrees, phis: &[&[f64]], grid: &[f64], mut take: impl FnMut(usize, f64)) {
+    let pairs = phis.len() * grid.len();
+    let rows_per_call = GRID_ROWS.min(pairs);
+    let mut rows = Vec::with_capacity(rows_per_call * q.n_features());
+    let mut values = vec![0.0; rows_per_call];
+    for start in (0..pairs).step_by(GRID_ROWS.max(1)) {
+        let end = (start + GRID_ROWS).min(pairs);
+        rows.clear();
+        for p in start..end {
+            rows.extend_from_slice(phis[p / grid.len()]);
+            rows.push(libm::log10(grid[p % grid.len()]));
+        }
+        let out = &mut values[..end - start];
+        out.fill(0.0);
+        q.predict_block(&rows, out);
+        for (p, &v) in (start..end).zip(out.iter()) {
+            take(p, v);
+        }
+    }
+}
+
 /// max_{λ∈Λ} Q̂(φ_{t+1}, λ) per transition (0 for `last` tuples, whose value is unused);
-/// parallel over blocks of transitions, collected in order. Each block routes all its rows
-/// through one tree before the next, so a tree stays in cache.
+/// parallel over blocks of transitions, collected in order. Each block routes its rows through
+/// one tree before the next, so a tree stays in cache. The max is the value at
+/// [`argmax`]: the first λ's value, replaced only by a strictly greater one.
 pub(super) fn max_next_q(q: &ExtraTrees, data: &[Transition], grid: &[f64]) -> Vec<f64> {
     let blocks: Vec<Vec<f64>> = data
         .par_chunks(NEXT_Q_BLOCK)
         .map(|block| {
-            let mut rows = Vec::with_capacity(block.len() * grid.len() * q.n_features());
-            for t in block.iter().filter(|t| !t.last) {
-                for &lambda in grid {
-                    rows.extend_from_slice(&t.next_phi);
-                    rows.push(libm::log10(lambda));
+            let live: Vec<&[f64]> = block
+                .iter()
+                .filter(|t| !t.last)
+                .map(|t| t.next_phi.as_slice())
+                .collect();
+            let mut best = vec![0.0; live.len()];
+            over_grid(q, &live, grid, |p, v| {
+                let (i, j) = (p / grid.len(), p % grid.len());
+                if j == 0 || v > best[i] {
+                    best[i] = v;
                 }
-            }
-            let mut values = vec![0.0; rows.len() / q.n_features()];
-            q.predict_block(&rows, &mut values);
-            let mut per_transition = values.chunks_exact(grid.len());
-            // Only non-last transitions have rows, in block order.
-            let mut next_value = || per_transition.next().map_or(0.0, |v| v[argmax(v)]);
+            });
+            // Only non-last transitions have values, in block order.
+            let mut next_value = best.into_iter();
             block
                 .iter()
-                .map(|t| if t.last { 0.0 } else { next_value() })
+                .map(|t| {
+                    if t.last {
+                        0.0
+                    } else {
+                        next_value.next().unwrap_or(0.0)
+                    }
+                })
                 .collect()
         })
         .collect();
@@ -178,13 +215,8 @@ pub(super) fn max_next_q(q: &ExtraTrees, data: &[Transition], grid: &[f64]) -> V
 /// Q̂(φ, λ) for every λ of the grid, in grid order.
 fn q_over_grid(q: &ExtraTrees, phi: &[f64], grid: &[f64]) -> Vec<f64> {
     assert_eq!(phi.len() + 1, q.n_features(), "FqiModel: φ length");
-    let mut rows = Vec::with_capacity(grid.len() * q.n_features());
-    for &lambda in grid {
-        rows.extend_from_slice(phi);
-        rows.push(libm::log10(lambda));
-    }
     let mut values = vec![0.0; grid.len()];
-    q.predict_block(&rows, &mut values);
+    over_grid(q, &[phi], grid, |j, v| values[j] = v);
     values
 }
 
