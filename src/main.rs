@@ -127,6 +127,11 @@ struct SpecArgs {
 }
 
 impl SpecArgs {
+    /// The spec file, as messages name it.
+    fn origin(&self) -> String {
+        self.spec.display().to_string()
+    }
+
     /// Loads, resolves and validates the spec, then lowers it: the only place the CLI sees a
     /// spec.
     fn load(&self) -> Result<Experiment, Failure> {
@@ -239,6 +244,8 @@ impl GoldenArgs {
     /// Runs the spec in a fresh temporary store (or, for `bless --store`, in `store`),
     /// printing the stage stats.
     fn run(&self, x: &Experiment, store: Option<&Path>) -> Result<app::GoldenRun, Failure> {
+        let threads = self.threads.unwrap_or_else(app::machine_threads);
+        app::check_memory(x, &self.spec.origin(), threads)?;
         let facts = app::gather_facts(self.spec.profile.as_deref(), &self.spec.sets, self.threads);
         let run = app::golden_run(x, self.threads, self.quiet, &facts, store)?;
         print_stats(&run.run, self.quiet);
@@ -481,8 +488,11 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             }
             let x = a.spec.load()?;
             // The estimate needs no job: the plan is built only to list or explain them.
-            let plan = (a.jobs || a.explain).then(|| trmeta::plan::build(&x));
             let threads = a.threads.unwrap_or_else(app::machine_threads);
+            if a.jobs || a.explain {
+                app::check_memory(&x, &a.spec.origin(), threads)?;
+            }
+            let plan = (a.jobs || a.explain).then(|| trmeta::plan::build(&x));
             let listed = if a.jobs { plan.as_ref() } else { None };
             print!("{}", trmeta::plan::render(&x, listed, a.json, threads));
             if let Some(plan) = plan.filter(|_| a.explain) {
@@ -697,6 +707,10 @@ fn run_sweep(a: &RunArgs, sweep: &trmeta::spec::Sweep) -> Result<(), Failure> {
     for x in &xs {
         app::check_budget(&trmeta::plan::estimate::counts(x), a.yes, ask_on_terminal)?;
     }
+    let threads = a.threads.unwrap_or_else(app::machine_threads);
+    for (p, x) in sweep.points.iter().zip(&xs) {
+        app::check_memory(x, &app::point_origin(sweep, p), threads)?;
+    }
     let profile = a.spec.profile.as_deref();
     let name = xs.first().map(|x| x.name.clone()).unwrap_or_default();
     let results = a
@@ -740,6 +754,11 @@ fn run(a: RunArgs) -> Result<(), Failure> {
     }
     let x = a.spec.load()?;
     app::check_budget(&trmeta::plan::estimate::counts(&x), a.yes, ask_on_terminal)?;
+    app::check_memory(
+        &x,
+        &a.spec.origin(),
+        a.threads.unwrap_or_else(app::machine_threads),
+    )?;
     let profile = a.spec.profile.as_deref();
     let results = a
         .results
@@ -850,6 +869,11 @@ fn report(a: ReportArgs) -> Result<(), Failure> {
         .unwrap_or_else(|| app::default_results_dir(&x.name, profile, &a.spec.sets));
     let results = app::output_dir(&results, "results directory", Layout::Results)?;
     let store = app::output_dir(&a.store, "store", Layout::Store)?;
+    app::check_memory(
+        &x,
+        &a.spec.origin(),
+        a.threads.unwrap_or_else(app::machine_threads),
+    )?;
     let facts = app::gather_facts(profile, &a.spec.sets, a.threads);
     let w = app::report(&x, &store, &results, a.threads, &facts)?;
     for line in w.claim_lines() {
@@ -938,81 +962,21 @@ fn slurm(a: SlurmArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// `trmeta validate`: every spec without a profile and under each of its profiles.
+/// `trmeta validate`: every spec under every resolution it has (or the one given); each
+/// error once.
 fn validate(specs: &[PathBuf], profile: Option<&str>, sets: &[String]) -> Result<(), Failure> {
-    let mut bad = 0usize;
+    let mut bad = false;
     for path in specs {
-        bad += if profile.is_none() && sets.is_empty() {
-            validate_one(path)
-        } else {
-            validate_resolved(path, profile, sets)
-        };
+        let v = app::validate(path, profile, sets);
+        for line in &v.oks {
+            println!("{line}");
+        }
+        eprint!("{}", v.render_errors());
+        bad |= !v.errors.is_empty();
     }
-    if bad > 0 {
+    if bad {
         Err(Failure::SpecsReported)
     } else {
         Ok(())
-    }
-}
-
-/// One resolution of a spec (`--profile`, `--set`): 1 if it is bad.
-fn validate_resolved(path: &Path, profile: Option<&str>, sets: &[String]) -> usize {
-    match spec::load(path, profile, sets) {
-        Ok(_) => {
-            let mut label = path.display().to_string();
-            if let Some(p) = profile {
-                label.push_str(&format!(" --profile {p}"));
-            }
-            for s in sets {
-                label.push_str(&format!(" --set {s}"));
-            }
-            println!("ok {label}");
-            0
-        }
-        Err(e) => {
-            eprint!("{e}");
-            1
-        }
-    }
-}
-
-fn validate_one(path: &Path) -> usize {
-    match spec::load_all_profiles(path) {
-        Err(e) => {
-            eprint!("{e}");
-            1
-        }
-        Ok(results) => {
-            let mut bad = 0;
-            for (profile, r) in results {
-                let label = match &profile {
-                    Some(p) => format!("{} --profile {p}", path.display()),
-                    None => path.display().to_string(),
-                };
-                match r {
-                    Ok(_) => println!("ok {label}"),
-                    Err(e) => {
-                        eprint!("{e}");
-                        bad += 1;
-                    }
-                }
-            }
-            // Every named sweep, each point a whole spec (under no profile).
-            let names = spec::sweep_names(path).unwrap_or_default();
-            for name in names {
-                match spec::load_sweep(path, None, &[], std::slice::from_ref(&name)) {
-                    Ok(s) => println!(
-                        "ok {} --sweep {name} ({} points)",
-                        path.display(),
-                        s.points.len()
-                    ),
-                    Err(e) => {
-                        eprint!("{e}");
-                        bad += 1;
-                    }
-                }
-            }
-            bad
-        }
     }
 }

@@ -25,15 +25,19 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+mod limits;
 mod paths;
 mod slurm;
 mod sweep;
+mod validate;
 
+pub use limits::{check_memory, memory_limit, within_bound};
 pub use paths::{output_dir, output_file, Layout};
+pub use validate::{validate, Validation};
 
 pub use slurm::{render_slurm, SlurmOptions};
 pub use sweep::{
-    experiments as sweep_experiments, render_sharing, run_sweep, sharing, sweep_dir,
+    experiments as sweep_experiments, point_origin, render_sharing, run_sweep, sharing, sweep_dir,
     write_comparison, StageSharing, SweepRun,
 };
 

@@ -37,6 +37,11 @@ pub fn experiments(sweep: &Sweep) -> Vec<Experiment> {
         .collect()
 }
 
+/// What names point `p` of `sweep` in a message.
+pub fn point_origin(sweep: &Sweep, p: &crate::spec::SweepPoint) -> String {
+    format!("sweep `{}` point {}", sweep.name, p.label)
+}
+
 /// Per stage, the jobs of all points and the distinct ones among them (by artifact key).
 pub fn sharing(experiments: &[Experiment]) -> Vec<StageSharing> {
     let plans: Vec<plan::Plan> = experiments.iter().map(plan::build).collect();

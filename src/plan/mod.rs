@@ -43,6 +43,7 @@
 
 pub mod estimate;
 mod keys;
+pub mod memory;
 mod render;
 
 use std::sync::Arc;

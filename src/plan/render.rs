@@ -3,6 +3,7 @@
 use serde::Serialize;
 
 use super::estimate::{counts, human_duration as duration, stage_times, BUDGET_CPU_S};
+use super::memory::{human_bytes, peak, MEMORY_BOUND};
 use super::{Estimate, Plan, Stage, VERSION};
 use crate::experiment::Experiment;
 
@@ -13,6 +14,8 @@ struct PlanJson<'a> {
     version: &'a str,
     stages: Vec<StageJson>,
     total: Totals,
+    /// Estimated peak memory of a run on the plan's threads (see `plan/memory.rs`).
+    estimated_peak_bytes: f64,
 }
 
 #[derive(Serialize)]
@@ -79,6 +82,7 @@ pub fn render(x: &Experiment, jobs: Option<&Plan>, json: bool, threads: usize) -
     let c = counts(x);
     let total = c.total();
     let times = stage_times(&c, threads);
+    let memory = peak(x, &c, threads);
     if json {
         let doc = PlanJson {
             name: &x.name,
@@ -103,6 +107,7 @@ pub fn render(x: &Experiment, jobs: Option<&Plan>, json: bool, threads: usize) -
                 env_steps: total.env_steps,
                 trpo_updates: total.trpo_updates,
             },
+            estimated_peak_bytes: memory.total(),
         };
         let mut s = serde_json::to_string_pretty(&doc)
             .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
@@ -151,6 +156,19 @@ pub fn render(x: &Experiment, jobs: Option<&Plan>, json: bool, threads: usize) -
         duration(BUDGET_CPU_S),
         if cpu > BUDGET_CPU_S {
             "this plan is over it: `trmeta run` asks for --yes"
+        } else {
+            "this plan is within it"
+        }
+    ));
+    let (part, part_bytes) = memory.largest();
+    out.push_str(&format!(
+        "estimated peak memory on {threads} thread(s): {} (the largest part: {part}, {}); a \
+         spec may ask for {} at one thread; {}\n",
+        human_bytes(memory.total()),
+        human_bytes(part_bytes),
+        human_bytes(MEMORY_BOUND),
+        if peak(x, &c, 1).total() > MEMORY_BOUND {
+            "this plan is over it: `trmeta validate` and `trmeta run` refuse it"
         } else {
             "this plan is within it"
         }
