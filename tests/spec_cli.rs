@@ -145,3 +145,39 @@ fn invalid_utf8_in_a_spec_is_located() {
         "{stderr}"
     );
 }
+
+#[test]
+fn a_base_error_is_reported_once_naming_every_resolution_it_affects() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = std::fs::read_to_string("specs/minigolf.toml").expect("spec");
+    // One bad base line, which no profile overrides; the smoke profile has an error of its own.
+    let text = text
+        .replacen("noise_scale = 0.3", "noise_scale = -0.3", 1)
+        .replacen(
+            "dataset = { sessions = 6, steps = 4 }",
+            "dataset = { sessions = 6, steps = 4, stepz = 1 }",
+            1,
+        );
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, text).expect("write");
+    let file = path.display().to_string();
+    let (code, _, stderr) = trmeta(&["validate", &file]);
+    assert_eq!(code, 2, "{stderr}");
+    assert_eq!(
+        stderr.matches("noise_scale must be in").count(),
+        1,
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains(&format!(
+            "this error affects 4 resolutions: {file}, {file} --profile paper, {file} --profile ci, {file} --sweep lambda-range\n"
+        )),
+        "{stderr}"
+    );
+    // The profile's own error keeps its own report.
+    assert_eq!(stderr.matches("unknown key `stepz`").count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("this value comes from profile `smoke`"),
+        "{stderr}"
+    );
+}

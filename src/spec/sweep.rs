@@ -19,7 +19,7 @@
 
 use std::path::Path;
 
-use super::error::SpecError;
+use super::error::{unknown_name_notes, Loc, SourceId, Sources, SpecError};
 use super::{parse_str, read_spec, Spec};
 
 /// Most points one sweep may have.
@@ -80,6 +80,7 @@ pub fn sweep_of_text(
     let mut name: Option<String> = None;
     let mut axes: Vec<(String, Vec<String>)> = Vec::new();
     let mut listed: Option<Vec<Vec<(String, String)>>> = None;
+    let mut spans: Vec<ValueSpan> = Vec::new();
     for arg in args {
         if let Some(eq) = arg.find('=') {
             let (p, v) = (arg[..eq].trim(), arg[eq + 1..].trim());
@@ -109,7 +110,16 @@ pub fn sweep_of_text(
             };
             return Err(err(format!("unknown sweep `{arg}`"), notes));
         };
-        let (a, p) = named_sweep(arg, table).map_err(|m| err(m, vec![]))?;
+        let (a, p) = named_sweep(arg, table, &mut spans).map_err(|(m, span)| {
+            // `in `sweeps.NAME`: unknown key `KEY``: the valid keys, and the nearest.
+            let notes = match m.split('`').nth(3) {
+                Some(k) if m.contains(": unknown key `") => {
+                    unknown_name_notes(k, &["axes", "points"])
+                }
+                _ => vec![],
+            };
+            located(text, file_name, m, span, notes)
+        })?;
         axes.splice(0..0, a);
         listed = p;
         name = Some(arg.clone());
@@ -183,6 +193,22 @@ pub fn sweep_of_text(
         point_sets.extend(overrides.iter().map(|(p, v)| format!("{p}={v}")));
         let spec = parse_str(text, file_name, profile, &point_sets).map_err(|mut e| {
             for d in &mut e.diagnostics {
+                // An override of the spec's own `[sweeps.NAME]` is shown where the file has it.
+                let at = d
+                    .origin
+                    .strip_prefix("--set[")
+                    .and_then(|r| r.strip_suffix(']'))
+                    .and_then(|i| i.parse::<usize>().ok())
+                    .and_then(|i| i.checked_sub(1 + sets.len()))
+                    .and_then(|k| overrides.get(k))
+                    .and_then(|o| spans.iter().find(|(pv, _)| pv == o));
+                if let Some((_, span)) = at {
+                    let notes = std::mem::take(&mut d.notes);
+                    let message = std::mem::take(&mut d.message);
+                    *d = located(text, file_name, message, Some(span.clone()), notes)
+                        .diagnostics
+                        .remove(0);
+                }
                 d.notes.push(format!(
                     "in sweep `{name}`, point {label}: {}",
                     describe(&overrides)
@@ -202,6 +228,26 @@ pub fn sweep_of_text(
         axes: swept,
         points: resolved,
     })
+}
+
+/// An error at `span` of the spec file (`file:line:col` and the caret), or without a
+/// position when the span is unknown.
+fn located(
+    text: &str,
+    file_name: &str,
+    message: String,
+    span: Option<std::ops::Range<usize>>,
+    notes: Vec<String>,
+) -> SpecError {
+    let sources = Sources {
+        file_name,
+        file_text: text,
+        sets: &[],
+    };
+    let loc = span.map(|s| Loc::new(SourceId::File, s));
+    SpecError {
+        diagnostics: vec![sources.diagnostic(loc.as_ref(), message, notes)],
+    }
 }
 
 /// `a = 1, b = [2, 3]`.
@@ -254,18 +300,34 @@ type NamedSweep = (
     Option<Vec<Vec<(String, String)>>>,
 );
 
-fn named_sweep(name: &str, t: &dyn toml_edit::TableLike) -> Result<NamedSweep, String> {
+/// A problem of `[sweeps.NAME]` and the byte span of the text at fault.
+type Located = (String, Option<std::ops::Range<usize>>);
+
+/// Where a swept value is written: `((path, value text), byte span)`.
+type ValueSpan = ((String, String), std::ops::Range<usize>);
+
+/// Each value's span in the file, by (path, value text), goes to `spans`.
+fn named_sweep(
+    name: &str,
+    t: &dyn toml_edit::TableLike,
+    spans: &mut Vec<ValueSpan>,
+) -> Result<NamedSweep, Located> {
     let mut axes = Vec::new();
     let mut points = None;
     for (key, item) in t.iter() {
+        let key_span = t.get_key_value(key).and_then(|(k, _)| k.span());
+        let at_item = |m: String| (m, item.span().or_else(|| key_span.clone()));
         match key {
             "axes" => {
                 let Some(a) = item.as_table_like() else {
-                    return Err(format!(
+                    return Err(at_item(format!(
                         "in `sweeps.{name}.axes`: expected a table of `\"path\" = [values]`"
-                    ));
+                    )));
                 };
                 for (p, values) in a.iter() {
+                    let span = values
+                        .span()
+                        .or_else(|| a.get_key_value(p).and_then(|(k, _)| k.span()));
                     let values = values
                         .as_value()
                         .ok_or_else(|| {
@@ -276,7 +338,15 @@ fn named_sweep(name: &str, t: &dyn toml_edit::TableLike) -> Result<NamedSweep, S
                         .and_then(|v| {
                             axis_values(v)
                                 .map_err(|m| format!("in `sweeps.{name}.axes.\"{p}\"`: {m}"))
-                        })?;
+                        })
+                        .map_err(|m| (m, span))?;
+                    if let Some(arr) = a.get(p).and_then(|v| v.as_array()) {
+                        for v in arr.iter() {
+                            if let Some(sp) = v.span() {
+                                spans.push(((p.to_string(), value_text(v)), sp));
+                            }
+                        }
+                    }
                     axes.push((p.to_string(), values));
                 }
             }
@@ -297,19 +367,26 @@ fn named_sweep(name: &str, t: &dyn toml_edit::TableLike) -> Result<NamedSweep, S
                     _ => usize::MAX,
                 };
                 if list.len() != expected || list.is_empty() {
-                    return Err(format!(
+                    return Err(at_item(format!(
                         "in `sweeps.{name}.points`: expected a non-empty array of tables `{{ \"path\" = value, … }}`"
-                    ));
+                    )));
                 }
                 let mut ps = Vec::new();
                 for (i, t) in list.into_iter().enumerate() {
                     let mut point = Vec::new();
                     for (p, v) in t.iter() {
                         let Some(v) = v.as_value() else {
-                            return Err(format!(
-                                "in `sweeps.{name}.points[{i}]`: write `{p}` as one quoted key with a value"
+                            let span = t.get_key_value(p).and_then(|(k, _)| k.span());
+                            return Err((
+                                format!(
+                                    "in `sweeps.{name}.points[{i}]`: write `{p}` as one quoted key with a value"
+                                ),
+                                span,
                             ));
                         };
+                        if let Some(sp) = v.span() {
+                            spans.push(((p.to_string(), value_text(v)), sp));
+                        }
                         point.push((p.to_string(), value_text(v)));
                     }
                     ps.push(point);
@@ -317,8 +394,9 @@ fn named_sweep(name: &str, t: &dyn toml_edit::TableLike) -> Result<NamedSweep, S
                 points = Some(ps);
             }
             other => {
-                return Err(format!(
-                    "in `sweeps.{name}`: unknown key `{other}` (expected `axes` or `points`)"
+                return Err((
+                    format!("in `sweeps.{name}`: unknown key `{other}`"),
+                    key_span,
                 ))
             }
         }
