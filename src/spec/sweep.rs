@@ -99,6 +99,18 @@ pub fn sweep_of_text(
                 vec![],
             ));
         }
+        if let Some((k, v)) = defined
+            .and_then(|t| t.get_key_value(arg))
+            .filter(|(_, v)| v.as_table_like().is_none())
+        {
+            return Err(located(
+                text,
+                file_name,
+                format!("`sweeps.{arg}` is not a table"),
+                k.span().or_else(|| v.span()),
+                vec!["expected `[sweeps.NAME]` with `axes` or `points`".into()],
+            ));
+        }
         let Some(table) = defined
             .and_then(|t| t.get(arg))
             .and_then(|s| s.as_table_like())
