@@ -156,7 +156,7 @@ fn foreign_entry(dir: &Path, layout: Layout) -> Result<Option<String>, AppError>
         Layout::Store => names
             .iter()
             .find(|(n, d)| {
-                !(*d && n.len() == 2 && n.bytes().all(|b| b.is_ascii_hexdigit())) && !ours(n)
+                !(ours(n) || (*d && n.len() == 2 && n.bytes().all(|b| b.is_ascii_hexdigit())))
             })
             .map(|(n, _)| n.clone()),
         Layout::Only(allowed) => names
