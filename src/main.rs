@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
-use trmeta::app::{self, AppError};
+use trmeta::app::{self, AppError, Layout};
 use trmeta::engine::{self, Options};
 use trmeta::experiment::{self, Experiment};
 use trmeta::plan::Stage;
@@ -127,6 +127,11 @@ struct SpecArgs {
 }
 
 impl SpecArgs {
+    /// The spec file, as messages name it.
+    fn origin(&self) -> String {
+        self.spec.display().to_string()
+    }
+
     /// Loads, resolves and validates the spec, then lowers it: the only place the CLI sees a
     /// spec.
     fn load(&self) -> Result<Experiment, Failure> {
@@ -230,13 +235,17 @@ impl GoldenArgs {
     /// The resolved spec and its golden directory.
     fn resolve(&self) -> Result<(Experiment, PathBuf), Failure> {
         let x = self.spec.load()?;
-        let golden = app::golden_dir(&self.golden, &x.name, self.spec.profile.as_deref());
+        let root = app::output_dir(&self.golden, "golden root", Layout::Root)?;
+        let golden = app::golden_dir(&root, &x.name, self.spec.profile.as_deref());
+        let golden = app::output_dir(&golden, "golden directory", Layout::Only(app::GOLDEN_FILES))?;
         Ok((x, golden))
     }
 
     /// Runs the spec in a fresh temporary store (or, for `bless --store`, in `store`),
     /// printing the stage stats.
     fn run(&self, x: &Experiment, store: Option<&Path>) -> Result<app::GoldenRun, Failure> {
+        let threads = self.threads.unwrap_or_else(app::machine_threads);
+        app::check_memory(x, &self.spec.origin(), threads)?;
         let facts = app::gather_facts(self.spec.profile.as_deref(), &self.spec.sets, self.threads);
         let run = app::golden_run(x, self.threads, self.quiet, &facts, store)?;
         print_stats(&run.run, self.quiet);
@@ -344,6 +353,12 @@ const STORE_DIR: &str = "runs";
 
 /// The golden root, relative to the working directory.
 const GOLDEN_DIR: &str = "golden";
+
+/// What `compare --out` writes.
+const COMPARE_FILES: &[&str] = &["compare.csv", "compare.md"];
+
+/// What `aggregate --out` writes.
+const AGGREGATE_FILES: &[&str] = &["aggregates.csv", "aggregates.md", "profile.svg"];
 
 /// The most worker threads a command accepts.
 const MAX_THREADS: usize = 1024;
@@ -472,17 +487,15 @@ fn dispatch(command: Command) -> Result<(), Failure> {
                 return Ok(());
             }
             let x = a.spec.load()?;
-            let plan = trmeta::plan::build(&x);
-            print!(
-                "{}",
-                trmeta::plan::render(
-                    &plan,
-                    a.jobs,
-                    a.json,
-                    a.threads.unwrap_or_else(app::machine_threads)
-                )
-            );
-            if a.explain {
+            // The estimate needs no job: the plan is built only to list or explain them.
+            let threads = a.threads.unwrap_or_else(app::machine_threads);
+            if a.jobs || a.explain {
+                app::check_memory(&x, &a.spec.origin(), threads)?;
+            }
+            let plan = (a.jobs || a.explain).then(|| trmeta::plan::build(&x));
+            let listed = if a.jobs { plan.as_ref() } else { None };
+            print!("{}", trmeta::plan::render(&x, listed, a.json, threads));
+            if let Some(plan) = plan.filter(|_| a.explain) {
                 let store = trmeta::store::Store::open(Path::new(STORE_DIR))
                     .map_err(|e| Failure::Other(format!("store: {e}")))?;
                 let ex = trmeta::engine::explain(&plan, &store)
@@ -523,6 +536,12 @@ fn print_stats(run: &engine::Run, quiet: bool) {
 /// `trmeta figures`: the SVGs of `dir/figures.csv`, written into `out` (default
 /// `dir/figures/`), each file atomically.
 fn render_figures(dir: &Path, out: Option<&Path>) -> Result<(), Failure> {
+    let out = app::output_dir(
+        &out.map(Path::to_path_buf)
+            .unwrap_or_else(|| dir.join("figures")),
+        "figures directory",
+        Layout::Svgs,
+    )?;
     let read = |name: &str| {
         let csv = dir.join(name);
         std::fs::read_to_string(&csv)
@@ -556,9 +575,6 @@ fn render_figures(dir: &Path, out: Option<&Path>) -> Result<(), Failure> {
         }
         svgs
     };
-    let out = out
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| dir.join("figures"));
     std::fs::create_dir_all(&out)
         .map_err(|e| Failure::Other(format!("cannot create {}: {e}", out.display())))?;
     for (file, svg) in &svgs {
@@ -591,6 +607,10 @@ fn ask_on_terminal(what: &str) -> bool {
 /// `trmeta compare`.
 fn compare(dirs: &[PathBuf], out: Option<&Path>) -> Result<(), Failure> {
     use trmeta::report::compare::{compare_markdown, compare_table, read_entry};
+    let out = match out {
+        Some(o) => Some(app::output_dir(o, "--out", Layout::Only(COMPARE_FILES))?),
+        None => None,
+    };
     let entries = dirs
         .iter()
         .map(|d| read_entry(&d.display().to_string(), d))
@@ -599,10 +619,10 @@ fn compare(dirs: &[PathBuf], out: Option<&Path>) -> Result<(), Failure> {
     let table = compare_table(&entries, &[]);
     let md = compare_markdown("Comparison", &table, &entries);
     print!("{md}");
-    if let Some(out) = out {
+    if let Some(out) = &out {
         std::fs::create_dir_all(out)
             .map_err(|e| Failure::Other(format!("cannot create {}: {e}", out.display())))?;
-        for (name, bytes) in [("compare.csv", table.to_csv()), ("compare.md", md)] {
+        for (name, bytes) in COMPARE_FILES.iter().zip([table.to_csv(), md]) {
             trmeta::store::write_atomic(&out.join(name), bytes.as_bytes())
                 .map_err(|e| Failure::Other(e.to_string()))?;
         }
@@ -642,19 +662,23 @@ fn aggregate(a: &AggregateArgs) -> Result<(), Failure> {
         level,
         gamma: a.gamma,
     };
+    let out = match &a.out {
+        Some(o) => Some(app::output_dir(o, "--out", Layout::Only(AGGREGATE_FILES))?),
+        None => None,
+    };
     let failed = |e: trmeta::report::ReportError| Failure::Other(e.to_string());
     let pooled = pool(&dirs, &settings).map_err(failed)?;
     let md = pooled.markdown().map_err(failed)?;
     print!("{md}");
-    if let Some(out) = &a.out {
+    if let Some(out) = &out {
         std::fs::create_dir_all(out)
             .map_err(|e| Failure::Other(format!("cannot create {}: {e}", out.display())))?;
         let mut files = vec![
-            ("aggregates.csv", pooled.table().map_err(failed)?.to_csv()),
-            ("aggregates.md", md),
+            (AGGREGATE_FILES[0], pooled.table().map_err(failed)?.to_csv()),
+            (AGGREGATE_FILES[1], md),
         ];
         if let Some(svg) = pooled.profile_svg().map_err(failed)? {
-            files.push(("profile.svg", svg));
+            files.push((AGGREGATE_FILES[2], svg));
         }
         for (name, text) in files {
             trmeta::store::write_atomic(&out.join(name), text.as_bytes())
@@ -666,8 +690,8 @@ fn aggregate(a: &AggregateArgs) -> Result<(), Failure> {
 
 impl RunArgs {
     /// The engine's options of this run (one experiment or every point of a sweep).
-    fn options(&self) -> Options {
-        let mut opts = Options::new(&self.store);
+    fn options(&self, store: &Path) -> Options {
+        let mut opts = Options::new(store);
         opts.threads = self.threads;
         opts.fresh = self.fresh;
         opts.shard = self.shard;
@@ -681,7 +705,11 @@ impl RunArgs {
 fn run_sweep(a: &RunArgs, sweep: &trmeta::spec::Sweep) -> Result<(), Failure> {
     let xs = app::sweep_experiments(sweep);
     for x in &xs {
-        app::check_budget(&trmeta::plan::build(x), a.yes, ask_on_terminal)?;
+        app::check_budget(&trmeta::plan::estimate::counts(x), a.yes, ask_on_terminal)?;
+    }
+    let threads = a.threads.unwrap_or_else(app::machine_threads);
+    for (p, x) in sweep.points.iter().zip(&xs) {
+        app::check_memory(x, &app::point_origin(sweep, p), threads)?;
     }
     let profile = a.spec.profile.as_deref();
     let name = xs.first().map(|x| x.name.clone()).unwrap_or_default();
@@ -689,10 +717,17 @@ fn run_sweep(a: &RunArgs, sweep: &trmeta::spec::Sweep) -> Result<(), Failure> {
         .results
         .clone()
         .unwrap_or_else(|| app::default_results_dir(&name, profile, &a.spec.sets));
+    let results = app::output_dir(&results, "results directory", Layout::Root)?;
+    let dir = app::sweep_dir(&results, sweep);
+    app::output_dir(&dir, "sweep directory", Layout::Sweep)?;
+    for p in &sweep.points {
+        app::output_dir(&dir.join(&p.label), "results directory", Layout::Results)?;
+    }
+    let store = app::output_dir(&a.store, "store", Layout::Store)?;
     if !a.quiet {
         eprint!("{}", app::render_sharing(sweep, &app::sharing(&xs)));
     }
-    let opts = a.options();
+    let opts = a.options(&store);
     let r = app::run_sweep(sweep, &opts, &results, profile)?;
     for (p, run) in sweep.points.iter().zip(&r.points) {
         if let Some(w) = &run.written {
@@ -718,14 +753,20 @@ fn run(a: RunArgs) -> Result<(), Failure> {
         return run_sweep(&a, &sweep);
     }
     let x = a.spec.load()?;
-    let plan = trmeta::plan::build(&x);
-    app::check_budget(&plan, a.yes, ask_on_terminal)?;
+    app::check_budget(&trmeta::plan::estimate::counts(&x), a.yes, ask_on_terminal)?;
+    app::check_memory(
+        &x,
+        &a.spec.origin(),
+        a.threads.unwrap_or_else(app::machine_threads),
+    )?;
     let profile = a.spec.profile.as_deref();
     let results = a
         .results
         .clone()
         .unwrap_or_else(|| app::default_results_dir(&x.name, profile, &a.spec.sets));
-    let opts = a.options();
+    let results = app::output_dir(&results, "results directory", Layout::Results)?;
+    let store = app::output_dir(&a.store, "store", Layout::Store)?;
+    let opts = a.options(&store);
     let facts = app::gather_facts(profile, &a.spec.sets, a.threads);
     let r = app::run_and_write(&x, &opts, &results, &facts)?;
     print_stats(&r.run, a.quiet);
@@ -800,7 +841,11 @@ fn check(a: CheckArgs) -> Result<(), Failure> {
 fn bless(b: BlessArgs) -> Result<(), Failure> {
     let a = &b.golden;
     let (x, golden) = a.resolve()?;
-    let run = a.run(&x, b.store.as_deref())?;
+    let store = match &b.store {
+        Some(s) => Some(app::output_dir(s, "store", Layout::Store)?),
+        None => None,
+    };
+    let run = a.run(&x, store.as_deref())?;
     let diff = app::bless(&golden, &run)?;
     print!("{diff}");
     if !diff.ends_with('\n') {
@@ -822,8 +867,15 @@ fn report(a: ReportArgs) -> Result<(), Failure> {
         .results
         .clone()
         .unwrap_or_else(|| app::default_results_dir(&x.name, profile, &a.spec.sets));
+    let results = app::output_dir(&results, "results directory", Layout::Results)?;
+    let store = app::output_dir(&a.store, "store", Layout::Store)?;
+    app::check_memory(
+        &x,
+        &a.spec.origin(),
+        a.threads.unwrap_or_else(app::machine_threads),
+    )?;
     let facts = app::gather_facts(profile, &a.spec.sets, a.threads);
-    let w = app::report(&x, &a.store, &results, a.threads, &facts)?;
+    let w = app::report(&x, &store, &results, a.threads, &facts)?;
     for line in w.claim_lines() {
         println!("{line}");
     }
@@ -839,12 +891,9 @@ fn slurm(a: SlurmArgs) -> Result<(), Failure> {
             "--shards and --cpus must be at least 1".into(),
         ));
     }
-    let plans = match a.sweep.load(&a.spec)? {
-        Some(sweep) => app::sweep_experiments(&sweep)
-            .iter()
-            .map(trmeta::plan::build)
-            .collect(),
-        None => vec![trmeta::plan::build(&x)],
+    let xs = match a.sweep.load(&a.spec)? {
+        Some(sweep) => app::sweep_experiments(&sweep),
+        None => vec![x.clone()],
     };
     let binary = match &a.binary {
         Some(b) => b.clone(),
@@ -884,8 +933,12 @@ fn slurm(a: SlurmArgs) -> Result<(), Failure> {
         .logs
         .clone()
         .unwrap_or_else(|| Path::new("slurm-logs").join(&x.name));
+    app::output_dir(&logs, "--logs", Layout::Root)?;
+    if let Some(out) = &a.out {
+        app::output_file(out, "--out")?;
+    }
     let script = app::render_slurm(
-        &plans,
+        &xs,
         &app::SlurmOptions {
             binary: binary.display().to_string(),
             spec_path: a.spec.spec.display().to_string(),
@@ -909,81 +962,21 @@ fn slurm(a: SlurmArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// `trmeta validate`: every spec without a profile and under each of its profiles.
+/// `trmeta validate`: every spec under every resolution it has (or the one given); each
+/// error once.
 fn validate(specs: &[PathBuf], profile: Option<&str>, sets: &[String]) -> Result<(), Failure> {
-    let mut bad = 0usize;
+    let mut bad = false;
     for path in specs {
-        bad += if profile.is_none() && sets.is_empty() {
-            validate_one(path)
-        } else {
-            validate_resolved(path, profile, sets)
-        };
+        let v = app::validate(path, profile, sets);
+        for line in &v.oks {
+            println!("{line}");
+        }
+        eprint!("{}", v.render_errors());
+        bad |= !v.errors.is_empty();
     }
-    if bad > 0 {
+    if bad {
         Err(Failure::SpecsReported)
     } else {
         Ok(())
-    }
-}
-
-/// One resolution of a spec (`--profile`, `--set`): 1 if it is bad.
-fn validate_resolved(path: &Path, profile: Option<&str>, sets: &[String]) -> usize {
-    match spec::load(path, profile, sets) {
-        Ok(_) => {
-            let mut label = path.display().to_string();
-            if let Some(p) = profile {
-                label.push_str(&format!(" --profile {p}"));
-            }
-            for s in sets {
-                label.push_str(&format!(" --set {s}"));
-            }
-            println!("ok {label}");
-            0
-        }
-        Err(e) => {
-            eprint!("{e}");
-            1
-        }
-    }
-}
-
-fn validate_one(path: &Path) -> usize {
-    match spec::load_all_profiles(path) {
-        Err(e) => {
-            eprint!("{e}");
-            1
-        }
-        Ok(results) => {
-            let mut bad = 0;
-            for (profile, r) in results {
-                let label = match &profile {
-                    Some(p) => format!("{} --profile {p}", path.display()),
-                    None => path.display().to_string(),
-                };
-                match r {
-                    Ok(_) => println!("ok {label}"),
-                    Err(e) => {
-                        eprint!("{e}");
-                        bad += 1;
-                    }
-                }
-            }
-            // Every named sweep, each point a whole spec (under no profile).
-            let names = spec::sweep_names(path).unwrap_or_default();
-            for name in names {
-                match spec::load_sweep(path, None, &[], std::slice::from_ref(&name)) {
-                    Ok(s) => println!(
-                        "ok {} --sweep {name} ({} points)",
-                        path.display(),
-                        s.points.len()
-                    ),
-                    Err(e) => {
-                        eprint!("{e}");
-                        bad += 1;
-                    }
-                }
-            }
-            bad
-        }
     }
 }

@@ -25,12 +25,19 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+mod limits;
+mod paths;
 mod slurm;
 mod sweep;
+mod validate;
+
+pub use limits::{check_memory, memory_limit, within_bound};
+pub use paths::{output_dir, output_file, Layout};
+pub use validate::{validate, Validation};
 
 pub use slurm::{render_slurm, SlurmOptions};
 pub use sweep::{
-    experiments as sweep_experiments, render_sharing, run_sweep, sharing, sweep_dir,
+    experiments as sweep_experiments, point_origin, render_sharing, run_sweep, sharing, sweep_dir,
     write_comparison, StageSharing, SweepRun,
 };
 
@@ -39,8 +46,8 @@ use crate::engine::{self, Options, Run};
 use crate::env::Env;
 use crate::experiment::Experiment;
 use crate::golden;
-use crate::plan::estimate::total_cpu_s;
-use crate::plan::{self, Plan, Stage};
+use crate::plan::estimate::{total_cpu_s, Counts};
+use crate::plan::{self, Stage};
 use crate::report::{self, RunFacts, Written};
 use crate::rng::Rng;
 use crate::rollout;
@@ -68,6 +75,22 @@ pub const GOLDEN_COPY: &[&str] = &[
 
 /// Result files golden keeps as a `<name>.sha256` digest line.
 pub const GOLDEN_DIGEST: &[&str] = &["dataset.csv"];
+
+/// Every file name `bless` writes into a golden directory: [`GOLDEN_COPY`] and each
+/// [`GOLDEN_DIGEST`] as `<name>.sha256`. A golden directory holding anything else is not
+/// trmeta's (bless refuses it), and bless removes only these names.
+pub const GOLDEN_FILES: &[&str] = &[
+    "aggregates.csv",
+    "claims.md",
+    "curves.csv",
+    "dataset.csv.sha256",
+    "figures.csv",
+    "importance.csv",
+    "replicates.csv",
+    "scores.csv",
+    "summary.md",
+    "validation.csv",
+];
 
 /// Why a subcommand failed.
 #[derive(Debug)]
@@ -145,24 +168,26 @@ pub fn parse_stage(s: &str) -> Result<Stage, String> {
 }
 
 /// Refuses a plan estimated above [`BUDGET_CPU_S`] of CPU unless `yes` or `ask` (given what
-/// the plan costs) says to go on.
+/// the plan costs) says to go on. It reads the plan's [`Counts`] only, so a refusal costs
+/// no job, whatever the plan's size.
 pub fn check_budget(
-    plan: &Plan,
+    counts: &Counts,
     yes: bool,
     ask: impl FnOnce(&str) -> bool,
 ) -> Result<(), AppError> {
-    let cpu = total_cpu_s(plan);
+    let cpu = total_cpu_s(counts);
     if cpu <= BUDGET_CPU_S || yes {
         return Ok(());
     }
+    let total = counts.total();
     let what = format!(
         "the plan is estimated at {:.1} CPU-hours ({} jobs, {:.3e} environment steps, {} TRPO \
          updates, {} forests), over the budget of {:.0} CPU-hour",
         cpu / 3600.0,
-        plan.job_count(),
-        plan.total().env_steps as f64,
-        plan.total().trpo_updates,
-        plan.total().forests,
+        counts.job_count(),
+        total.env_steps as f64,
+        total.trpo_updates,
+        total.forests,
         BUDGET_CPU_S / 3600.0,
     );
     if ask(&what) {
@@ -343,8 +368,10 @@ pub fn check(
 /// Writes the run's golden view into `golden`; returns the diff of what changed or
 /// `"unchanged"`.
 pub fn bless(golden: &Path, run: &GoldenRun) -> Result<String, AppError> {
-    golden::bless(golden, run.view(), Some(&run.name_refs()))
-        .map_err(|e| AppError::Other(format!("bless {}: {e}", golden.display())))
+    golden::bless(golden, run.view(), Some(&run.name_refs()), |f| {
+        GOLDEN_FILES.contains(&f)
+    })
+    .map_err(|e| AppError::Other(format!("bless {}: {e}", golden.display())))
 }
 
 /// `trmeta report`: refuses unless every job of the plan is cached in `store_dir`, then runs
@@ -541,6 +568,17 @@ mod tests {
         assert!(parse_architecture("{ hidden = [0] }").is_err());
         assert!(parse_architecture("{ hiden = [4] }").is_err());
         assert!(parse_architecture("[16]").is_err());
+    }
+
+    #[test]
+    fn golden_files_are_the_copied_files_and_the_digests() {
+        let mut expected: Vec<String> = GOLDEN_COPY.iter().map(|f| f.to_string()).collect();
+        expected.extend(GOLDEN_DIGEST.iter().map(|f| format!("{f}.sha256")));
+        expected.sort();
+        assert_eq!(
+            GOLDEN_FILES,
+            expected.iter().map(String::as_str).collect::<Vec<_>>()
+        );
     }
 
     #[test]

@@ -2,8 +2,10 @@
 
 use serde::Serialize;
 
-use super::estimate::{human_duration as duration, stage_times, BUDGET_CPU_S};
+use super::estimate::{counts, human_duration as duration, stage_times, BUDGET_CPU_S};
+use super::memory::{human_bytes, peak, MEMORY_BOUND};
 use super::{Estimate, Plan, Stage, VERSION};
+use crate::experiment::Experiment;
 
 #[derive(Serialize)]
 struct PlanJson<'a> {
@@ -12,12 +14,14 @@ struct PlanJson<'a> {
     version: &'a str,
     stages: Vec<StageJson>,
     total: Totals,
+    /// Estimated peak memory of a run on the plan's threads (see `plan/memory.rs`).
+    estimated_peak_bytes: f64,
 }
 
 #[derive(Serialize)]
 struct StageJson {
     stage: Stage,
-    job_count: usize,
+    job_count: u64,
     env_steps: u64,
     trpo_updates: u64,
     forests: u64,
@@ -30,7 +34,7 @@ struct StageJson {
 
 #[derive(Serialize)]
 struct Totals {
-    job_count: usize,
+    job_count: u64,
     env_steps: u64,
     trpo_updates: u64,
 }
@@ -59,7 +63,7 @@ fn jobs_json(plan: &Plan, stage: Stage) -> serde_json::Value {
     v.unwrap_or_else(|e| serde_json::Value::String(format!("unserializable jobs: {e}")))
 }
 
-fn row(out: &mut String, name: &str, jobs: usize, e: &Estimate) {
+fn row(out: &mut String, name: &str, jobs: u64, e: &Estimate) {
     out.push_str(&format!(
         "{:<10} {:>8} {:>18} {:>14} {:>8}\n",
         name,
@@ -70,38 +74,40 @@ fn row(out: &mut String, name: &str, jobs: usize, e: &Estimate) {
     ));
 }
 
-/// The `trmeta plan` output: stages, job counts and estimates (work, then the estimated time
-/// on `threads` cores of this machine class); with `jobs`, every job's key, seed and
-/// coordinates; with `json`, the same as pretty JSON (a trailing newline either way).
-pub fn render(plan: &Plan, jobs: bool, json: bool, threads: usize) -> String {
-    let x = &plan.experiment;
-    let total = plan.total();
+/// The `trmeta plan` output of `x`: stages, job counts and estimates (work, then the
+/// estimated time on `threads` cores of this machine class), all from the plan's counts;
+/// with `jobs` (the built plan), every job's key, seed and coordinates; with `json`, the same
+/// as pretty JSON (a trailing newline either way).
+pub fn render(x: &Experiment, jobs: Option<&Plan>, json: bool, threads: usize) -> String {
+    let c = counts(x);
+    let total = c.total();
+    let times = stage_times(&c, threads);
+    let memory = peak(x, &c, threads);
     if json {
-        let times = stage_times(plan, threads);
         let doc = PlanJson {
             name: &x.name,
             seed: x.seed,
             version: VERSION,
-            stages: plan
-                .stages()
+            stages: Stage::ALL
                 .iter()
                 .zip(&times)
-                .map(|(s, t)| StageJson {
-                    stage: s.stage,
+                .map(|(&s, t)| StageJson {
+                    stage: s,
                     estimated_cpu_s: t.cpu_s,
                     estimated_wall_s: t.wall_s,
-                    job_count: s.jobs.len(),
-                    env_steps: s.estimate.env_steps,
-                    trpo_updates: s.estimate.trpo_updates,
-                    forests: s.estimate.forests,
-                    jobs: jobs.then(|| jobs_json(plan, s.stage)),
+                    job_count: c.jobs[s as usize],
+                    env_steps: c.work[s as usize].env_steps,
+                    trpo_updates: c.work[s as usize].trpo_updates,
+                    forests: c.work[s as usize].forests,
+                    jobs: jobs.map(|plan| jobs_json(plan, s)),
                 })
                 .collect(),
             total: Totals {
-                job_count: plan.job_count(),
+                job_count: c.job_count(),
                 env_steps: total.env_steps,
                 trpo_updates: total.trpo_updates,
             },
+            estimated_peak_bytes: memory.total(),
         };
         let mut s = serde_json::to_string_pretty(&doc)
             .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
@@ -121,21 +127,20 @@ pub fn render(plan: &Plan, jobs: bool, json: bool, threads: usize) -> String {
         "{:<10} {:>8} {:>18} {:>14} {:>8}\n",
         "stage", "jobs", "env steps (max)", "trpo updates", "forests"
     ));
-    for s in plan.stages() {
-        row(&mut out, s.stage.name(), s.jobs.len(), &s.estimate);
+    for s in Stage::ALL {
+        row(&mut out, s.name(), c.jobs[s as usize], &c.work[s as usize]);
     }
-    row(&mut out, "total", plan.job_count(), &total);
-    let times = stage_times(plan, threads);
+    row(&mut out, "total", c.job_count(), &total);
     let cpu: f64 = times.iter().map(|t| t.cpu_s).sum();
     let wall: f64 = times.iter().map(|t| t.wall_s).sum();
     out.push_str(&format!(
         "\nestimated time on {threads} core(s) of this machine class (an estimate from \
          per-unit costs measured on it; see plan/estimate.rs):\n"
     ));
-    for (s, t) in plan.stages().iter().zip(&times) {
+    for (s, t) in Stage::ALL.iter().zip(&times) {
         out.push_str(&format!(
             "{:<10} {:>12} wall {:>12} CPU\n",
-            s.stage.name(),
+            s.name(),
             duration(t.wall_s),
             duration(t.cpu_s)
         ));
@@ -155,7 +160,20 @@ pub fn render(plan: &Plan, jobs: bool, json: bool, threads: usize) -> String {
             "this plan is within it"
         }
     ));
-    if jobs {
+    let (part, part_bytes) = memory.largest();
+    out.push_str(&format!(
+        "estimated peak memory on {threads} thread(s): {} (the largest part: {part}, {}); a \
+         spec may ask for {} at one thread; {}\n",
+        human_bytes(memory.total()),
+        human_bytes(part_bytes),
+        human_bytes(MEMORY_BOUND),
+        if peak(x, &c, 1).total() > MEMORY_BOUND {
+            "this plan is over it: `trmeta validate` and `trmeta run` refuse it"
+        } else {
+            "this plan is within it"
+        }
+    ));
+    if let Some(plan) = jobs {
         for s in plan.stages() {
             out.push_str(&format!("\n[{}]\n", s.stage.name()));
             for j in &s.jobs {
