@@ -172,7 +172,7 @@ fn a_base_error_is_reported_once_naming_every_resolution_it_affects() {
     );
     assert!(
         stderr.contains(&format!(
-            "this error affects 4 resolutions: {file}, {file} --profile paper, {file} --profile ci, {file} --sweep lambda-range\n"
+            "this error affects 5 resolutions: {file}, {file} --profile paper, {file} --profile runs120, {file} --profile ci, {file} --sweep lambda-range\n"
         )),
         "{stderr}"
     );

@@ -86,6 +86,7 @@ pub const GOLDEN_FILES: &[&str] = &[
     "dataset.csv.sha256",
     "figures.csv",
     "importance.csv",
+    "pooled.csv",
     "replicates.csv",
     "scores.csv",
     "summary.md",
