@@ -21,6 +21,7 @@ pub mod cartpole;
 pub mod dist;
 pub mod elikoeidis;
 pub mod minigolf;
+pub mod model;
 pub mod params;
 
 use crate::rng::Rng;
@@ -62,7 +63,7 @@ impl EnvKind {
 
     /// The task parameters (name, default, allowed values), in the fixed order of
     /// [`Env::params`].
-    pub fn params(self) -> &'static [params::Param] {
+    pub fn params(self) -> &'static [params::Param<'static>] {
         match self {
             EnvKind::Elikoeidis => &elikoeidis::PARAMS,
             EnvKind::Minigolf => &minigolf::PARAMS,
@@ -71,7 +72,7 @@ impl EnvKind {
     }
 
     /// One task parameter by name, `None` for an unknown name.
-    pub fn param(self, name: &str) -> Option<&'static params::Param> {
+    pub fn param(self, name: &str) -> Option<&'static params::Param<'static>> {
         self.params().iter().find(|p| p.name == name)
     }
 
@@ -158,32 +159,7 @@ impl Env {
     /// Errors name the offending parameter: an unknown or repeated name, a non-finite value, or
     /// a value its [`params::Param`] does not allow (a non-positive mass, c2 = 0, …).
     pub fn new(kind: EnvKind, params: &[(&str, f64)]) -> Result<Env, String> {
-        let names = kind.param_names();
-        let mut values = kind.param_defaults().to_vec();
-        let mut seen = vec![false; names.len()];
-        for &(name, value) in params {
-            let Some(i) = names.iter().position(|n| *n == name) else {
-                return Err(format!(
-                    "{}: unknown task parameter '{name}' (known: {})",
-                    kind.name(),
-                    names.join(", ")
-                ));
-            };
-            if seen[i] {
-                return Err(format!(
-                    "{}: task parameter '{name}' given twice",
-                    kind.name()
-                ));
-            }
-            if !value.is_finite() {
-                return Err(format!(
-                    "{}: task parameter {name} must be finite, got {value}",
-                    kind.name()
-                ));
-            }
-            seen[i] = true;
-            values[i] = value;
-        }
+        let values = params::resolve(kind.name(), kind.params(), params)?;
         let dynamics = match kind {
             EnvKind::Elikoeidis => Dynamics::Elikoeidis(Elikoeidis::from_values(&values)?),
             EnvKind::Minigolf => Dynamics::Minigolf(Minigolf::from_values(&values)?),

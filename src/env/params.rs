@@ -88,19 +88,20 @@ impl fmt::Display for Interval {
 }
 
 /// One task parameter of an environment: its name, default and allowed values.
+/// The built-in environments' are `'static`; a model's borrow from the compiled model.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Param {
+pub struct Param<'a> {
     /// The flat scalar name (`friction`, `c2`).
-    pub name: &'static str,
+    pub name: &'a str,
     /// The value of a task that does not name the parameter.
     pub default: f64,
     /// Allowed values: the union of these disjoint intervals, in increasing order.
-    pub allowed: &'static [Interval],
+    pub allowed: &'a [Interval],
     /// Why the values are restricted (shown in errors); empty when any value is allowed.
-    pub why: &'static str,
+    pub why: &'a str,
 }
 
-impl Param {
+impl Param<'_> {
     /// Whether the value is allowed (never for NaN or ±∞).
     pub fn allows(&self, v: f64) -> bool {
         self.allowed.iter().any(|i| i.contains(v))
@@ -161,7 +162,7 @@ impl Param {
 }
 
 /// Checks values given in the order of `params` (the `from_values` constructors' input).
-pub fn check_all(env: &str, params: &[Param], values: &[f64]) -> Result<(), String> {
+pub fn check_all(env: &str, params: &[Param<'_>], values: &[f64]) -> Result<(), String> {
     if values.len() != params.len() {
         return Err(format!(
             "{env}: expected {} task parameters, got {}",
@@ -175,8 +176,36 @@ pub fn check_all(env: &str, params: &[Param], values: &[f64]) -> Result<(), Stri
     Ok(())
 }
 
+/// The values of a task given by name, in the order of `params`: unnamed ones take their
+/// defaults; an unknown or repeated name or a non-finite value is an error naming it (the
+/// allowed values are checked by [`check_all`]).
+pub fn resolve(env: &str, params: &[Param<'_>], given: &[(&str, f64)]) -> Result<Vec<f64>, String> {
+    let mut values: Vec<f64> = params.iter().map(|p| p.default).collect();
+    let mut seen = vec![false; params.len()];
+    for &(name, value) in given {
+        let Some(i) = params.iter().position(|p| p.name == name) else {
+            let known: Vec<&str> = params.iter().map(|p| p.name).collect();
+            return Err(format!(
+                "{env}: unknown task parameter '{name}' (known: {})",
+                known.join(", ")
+            ));
+        };
+        if seen[i] {
+            return Err(format!("{env}: task parameter '{name}' given twice"));
+        }
+        if !value.is_finite() {
+            return Err(format!(
+                "{env}: task parameter {name} must be finite, got {value}"
+            ));
+        }
+        seen[i] = true;
+        values[i] = value;
+    }
+    Ok(values)
+}
+
 /// The names of `params`, in order (for the `PARAM_NAMES` constants).
-pub const fn names<const N: usize>(params: &[Param; N]) -> [&'static str; N] {
+pub const fn names<const N: usize>(params: &[Param<'static>; N]) -> [&'static str; N] {
     let mut out = [""; N];
     let mut i = 0;
     while i < N {
@@ -187,7 +216,7 @@ pub const fn names<const N: usize>(params: &[Param; N]) -> [&'static str; N] {
 }
 
 /// The defaults of `params`, in order (for the `DEFAULTS` constants).
-pub const fn defaults<const N: usize>(params: &[Param; N]) -> [f64; N] {
+pub const fn defaults<const N: usize>(params: &[Param<'static>; N]) -> [f64; N] {
     let mut out = [0.0; N];
     let mut i = 0;
     while i < N {
