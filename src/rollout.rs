@@ -42,7 +42,7 @@ pub fn rollout(
         (policy.obs_dim(), policy.act_dim()),
         (env.obs_dim(), env.act_dim()),
         "rollout: policy (obs_dim, act_dim) does not match the {} environment",
-        env.kind().name()
+        env.name()
     );
     rollout_with_mean(
         env,
@@ -70,7 +70,7 @@ pub fn rollout_with_mean<F>(
 where
     F: FnMut(&[f64], &mut [f64]),
 {
-    let (ds, da) = (env.obs_dim(), env.act_dim());
+    let (dx, ds, da) = (env.state_dim(), env.obs_dim(), env.act_dim());
     assert_eq!(log_std.len(), da, "rollout: log_std has the wrong size");
     let n = trajectories;
     let mut streams: Vec<Rng> = (0..n).map(|_| rng.split()).collect();
@@ -85,10 +85,12 @@ where
     let mut terminal = vec![false; slots];
     let mut lengths = vec![0usize; n];
 
-    let mut state = vec![0.0; n * ds];
+    // The batch stores observations; the environment steps its state.
+    let mut state = vec![0.0; n * dx];
     for (i, stream) in streams.iter_mut().enumerate() {
-        env.reset_into(stream, &mut state[i * ds..(i + 1) * ds]);
+        env.reset_into(stream, &mut state[i * dx..(i + 1) * dx]);
     }
+    let mut next_state = vec![0.0; dx];
     let mut alive: Vec<usize> = if horizon > 0 {
         (0..n).collect()
     } else {
@@ -103,7 +105,10 @@ where
         }
         let k = alive.len();
         for (j, &i) in alive.iter().enumerate() {
-            obs_alive[j * ds..(j + 1) * ds].copy_from_slice(&state[i * ds..(i + 1) * ds]);
+            env.observe_into(
+                &state[i * dx..(i + 1) * dx],
+                &mut obs_alive[j * ds..(j + 1) * ds],
+            );
         }
         mean_fn(&obs_alive[..k * ds], &mut mean_alive[..k * da]);
         for (j, &i) in alive.iter().enumerate() {
@@ -113,14 +118,14 @@ where
             for (d, a) in action.iter_mut().enumerate() {
                 *a = mean_alive[j * da + d] + std[d] * stream.normal();
             }
-            let s = &state[i * ds..(i + 1) * ds];
-            obs[slot * ds..(slot + 1) * ds].copy_from_slice(s);
-            let next = &mut next_obs[slot * ds..(slot + 1) * ds];
-            let (reward, done) = env.step_into(s, action, stream, next);
+            obs[slot * ds..(slot + 1) * ds].copy_from_slice(&obs_alive[j * ds..(j + 1) * ds]);
+            let s = &mut state[i * dx..(i + 1) * dx];
+            let (reward, done) = env.step_into(s, action, stream, &mut next_state);
+            env.observe_into(&next_state, &mut next_obs[slot * ds..(slot + 1) * ds]);
             rewards[slot] = reward;
             terminal[slot] = done;
             lengths[i] = t + 1;
-            state[i * ds..(i + 1) * ds].copy_from_slice(next);
+            s.copy_from_slice(&next_state);
         }
         alive.retain(|&i| !terminal[i * horizon + t]);
     }

@@ -16,7 +16,7 @@ fn model(kind: EnvKind) -> Arc<Model> {
         kind.name()
     );
     let text = std::fs::read_to_string(&path).expect("model file");
-    Arc::new(Model::compile(&text).unwrap_or_else(|e| panic!("{}", e.located(&path, &text))))
+    Arc::new(Model::compile(&text).unwrap_or_else(|e| panic!("{path}: {e:?}")))
 }
 
 /// A random task of `kind`, inside the allowed values and well beyond the paper's ranges.

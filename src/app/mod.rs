@@ -465,9 +465,8 @@ pub fn rollout_csv(
             "--episodes must be in 1..={MAX_ROLLOUT_EPISODES}, found {episodes}"
         )));
     }
-    let kind = x.env;
     let overrides = match task {
-        Some(t) => parse_task(t, kind.param_names())?,
+        Some(t) => parse_task(t, &x.env.param_names())?,
         None => Vec::new(),
     };
     let arch = match architecture {
@@ -491,7 +490,7 @@ pub fn rollout_csv(
         }
     }
     let params: Vec<(&str, f64)> = values.iter().map(|(n, v)| (n.as_str(), *v)).collect();
-    let env = Env::new(kind, &params).map_err(AppError::Usage)?;
+    let env = Env::of(&x.env, &params).map_err(AppError::Usage)?;
     let policy = stages::init_policy(&x.session, &env, &arch, seed::stream(base, "policy"));
     let batch = rollout::rollout(
         &env,

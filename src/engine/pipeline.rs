@@ -391,6 +391,13 @@ fn outcome(
         spec_hash: sha256_hex(x.spec_toml.as_bytes()),
         spec_toml: x.spec_toml.clone(),
         env: x.env.name().to_string(),
+        env_model: match (&x.env_model, x.env.model()) {
+            (Some(path), Some(m)) => Some(crate::outcome::ModelFile {
+                path: path.clone(),
+                sha256: sha256_hex(m.source.as_bytes()),
+            }),
+            _ => None,
+        },
         metafeature_names: crate::metafeatures::NAMES
             .iter()
             .map(|s| s.to_string())

@@ -3,7 +3,7 @@
 
 use crate::rng::Rng;
 
-use super::{Env, EnvKind};
+use super::{Env, EnvDef};
 
 /// A constant or a distribution over one scalar task parameter.
 #[derive(Clone, Debug, PartialEq)]
@@ -41,7 +41,7 @@ impl ParamDist {
 /// environment's defaults.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TaskDist {
-    pub kind: EnvKind,
+    pub env: EnvDef,
     pub params: Vec<(String, ParamDist)>,
 }
 
@@ -61,7 +61,7 @@ impl TaskDist {
     pub fn draw(&self, rng: &mut Rng) -> Result<(Env, TaskValues), String> {
         let values = self.sample(rng);
         let named: Vec<(&str, f64)> = values.iter().map(|(n, v)| (n.as_str(), *v)).collect();
-        let env = Env::new(self.kind, &named)
+        let env = Env::of(&self.env, &named)
             .map_err(|e| format!("cannot build task {}: {e}", describe(&values)))?;
         Ok((env, values))
     }

@@ -7,7 +7,14 @@
 //! is built from named values, e.g. `Env::new(EnvKind::Cartpole, &[("pole_mass", 0.12)])`;
 //! unnamed parameters take defaults.
 //!
-//! **Contract.** State = observation. Every env declares its observation size, the fixed
+//! An environment is built in ([`EnvKind`]) or declared in a model file ([`model`]: the
+//! language, its checker and evaluator); [`EnvDef`] is either, and an [`Env`] a task of
+//! either. The paper's three exist both ways, bit for bit the same (the Rust ones are the
+//! fast path, the model files their checked twins).
+//!
+//! **Contract.** The batch stores observations: an env steps its state, and its observation
+//! is an expression of the state (the state itself for the built-in ones and by default in a
+//! model, [`Env::observe_into`]). Every env declares its observation size, the fixed
 //! observation scale the policy divides by ([`Env::obs_scale`]), its action bounds and the
 //! clipping the environment applies to the raw action it is given. All randomness comes from
 //! the `Rng` passed in, in a fixed order per call (documented on [`Env::reset_into`] and
@@ -24,11 +31,14 @@ pub mod minigolf;
 pub mod model;
 pub mod params;
 
+use std::sync::Arc;
+
 use crate::rng::Rng;
 use cartpole::Cartpole;
 pub use dist::{ParamDist, TaskDist, TaskValues};
 use elikoeidis::Elikoeidis;
 use minigolf::Minigolf;
+use model::{Model, ModelTask};
 
 /// Which inner environment.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -131,11 +141,66 @@ impl EnvKind {
     }
 }
 
+/// Which environment: a built-in one or a compiled model (shared by its tasks).
+#[derive(Clone, Debug, PartialEq)]
+pub enum EnvDef {
+    Builtin(EnvKind),
+    Model(Arc<Model>),
+}
+
+impl EnvDef {
+    /// The environment's name (the tables' `env` column): the kind's, or the model's `name`.
+    pub fn name(&self) -> &str {
+        match self {
+            EnvDef::Builtin(k) => k.name(),
+            EnvDef::Model(m) => &m.name,
+        }
+    }
+
+    /// The task parameters (name, default, allowed values), in their fixed order.
+    pub fn params(&self) -> Vec<params::Param<'_>> {
+        match self {
+            EnvDef::Builtin(k) => k.params().to_vec(),
+            EnvDef::Model(m) => m.param_view(),
+        }
+    }
+
+    /// Task parameter names, in their fixed order.
+    pub fn param_names(&self) -> Vec<&str> {
+        self.params().iter().map(|p| p.name).collect()
+    }
+
+    /// Observation size d_s.
+    pub fn obs_dim(&self) -> usize {
+        match self {
+            EnvDef::Builtin(k) => k.obs_dim(),
+            EnvDef::Model(m) => m.obs_dim(),
+        }
+    }
+
+    /// Action size d_a.
+    pub fn act_dim(&self) -> usize {
+        match self {
+            EnvDef::Builtin(k) => k.act_dim(),
+            EnvDef::Model(m) => m.act_dim(),
+        }
+    }
+
+    /// The compiled model, when this is one.
+    pub fn model(&self) -> Option<&Model> {
+        match self {
+            EnvDef::Builtin(_) => None,
+            EnvDef::Model(m) => Some(m),
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 enum Dynamics {
     Elikoeidis(Elikoeidis),
     Minigolf(Minigolf),
     Cartpole(Cartpole),
+    Model(ModelTask),
 }
 
 /// One task instance of one environment (its parameters fixed). Immutable: stepping takes the
@@ -143,6 +208,12 @@ enum Dynamics {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Env {
     dynamics: Dynamics,
+}
+
+/// What an [`Env`] is a task of (its dimensions and names).
+enum Which<'a> {
+    Kind(EnvKind),
+    Model(&'a Model),
 }
 
 /// Clip one action component to [lo, hi]; NaN goes to `lo` (see the module doc).
@@ -168,90 +239,142 @@ impl Env {
         Ok(Env { dynamics })
     }
 
+    /// A task of a built-in environment or of a model, as [`Env::new`] builds one.
+    pub fn of(def: &EnvDef, params: &[(&str, f64)]) -> Result<Env, String> {
+        match def {
+            EnvDef::Builtin(kind) => Env::new(*kind, params),
+            EnvDef::Model(m) => Ok(Env {
+                dynamics: Dynamics::Model(ModelTask::new(m.clone(), params)?),
+            }),
+        }
+    }
+
     /// The default task of an environment.
     pub fn default_task(kind: EnvKind) -> Env {
         // The defaults are valid by construction (checked by a test).
         Env::new(kind, &[]).expect("default task parameters are valid")
     }
 
-    /// Which environment this is.
-    pub fn kind(&self) -> EnvKind {
-        match self.dynamics {
-            Dynamics::Elikoeidis(_) => EnvKind::Elikoeidis,
-            Dynamics::Minigolf(_) => EnvKind::Minigolf,
-            Dynamics::Cartpole(_) => EnvKind::Cartpole,
+    /// The built-in environment this is a task of (`None` for a model's task).
+    pub fn kind(&self) -> Option<EnvKind> {
+        match self.which() {
+            Which::Kind(k) => Some(k),
+            Which::Model(_) => None,
         }
     }
 
-    /// Every task parameter with its value (defaults filled), in [`EnvKind::param_names`] order.
-    pub fn params(&self) -> Vec<(&'static str, f64)> {
-        let values = match &self.dynamics {
-            Dynamics::Elikoeidis(e) => e.values(),
-            Dynamics::Minigolf(m) => m.values(),
-            Dynamics::Cartpole(c) => c.values(),
+    /// The built-in kind or the model this is a task of.
+    fn which(&self) -> Which<'_> {
+        match &self.dynamics {
+            Dynamics::Elikoeidis(_) => Which::Kind(EnvKind::Elikoeidis),
+            Dynamics::Minigolf(_) => Which::Kind(EnvKind::Minigolf),
+            Dynamics::Cartpole(_) => Which::Kind(EnvKind::Cartpole),
+            Dynamics::Model(t) => Which::Model(t.model()),
+        }
+    }
+
+    /// The environment's name (the kind's, or the model's).
+    pub fn name(&self) -> &str {
+        match self.which() {
+            Which::Kind(k) => k.name(),
+            Which::Model(m) => &m.name,
+        }
+    }
+
+    /// Every task parameter with its value (defaults filled), in its fixed order.
+    pub fn params(&self) -> Vec<(&str, f64)> {
+        let (names, values): (Vec<&str>, Vec<f64>) = match &self.dynamics {
+            Dynamics::Elikoeidis(e) => (elikoeidis::PARAM_NAMES.to_vec(), e.values()),
+            Dynamics::Minigolf(m) => (minigolf::PARAM_NAMES.to_vec(), m.values()),
+            Dynamics::Cartpole(c) => (cartpole::PARAM_NAMES.to_vec(), c.values()),
+            Dynamics::Model(t) => (
+                t.model().params.iter().map(|p| p.name.as_str()).collect(),
+                t.values().to_vec(),
+            ),
         };
-        self.kind()
-            .param_names()
-            .iter()
-            .copied()
-            .zip(values)
-            .collect()
+        names.into_iter().zip(values).collect()
     }
 
     /// `kind=<name> <param>=<value> …`, values in shortest round-trip form.
     pub fn describe(&self) -> String {
-        let mut s = format!("kind={}", self.kind().name());
+        let mut s = format!("kind={}", self.name());
         for (name, value) in self.params() {
             s.push_str(&format!(" {name}={value}"));
         }
         s
     }
 
+    /// State size (the observation size for the built-in environments).
+    pub fn state_dim(&self) -> usize {
+        match self.which() {
+            Which::Kind(k) => k.obs_dim(),
+            Which::Model(m) => m.state_dim(),
+        }
+    }
+
     /// Observation size d_s.
     pub fn obs_dim(&self) -> usize {
-        self.kind().obs_dim()
+        match self.which() {
+            Which::Kind(k) => k.obs_dim(),
+            Which::Model(m) => m.obs_dim(),
+        }
     }
 
     /// Action size d_a.
     pub fn act_dim(&self) -> usize {
-        self.kind().act_dim()
+        match self.which() {
+            Which::Kind(k) => k.act_dim(),
+            Which::Model(m) => m.act_dim(),
+        }
     }
 
     /// Names of the observation components.
-    pub fn obs_names(&self) -> &'static [&'static str] {
-        self.kind().obs_names()
+    pub fn obs_names(&self) -> Vec<&str> {
+        match self.which() {
+            Which::Kind(k) => k.obs_names().to_vec(),
+            Which::Model(m) => m.obs_names.iter().map(String::as_str).collect(),
+        }
     }
 
     /// The fixed per-component scale the policy divides observations by (not learned):
     /// - elikoeidis: 1 (the observation is the constant 0; any scale gives the same input);
     /// - minigolf: 20, the largest initial distance, so inputs lie in [0, 1] at reset;
     /// - cartpole: [2.4, 2, 0.21, 2]: the failure thresholds for x and θ (0.21 ≈ 12° in rad)
-    ///   and 2 m/s, 2 rad/s, the velocities a balancing cart-pole rarely exceeds.
+    ///   and 2 m/s, 2 rad/s, the velocities a balancing cart-pole rarely exceeds;
+    /// - a model: the scales it declares.
     pub fn obs_scale(&self) -> Vec<f64> {
-        match self.kind() {
-            EnvKind::Elikoeidis => vec![1.0],
-            EnvKind::Minigolf => vec![minigolf::MAX_DISTANCE],
-            EnvKind::Cartpole => vec![cartpole::X_THRESHOLD, 2.0, 0.21, 2.0],
+        match &self.dynamics {
+            Dynamics::Elikoeidis(_) => vec![1.0],
+            Dynamics::Minigolf(_) => vec![minigolf::MAX_DISTANCE],
+            Dynamics::Cartpole(_) => vec![cartpole::X_THRESHOLD, 2.0, 0.21, 2.0],
+            Dynamics::Model(t) => t.model().obs_scale.clone(),
         }
     }
 
     /// The (low, high) bound of each action component the environment clips to.
     pub fn action_bounds(&self) -> Vec<(f64, f64)> {
-        vec![self.action_bound()]
+        match &self.dynamics {
+            Dynamics::Model(t) => t.action_bounds().to_vec(),
+            _ => vec![self.action_bound()],
+        }
     }
 
-    /// The bounds of the single action component.
+    /// The bounds of the single action component of a built-in environment.
     fn action_bound(&self) -> (f64, f64) {
         match &self.dynamics {
             Dynamics::Elikoeidis(e) => (0.0, e.action_max),
             Dynamics::Minigolf(_) => (minigolf::ACTION_MIN, minigolf::ACTION_MAX),
             Dynamics::Cartpole(_) => (-1.0, 1.0),
+            Dynamics::Model(t) => t.action_bounds()[0],
         }
     }
 
     /// The applied action for a raw one: clipped to [`Env::action_bounds`], NaN to the lower
     /// bound. Writes `out` (act_dim) without allocating.
     pub fn clip_action_into(&self, raw: &[f64], out: &mut [f64]) {
+        if let Dynamics::Model(t) = &self.dynamics {
+            return t.clip_action_into(raw, out);
+        }
         let (lo, hi) = self.action_bound();
         out[0] = clip(raw[0], lo, hi);
     }
@@ -263,28 +386,39 @@ impl Env {
         out
     }
 
-    /// Draws an initial state into `state` (obs_dim). Draws: elikoeidis none (state 0),
-    /// minigolf one uniform, cartpole four uniforms (x, ẋ, θ, θ̇).
+    /// Draws an initial state into `state` (state_dim). Draws: elikoeidis none (state 0),
+    /// minigolf one uniform, cartpole four uniforms (x, ẋ, θ, θ̇), a model its initial values'
+    /// draws in declaration order.
     pub fn reset_into(&self, rng: &mut Rng, state: &mut [f64]) {
         match &self.dynamics {
             Dynamics::Elikoeidis(_) => state[0] = 0.0,
             Dynamics::Minigolf(m) => state[0] = m.reset(rng),
             Dynamics::Cartpole(c) => c.reset(rng, state),
+            Dynamics::Model(t) => t.reset_into(rng, state),
         }
     }
 
     /// An initial state (see [`Env::reset_into`]).
     pub fn reset(&self, rng: &mut Rng) -> Vec<f64> {
-        let mut state = vec![0.0; self.obs_dim()];
+        let mut state = vec![0.0; self.state_dim()];
         self.reset_into(rng, &mut state);
         state
+    }
+
+    /// The observation of `state` into `obs` (obs_dim): the state itself unless a model
+    /// declares observations. Draws nothing; does not allocate.
+    pub fn observe_into(&self, state: &[f64], obs: &mut [f64]) {
+        match &self.dynamics {
+            Dynamics::Model(t) => t.observe_into(state, obs),
+            _ => obs.copy_from_slice(state),
+        }
     }
 
     /// One transition from `state` under the *raw* action (the env clips it): writes the next
     /// state into `next` and returns (reward, episode ended). "Ended" means the environment
     /// terminated (ball stopped in or over the hole, pole fell); horizon cuts are the
     /// rollout's business. Draws: elikoeidis one normal (reward noise), minigolf normals until
-    /// |ε| ≤ 1, cartpole none. Does not allocate.
+    /// |ε| ≤ 1, cartpole none, a model its step's draws in order. Does not allocate.
     pub fn step_into(
         &self,
         state: &[f64],
@@ -292,6 +426,9 @@ impl Env {
         rng: &mut Rng,
         next: &mut [f64],
     ) -> (f64, bool) {
+        if let Dynamics::Model(t) = &self.dynamics {
+            return t.step_into(state, raw_action, rng, next);
+        }
         let (lo, hi) = self.action_bound();
         let a = clip(raw_action[0], lo, hi);
         match &self.dynamics {
@@ -305,12 +442,13 @@ impl Env {
                 (reward, done)
             }
             Dynamics::Cartpole(c) => c.step(state, a, next),
+            Dynamics::Model(_) => (f64::NAN, true),
         }
     }
 
     /// One transition (see [`Env::step_into`]): (next state, reward, episode ended).
     pub fn step(&self, state: &[f64], raw_action: &[f64], rng: &mut Rng) -> (Vec<f64>, f64, bool) {
-        let mut next = vec![0.0; self.obs_dim()];
+        let mut next = vec![0.0; self.state_dim()];
         let (reward, done) = self.step_into(state, raw_action, rng, &mut next);
         (next, reward, done)
     }

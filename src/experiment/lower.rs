@@ -10,9 +10,13 @@ use super::*;
 
 /// Lowers a resolved, validated spec.
 pub fn lower(spec: &Spec) -> Experiment {
-    let kind = spec.env.kind.to_env_kind();
+    // Validation refused a spec that names no environment; the default kind is unreachable.
+    let env = spec
+        .env
+        .def()
+        .unwrap_or(crate::env::EnvDef::Builtin(crate::env::EnvKind::Elikoeidis));
     let dist = |flat: Vec<(String, spec::ParamDist)>| TaskDist {
-        kind,
+        env: env.clone(),
         params: flat.into_iter().map(|(n, d)| (n, param_dist(&d))).collect(),
     };
     // Validation guarantees every excluded name is a metafeature and some remain.
@@ -39,7 +43,8 @@ pub fn lower(spec: &Spec) -> Experiment {
         seed: spec.seed,
         replicates: spec.replicates,
         spec_toml: spec.canonical_toml(),
-        env: kind,
+        env_model: spec.env.loaded.as_ref().map(|l| l.path.clone()),
+        env: env.clone(),
         tasks: Tasks {
             train: dist(spec.env.training_task()),
             validation: dist(spec.env.validation_task()),

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 pub use lower::lower;
 
-use crate::env::{EnvKind, TaskDist};
+use crate::env::{EnvDef, TaskDist};
 use crate::fqi::{ExtraTreesConfig, FqiConfig};
 use crate::metafeatures::MetafeatureConfig;
 use crate::policy::Architecture;
@@ -34,8 +34,11 @@ pub struct Experiment {
     /// The resolved spec as canonical TOML (provenance only: hashed into the outcome and
     /// written into the manifest, read by no stage).
     pub spec_toml: String,
-    /// The inner environment.
-    pub env: EnvKind,
+    /// The inner environment: built in, or a compiled model file.
+    pub env: EnvDef,
+    /// The model file's path as the spec named it (provenance only: the manifest records it
+    /// with the digest of the text, which the plan keys hash).
+    pub env_model: Option<String>,
     /// Training, validation and test task distributions.
     pub tasks: Tasks,
     /// What every learning session shares, whatever its stage.

@@ -187,8 +187,11 @@ pub struct Outcome {
     pub spec_toml: String,
     /// SHA-256 hex of `spec_toml`.
     pub spec_hash: String,
-    /// `elikoeidis`, `minigolf` or `cartpole`.
+    /// The environment's name: `elikoeidis`, `minigolf`, `cartpole` or a model's.
     pub env: String,
+    /// The model file of a model environment: its path and the SHA-256 of its text.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub env_model: Option<ModelFile>,
     /// The metafeature names (φ's columns).
     pub metafeature_names: Vec<String>,
     /// The meta-action grid Λ.
@@ -255,6 +258,15 @@ pub struct DatasetRow<'a> {
     pub task: &'a [(String, f64)],
     pub architecture: &'a str,
     pub transition: Transition,
+}
+
+/// A model file's provenance (the manifest's `env_model`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelFile {
+    /// The path the spec named (joined to the spec's directory).
+    pub path: String,
+    /// SHA-256 hex of the file's text (the text every environment job key hashes).
+    pub sha256: String,
 }
 
 impl Outcome {

@@ -14,7 +14,7 @@
 //! stage's jobs spread over `threads` cores without loss. It is an estimate: the book's
 //! paper-scale chapter compares it with measured runs.
 
-use crate::env::EnvKind;
+use crate::env::{EnvDef, EnvKind};
 use crate::experiment::{Candidate, Experiment, Method};
 use crate::policy::Architecture;
 
@@ -34,8 +34,30 @@ pub struct UnitCosts {
     pub phi_s: f64,
 }
 
-/// The unit costs of `kind` (see the module doc for where each comes from).
-pub fn unit_costs(kind: EnvKind) -> UnitCosts {
+/// The unit costs of an environment: a built-in kind's (see the module doc for where each
+/// comes from); a model's are those of the built-in kind of its name (the paper's three as
+/// model files), else Cartpole's, the most expensive measured, with the per-sample cost
+/// times [`MODEL_SAMPLE_FACTOR`] (the interpreted step).
+pub fn unit_costs(env: &EnvDef) -> UnitCosts {
+    let kind = match env {
+        EnvDef::Builtin(k) => *k,
+        EnvDef::Model(m) => {
+            let c = kind_costs(EnvKind::Cartpole);
+            let twin = EnvKind::from_name(&m.name).ok();
+            return UnitCosts {
+                sample_s: twin.map_or(c.sample_s, |k| kind_costs(k).sample_s) * MODEL_SAMPLE_FACTOR,
+                phi_s: twin.map_or(c.phi_s, |k| kind_costs(k).phi_s),
+            };
+        }
+    };
+    kind_costs(kind)
+}
+
+/// How much more a model's sample costs than its built-in twin's (`cargo bench --bench
+/// env_model`: the interpreted step against the Rust one, rollout and update included).
+pub const MODEL_SAMPLE_FACTOR: f64 = 1.5;
+
+fn kind_costs(kind: EnvKind) -> UnitCosts {
     match kind {
         // One-step episodes of 8 samples: Minigolf's per-sample cost, φ on a handful of points.
         EnvKind::Elikoeidis => UnitCosts {
@@ -79,7 +101,7 @@ pub fn policy_params(arch: &Architecture, obs_dim: usize, act_dim: usize) -> usi
 /// CPU seconds of one session of `steps` updates with a policy of `params` parameters,
 /// computing φ at every step when `phi`.
 fn session_s(x: &Experiment, params: usize, steps: usize, phi: bool) -> f64 {
-    let unit = unit_costs(x.env);
+    let unit = unit_costs(&x.env);
     let samples = (x.session.trajectories * x.session.horizon) as f64;
     let step = samples * (unit.sample_s + SAMPLE_PARAM_S * params as f64);
     let cap = x

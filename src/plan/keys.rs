@@ -94,8 +94,12 @@ fn is_one(k: &usize) -> bool {
 
 /// What every learning session reads, whatever its stage.
 #[derive(Serialize)]
-struct Session {
-    env: &'static str,
+struct Session<'a> {
+    env: &'a str,
+    /// SHA-256 of a model environment's file text, so editing the model reruns every job
+    /// that reads the environment (absent for a built-in one: its keys are unchanged).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    model: Option<String>,
     horizon: usize,
     gamma: f64,
     init_mean: f64,
@@ -105,11 +109,12 @@ struct Session {
     sample_cap: usize,
 }
 
-fn session(x: &Experiment) -> Session {
+fn session(x: &Experiment) -> Session<'_> {
     let s = &x.session;
     let t = &s.trpo;
     Session {
         env: x.env.name(),
+        model: x.env.model().map(|m| sha256_hex(m.source.as_bytes())),
         horizon: s.horizon,
         gamma: s.gamma,
         init_mean: s.init_mean,
@@ -197,7 +202,7 @@ fn lambda(l: &LambdaRange) -> Lambda {
 #[derive(Serialize)]
 struct CollectFragment<'a> {
     seed: u64,
-    session: Session,
+    session: Session<'a>,
     task: Vec<(&'a str, Dist<'a>)>,
     architectures: Vec<Arch>,
     lambda: Lambda,
@@ -253,7 +258,7 @@ pub(super) fn train_fragment(x: &Experiment, c: &FqiCandidate) -> String {
 #[derive(Serialize)]
 struct EvalFragment<'a> {
     seed: u64,
-    session: Session,
+    session: Session<'a>,
     task: Vec<(&'a str, Dist<'a>)>,
     architecture: Arch,
     steps: usize,

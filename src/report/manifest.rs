@@ -88,6 +88,9 @@ struct Manifest<'a> {
     /// Relative path → SHA-256 hex of every other output file.
     files: BTreeMap<&'a str, String>,
     spec_toml: &'a str,
+    /// A model environment's file: path and SHA-256 of its text.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    env_model: Option<&'a crate::outcome::ModelFile>,
 }
 
 pub(super) fn manifest_json(
@@ -118,6 +121,7 @@ pub(super) fn manifest_json(
             .map(|(n, b)| (n.as_str(), sha256_hex(b)))
             .collect(),
         spec_toml: &outcome.spec_toml,
+        env_model: outcome.env_model.as_ref(),
     };
     // Plain strings, integers and maps with string keys: serialization cannot fail.
     let mut s =

@@ -18,6 +18,7 @@ mod de;
 mod defaults;
 mod error;
 mod forms;
+mod model;
 mod schema;
 mod set;
 mod sweep;
@@ -55,6 +56,12 @@ pub fn load(path: &Path, profile: Option<&str>, sets: &[String]) -> Result<Spec,
 fn read_spec(path: &Path, file_name: &str) -> Result<String, SpecError> {
     let bytes = std::fs::read(path)
         .map_err(|e| SpecError::plain(file_name, format!("cannot read spec: {e}"), vec![]))?;
+    utf8_text(bytes, file_name, "a spec")
+}
+
+/// The bytes of `file_name` as text; bytes that are not UTF-8 are an error at their line and
+/// column (`what`: "a spec", "a model file").
+fn utf8_text(bytes: Vec<u8>, file_name: &str, what: &str) -> Result<String, SpecError> {
     match String::from_utf8(bytes) {
         Ok(text) => Ok(text),
         Err(e) => {
@@ -73,7 +80,7 @@ fn read_spec(path: &Path, file_name: &str) -> Result<String, SpecError> {
                 diagnostics: vec![sources.diagnostic(
                     Some(&loc),
                     format!("invalid UTF-8 (byte 0x{bad:02x})"),
-                    vec!["a spec is UTF-8 text; re-save it as UTF-8".to_string()],
+                    vec![format!("{what} is UTF-8 text; re-save it as UTF-8")],
                 )],
             })
         }
@@ -98,7 +105,7 @@ pub fn parse_str(
 
 /// Deserializes and validates a resolved tree.
 fn spec_of(root: &Node, sources: &Sources) -> Result<Spec, SpecError> {
-    let spec = Spec::deserialize(NodeDe {
+    let mut spec = Spec::deserialize(NodeDe {
         node: root,
         path: String::new(),
     })
@@ -111,6 +118,7 @@ fn spec_of(root: &Node, sources: &Sources) -> Result<Spec, SpecError> {
             diagnostics: vec![sources.diagnostic(e.loc.as_deref(), message, e.notes.clone())],
         }
     })?;
+    model::load(&mut spec, root, sources)?;
     let problems = validate::validate(&spec);
     if problems.is_empty() {
         return Ok(spec);

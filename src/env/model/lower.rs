@@ -256,7 +256,11 @@ impl Lowering<'_> {
         }
         let (observe, obs_names, obs_scale) = self.observations(&file)?;
         let (step, next, reward, done) = self.step(&file)?;
-        for p in [&init.program, &bounds.program, &step] {
+        let observing = observe.iter();
+        for p in [&init.program, &bounds.program, &step]
+            .into_iter()
+            .chain(observing)
+        {
             if p.locals + p.stack > MAX_SCRATCH {
                 return Err(ModelError::at(
                     file.step.assign.first().map_or(0..0, |s| s.span()),
@@ -266,6 +270,7 @@ impl Lowering<'_> {
         }
         Ok(Model {
             name: file.name.get_ref().clone(),
+            source: self.text.to_string(),
             description: file.description.clone(),
             horizon,
             gamma,

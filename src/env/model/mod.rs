@@ -29,7 +29,7 @@ pub mod syntax;
 
 use std::sync::Arc;
 
-pub use error::{LocatedError, ModelError};
+pub use error::ModelError;
 use eval::{Inputs, Program};
 
 use super::params::{self, Interval, Param};
@@ -67,6 +67,8 @@ impl ModelParam {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
     pub name: String,
+    /// The model file's text, as compiled (plan keys hash it).
+    pub source: String,
     pub description: String,
     /// Default episode horizon.
     pub horizon: usize,
@@ -91,8 +93,7 @@ pub struct Model {
 }
 
 impl Model {
-    /// Compiles a model from its text; errors carry their byte range in it
-    /// ([`ModelError::located`] gives line and column).
+    /// Compiles a model from its text; errors carry their byte range in it.
     pub fn compile(text: &str) -> Result<Model, ModelError> {
         lower::compile(text)
     }

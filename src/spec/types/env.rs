@@ -1,16 +1,31 @@
 //! `[env]`: the inner environment and its task distributions (the paper's (𝓜, p)).
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
+
+use crate::env::model::Model;
+use crate::env::EnvDef;
 
 /// The inner environment.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EnvSpec {
-    /// Which environment: `elikoeidis`, `minigolf` or `cartpole`.
-    pub kind: EnvKindName,
+    /// Which built-in environment: `elikoeidis`, `minigolf` or `cartpole`. Give `kind` or
+    /// `model`; with both, the model's name must be `kind`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<EnvKindName>,
+    /// An environment declared in a model file (`"envs/cartpole.toml"`), relative to the
+    /// spec's directory; its name is the tables' `env`, its task parameters the names
+    /// `task` may use, and its text enters every job key that reads the environment.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
+    /// The model file read and compiled when the spec was loaded (`None` without `model`).
+    #[serde(skip)]
+    #[schemars(skip)]
+    pub loaded: Option<LoadedModel>,
     /// Steps per trajectory (episode length cap).
     #[schemars(range(min = 1, max = 1000000))]
     pub horizon: usize,
@@ -63,64 +78,66 @@ impl EnvKindName {
             EnvKindName::Cartpole => "cartpole",
         }
     }
+}
 
-    /// The flat scalar task-parameter names the environment understands.
-    pub fn task_parameter_names(self) -> &'static [&'static str] {
-        self.to_env_kind().param_names()
-    }
-
-    /// Vector-valued spellings: `(name, flat names of its entries)`.
-    pub fn task_vector_names(self) -> &'static [(&'static str, &'static [&'static str])] {
-        match self {
-            EnvKindName::Elikoeidis => &[("c", &["c1", "c2", "c3", "c4"])],
-            _ => &[],
-        }
-    }
+/// A model file as the spec loaded it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadedModel {
+    /// The file's path (the spec's directory joined with `model`).
+    pub path: String,
+    /// The compiled model (its `source` is the file's text).
+    pub model: Arc<Model>,
 }
 
 impl EnvSpec {
+    /// The environment the tasks are of: the loaded model, else the built-in kind (`None`
+    /// only for a spec that was not loaded through [`crate::spec::load`]'s model step and
+    /// names no kind, which validation refuses).
+    pub fn def(&self) -> Option<EnvDef> {
+        match (&self.loaded, self.kind) {
+            (Some(l), _) => Some(EnvDef::Model(l.model.clone())),
+            (None, Some(k)) => Some(EnvDef::Builtin(k.to_env_kind())),
+            (None, None) => None,
+        }
+    }
+
+    /// The environment's name: the model's or the kind's.
+    pub fn name(&self) -> &str {
+        match (&self.loaded, self.kind) {
+            (Some(l), _) => &l.model.name,
+            (None, Some(k)) => k.as_str(),
+            (None, None) => "",
+        }
+    }
+
     /// The training task distribution as flat `(name, distribution)` pairs, sorted by name
     /// (`c = [..]` becomes `c1`..`c4`). Draw parameters in this order.
     pub fn training_task(&self) -> Vec<(String, ParamDist)> {
-        flatten_task(self.kind, &self.task)
+        flatten_task(&self.task)
     }
 
     /// The validation task distribution (defaults to the training one), flattened.
     pub fn validation_task(&self) -> Vec<(String, ParamDist)> {
-        flatten_task(
-            self.kind,
-            self.validation_task.as_ref().unwrap_or(&self.task),
-        )
+        flatten_task(self.validation_task.as_ref().unwrap_or(&self.task))
     }
 
     /// The test task distribution (defaults to the training one), flattened.
     pub fn test_task(&self) -> Vec<(String, ParamDist)> {
-        flatten_task(self.kind, self.test_task.as_ref().unwrap_or(&self.task))
+        flatten_task(self.test_task.as_ref().unwrap_or(&self.task))
     }
 }
 
-/// Flattens a task table: vector parameters become their scalar names; the result is
-/// sorted by flat name so that draws happen in a fixed order.
-pub fn flatten_task(
-    kind: EnvKindName,
-    task: &BTreeMap<String, TaskParam>,
-) -> Vec<(String, ParamDist)> {
+/// Flattens a task table: a vector parameter `v = [..]` becomes its scalars `v1`, `v2`, …
+/// (Elikoeidis' `c` is `c1`..`c4`); the result is sorted by flat name so that draws happen
+/// in a fixed order.
+pub fn flatten_task(task: &BTreeMap<String, TaskParam>) -> Vec<(String, ParamDist)> {
     let mut out = Vec::new();
     for (name, param) in task {
         match param {
             TaskParam::Scalar(d) => out.push((name.clone(), d.clone())),
             TaskParam::Vector(ds) => {
-                let names = kind
-                    .task_vector_names()
-                    .iter()
-                    .find(|(v, _)| *v == name.as_str())
-                    .map(|(_, flat)| *flat);
                 for (i, d) in ds.iter().enumerate() {
-                    let flat = match names.and_then(|n| n.get(i)) {
-                        Some(n) => (*n).to_string(),
-                        None => format!("{name}{}", i + 1),
-                    };
-                    out.push((flat, d.clone()));
+                    out.push((format!("{name}{}", i + 1), d.clone()));
                 }
             }
         }

@@ -7,15 +7,35 @@ use std::collections::BTreeMap;
 
 use super::{p, with, Checker, Problem};
 use crate::env::params::Param;
+use crate::env::EnvDef;
 use crate::spec::error::unknown_name_notes;
-use crate::spec::types::{EnvKindName, ParamDist, TaskParam};
+use crate::spec::types::{ParamDist, TaskParam};
+
+/// The vector spellings of an environment's task parameters: `v` for each run of
+/// parameters `v1`, `v2`, … (Elikoeidis' `c` = `c1`..`c4`), with its flat names.
+fn vectors(scalars: &[&str]) -> Vec<(String, Vec<String>)> {
+    let mut out = Vec::new();
+    for s in scalars {
+        let Some(v) = s.strip_suffix('1') else {
+            continue;
+        };
+        if v.is_empty() || scalars.contains(&v) || v.ends_with(|c: char| c.is_ascii_digit()) {
+            continue;
+        }
+        let flat: Vec<String> = (1..)
+            .map(|i| format!("{v}{i}"))
+            .take_while(|n| scalars.contains(&n.as_str()))
+            .collect();
+        out.push((v.to_string(), flat));
+    }
+    out
+}
 
 impl Checker {
     /// A task parameter's distribution: well-formed (finite, min < max, 0 < min for
     /// log_uniform, a non-empty choice), and its whole support allowed by the environment's
     /// [`Param`] (one definition, the one the environment checks a built task with).
-    fn dist(&mut self, path: Vec<String>, d: &ParamDist, kind: EnvKindName, param: &Param) {
-        let env = kind.as_str();
+    fn dist(&mut self, path: Vec<String>, d: &ParamDist, env: &str, param: &Param) {
         let outside = format!("a distribution whose every value {env} allows");
         match d {
             ParamDist::Const(v) => {
@@ -75,33 +95,34 @@ impl Checker {
     /// given once, each distribution checked by [`Checker::dist`].
     pub(super) fn task(
         &mut self,
-        kind: EnvKindName,
+        def: &EnvDef,
         table_name: &str,
         task: &BTreeMap<String, TaskParam>,
     ) {
-        let env_kind = kind.to_env_kind();
-        let scalars = kind.task_parameter_names();
-        let vectors = kind.task_vector_names();
-        let mut all: Vec<&str> = scalars.to_vec();
-        all.extend(vectors.iter().map(|(v, _)| *v));
+        let env = def.name();
+        let params = def.params();
+        let scalars: Vec<&str> = params.iter().map(|p| p.name).collect();
+        let vectors = vectors(&scalars);
+        let mut all: Vec<&str> = scalars.clone();
+        all.extend(vectors.iter().map(|(v, _)| v.as_str()));
         let mut given: BTreeMap<String, String> = BTreeMap::new();
         for (name, param) in task {
             let path = p(&["env", table_name, name]);
-            let vector = vectors.iter().find(|(v, _)| *v == name.as_str());
+            let vector = vectors.iter().find(|(v, _)| v == name);
             if vector.is_none() && !scalars.contains(&name.as_str()) {
                 let notes = unknown_name_notes(name, &all);
                 self.problems.push(Problem {
                     path,
                     at_key: true,
-                    message: format!("unknown task parameter `{name}` for `{}`", kind.as_str()),
+                    message: format!("unknown task parameter `{name}` for `{env}`"),
                     notes,
                 });
                 continue;
             }
             match (param, vector) {
                 (TaskParam::Scalar(d), None) => {
-                    if let Some(param) = env_kind.param(name) {
-                        self.dist(path.clone(), d, kind, param);
+                    if let Some(param) = params.iter().find(|p| p.name == name) {
+                        self.dist(path.clone(), d, env, param);
                     }
                     if let Some(prev) = given.insert(name.clone(), name.clone()) {
                         self.err(
@@ -120,8 +141,8 @@ impl Checker {
                         );
                     }
                     for (i, (d, f)) in ds.iter().zip(flat.iter()).enumerate() {
-                        if let Some(param) = env_kind.param(f) {
-                            self.dist(with(&path, i), d, kind, param);
+                        if let Some(param) = params.iter().find(|p| p.name == f) {
+                            self.dist(with(&path, i), d, env, param);
                         }
                         if let Some(prev) = given.insert(f.to_string(), name.clone()) {
                             self.err(
