@@ -4,7 +4,9 @@
 #   - thread count (1 vs 2);
 #   - CPU: the same binary under `qemu-x86_64 -cpu Nehalem` (no AVX, AVX2 or AVX-512),
 #     qemu-user installed from Debian when missing;
-#   - working directory and absolute path of the spec, TZ, LANG/LC_ALL.
+#   - working directory and absolute path of the spec, TZ, LANG/LC_ALL;
+#   - the environment as its model file (`--set env.model=…`, specs/envs/<spec>.toml), native
+#     and under Nehalem: the same bytes as the built-in environment's run.
 # manifest.json is excluded: it is the one file that records machine facts (threads, CPU
 # features); every other file must be identical.
 set -euo pipefail
@@ -17,6 +19,9 @@ profile="${DETERMINISM_PROFILE:-ci}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 
+# Extra arguments of every run (the model runs set env.model).
+extra=()
+
 # run DIR SPEC THREADS [PREFIX...]: one full run into DIR/{store,results}.
 run() {
   local dir="$1" spec_path="$2" threads="$3"
@@ -24,7 +29,7 @@ run() {
   mkdir -p "$dir"
   local rc=0
   "$@" "$bin" run "$spec_path" --profile "$profile" --threads "$threads" --quiet \
-    --store "$dir/store" --results "$dir/results" >"$dir/stdout" 2>"$dir/stderr" || rc=$?
+    ${extra[@]+"${extra[@]}"} --store "$dir/store" --results "$dir/results" >"$dir/stdout" 2>"$dir/stderr" || rc=$?
   # Exit 1 with results written means a required claim failed: a result, not an error.
   if [ "$rc" -ne 0 ] && { [ "$rc" -ne 1 ] || [ ! -f "$dir/results/curves.csv" ]; }; then
     cat "$dir/stderr" >&2
@@ -65,6 +70,14 @@ if ! command -v qemu-x86_64 >/dev/null 2>&1; then
 fi
 run "$work/nehalem" "$spec" 2 qemu-x86_64 -cpu Nehalem
 same "native CPU vs qemu-x86_64 -cpu Nehalem" "$work/threads2" "$work/nehalem"
+# A model environment: the spec's environment declared in its model file (the interpreter's
+# transcendentals go through libm), native and under Nehalem.
+extra=(--set "env.model=\"$root/specs/envs/$(basename "$spec")\"")
+run "$work/model" "$spec" 2
+run "$work/model-nehalem" "$spec" 2 qemu-x86_64 -cpu Nehalem
+extra=()
+same "built-in environment vs its model file" "$work/threads2" "$work/model"
+same "model file: native CPU vs qemu-x86_64 -cpu Nehalem" "$work/model" "$work/model-nehalem"
 # Show that the two runs really saw different CPUs (the manifest records detected features).
 for d in threads2 nehalem; do
   printf 'cpu features seen by the %s run: %s\n' "$d" \

@@ -40,8 +40,12 @@ enum Command {
         #[arg(long = "set", value_name = "PATH=VALUE")]
         sets: Vec<String>,
     },
-    /// Print the JSON Schema (draft-07) of spec files.
-    Schema,
+    /// Print the JSON Schema (draft-07) of spec files (`--model`: of model files).
+    Schema {
+        /// The schema of environment model files (`specs/envs/*.toml`).
+        #[arg(long)]
+        model: bool,
+    },
     /// Render the SVG figures from a results (or golden) directory's figures.csv alone (a
     /// sweep's: from its compare.csv).
     Figures {
@@ -436,8 +440,12 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             profile,
             sets,
         } => validate(&specs, profile.as_deref(), &sets),
-        Command::Schema => {
-            print!("{}", spec::json_schema());
+        Command::Schema { model } => {
+            if model {
+                print!("{}", spec::model_json_schema());
+            } else {
+                print!("{}", spec::json_schema());
+            }
             Ok(())
         }
         Command::Figures { dir, out } => render_figures(&dir, out.as_deref()),

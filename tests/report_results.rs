@@ -213,6 +213,7 @@ fn outcome(spec: &Experiment) -> Outcome {
         spec_hash: sha256_hex(spec_toml.as_bytes()),
         spec_toml,
         env: "minigolf".into(),
+        env_model: None,
         metafeature_names: NAMES.iter().map(|s| s.to_string()).collect(),
         lambda_grid: spec.grid.clone(),
         ci_level: spec.test.ci_level,

@@ -20,7 +20,7 @@ fn flatten_expands_vector_parameters_and_sorts_by_name() {
         ParamDist::Const(1.0),
     ];
     task.insert("c".to_string(), TaskParam::Vector(c));
-    let flat = flatten_task(EnvKindName::Elikoeidis, &task);
+    let flat = flatten_task(&task);
     let names: Vec<&str> = flat.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(names, ["action_max", "c1", "c2", "c3", "c4"]);
     assert_eq!(flat[2].1, ParamDist::Uniform(2.0, 4.0));

@@ -19,6 +19,7 @@ mod defaults;
 mod error;
 mod forms;
 mod model;
+mod model_schema;
 mod schema;
 mod set;
 mod sweep;
@@ -31,6 +32,7 @@ use std::path::Path;
 use serde::Deserialize;
 
 pub use error::{edit_distance, nearest, Diagnostic, Loc, SourceId, SpecError};
+pub use model_schema::{model_json_schema, MODEL_SCHEMA_ID};
 pub use schema::{json_schema, SCHEMA_ID};
 pub use sweep::{
     describe as describe_overrides, load_sweep, sweep_names, sweep_of_text, Sweep, SweepPoint,
