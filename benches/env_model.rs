@@ -8,7 +8,15 @@
 //! CPU time of each rollout and the model / Rust ratio of the medians (issue 26's decision:
 //! the model files replace the Rust environments only at ≤ 1.2× on MLP(3,64) and ≤ 2× on the
 //! linear rollouts).
+//!
+//! Measured (December 2026, this 2-core AMD EPYC with AVX2, shared with other work, 1 thread;
+//! criterion's estimates, then the printed medians of 61 runs): Cartpole linear Rust 347 µs,
+//! model 1 188 µs (3.4×; medians 3.4×); Cartpole MLP(3,64) Rust 4.14 ms, model 4.93 ms (1.19×;
+//! medians 1.29×); Minigolf linear Rust 44.7 µs, model 163 µs (3.6×; medians 3.3×). The linear
+//! rollouts miss the 2× bound, so the Rust environments stay the fast path and the model files
+//! their bit-identical, tested twins.
 
+#[allow(dead_code)] // what the benches share; this one needs part of it
 mod common;
 
 use std::sync::Arc;

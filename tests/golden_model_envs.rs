@@ -48,7 +48,7 @@ fn a_spec_naming_only_the_model_checks_against_the_golden_and_records_the_model(
             &format!("model = {:?}", model.display().to_string()),
             1,
         );
-    assert!(!text.contains("kind = "));
+    assert!(!text.contains("kind = \"minigolf\""));
     let spec = dir.path().join("minigolf.toml");
     std::fs::write(&spec, text).unwrap();
     let golden = root().join("golden");

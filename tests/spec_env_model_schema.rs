@@ -67,7 +67,7 @@ fn every_key_the_schema_lists_is_accepted_and_an_unknown_one_refused() {
     // The optional top-level keys minigolf leaves out, and the sub-tables' optional keys.
     let extra = base
         .replacen("[action]\n", "[action]\nnames = [\"speed\"]\n", 1)
-        .replace("* a *", "* speed *")
+        .replace("= a *", "= speed *")
         .replacen(
             "[action]",
             "[[observation]]\nname = \"d\"\nvalue = \"distance\"\nscale = 20\n\n[action]",

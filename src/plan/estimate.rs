@@ -53,9 +53,11 @@ pub fn unit_costs(env: &EnvDef) -> UnitCosts {
     kind_costs(kind)
 }
 
-/// How much more a model's sample costs than its built-in twin's (`cargo bench --bench
-/// env_model`: the interpreted step against the Rust one, rollout and update included).
-pub const MODEL_SAMPLE_FACTOR: f64 = 1.5;
+/// How much more a model's sample costs than its built-in twin's: `cargo bench --bench
+/// env_model` (1 thread, this 2-core AMD EPYC, December 2026) adds ≈ 0.48 µs per Cartpole and
+/// ≈ 0.47 µs per Minigolf sample to the rollout, against the 0.9 and 0.45 µs per sample of
+/// [`UnitCosts::sample_s`] (rollout, returns, GAE, baseline): about 1.5× and 2×.
+pub const MODEL_SAMPLE_FACTOR: f64 = 1.75;
 
 fn kind_costs(kind: EnvKind) -> UnitCosts {
     match kind {

@@ -174,6 +174,7 @@ impl Sources<'_> {
             .chars()
             .map(|c| if c == '\t' { ' ' } else { c })
             .collect();
+        let (shown, caret, width) = window(&shown, col, width);
         if let Some(p) = &loc.profile {
             notes.push(format!("note: this value comes from profile `{p}`"));
         }
@@ -182,10 +183,35 @@ impl Sources<'_> {
             line: Some(line_no),
             column: Some(col),
             message,
-            snippet: Some((shown, col, width)),
+            snippet: Some((shown, caret, width)),
             notes,
         }
     }
+}
+
+/// Longest source line a diagnostic shows whole; a longer one (a generated model's
+/// 20 000-character expression) is shown as a window around the caret, cut with `…`.
+const MAX_SHOWN: usize = 160;
+
+/// The shown line, the caret's column in it and the caret's width.
+fn window(line: &str, col: usize, width: usize) -> (String, usize, usize) {
+    let n = line.chars().count();
+    if n <= MAX_SHOWN {
+        return (line.to_string(), col, width);
+    }
+    let from = col.saturating_sub(1).saturating_sub(MAX_SHOWN / 4);
+    let to = (from + MAX_SHOWN).min(n);
+    let mut shown: String = line.chars().skip(from).take(to - from).collect();
+    let mut caret = col - from;
+    if from > 0 {
+        shown.insert(0, '…');
+        caret += 1;
+    }
+    if to < n {
+        shown.push('…');
+    }
+    let width = width.min(to.saturating_sub(col - 1)).max(1);
+    (shown, caret, width)
 }
 
 fn floor_char_boundary(s: &str, mut i: usize) -> usize {

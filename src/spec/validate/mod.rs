@@ -355,35 +355,7 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
     let env = &spec.env;
     c.positive_size(&["env", "horizon"], env.horizon);
     c.field(p(&["env", "gamma"]), env.gamma);
-    match env.def() {
-        Some(def) => {
-            c.task(&def, "task", &env.task);
-            if let Some(t) = &env.validation_task {
-                c.task(&def, "validation_task", t);
-            }
-            if let Some(t) = &env.test_task {
-                c.task(&def, "test_task", t);
-            }
-        }
-        None => c.err(
-            p(&["env"]),
-            "names no environment",
-            "`kind = \"minigolf\"` (built in) or `model = \"envs/minigolf.toml\"` (a model file)",
-        ),
-    }
-    if let (Some(kind), Some(l)) = (env.kind, &env.loaded) {
-        if l.model.name != kind.as_str() {
-            c.err(
-                p(&["env", "model"]),
-                format!(
-                    "the model's name is `{}`, but `env.kind` is `{}`",
-                    l.model.name,
-                    kind.as_str()
-                ),
-                "a model named as `kind`, or no `kind`",
-            );
-        }
-    }
+    c.env_tasks(env);
 
     // [policy]
     let pol = &spec.policy;

@@ -9,7 +9,7 @@ use super::{p, with, Checker, Problem};
 use crate::env::params::Param;
 use crate::env::EnvDef;
 use crate::spec::error::unknown_name_notes;
-use crate::spec::types::{ParamDist, TaskParam};
+use crate::spec::types::{EnvSpec, ParamDist, TaskParam};
 
 /// The vector spellings of an environment's task parameters: `v` for each run of
 /// parameters `v1`, `v2`, … (Elikoeidis' `c` = `c1`..`c4`), with its flat names.
@@ -32,6 +32,40 @@ fn vectors(scalars: &[&str]) -> Vec<(String, Vec<String>)> {
 }
 
 impl Checker {
+    /// `[env]`'s environment (a kind, a model, or both with the same name) and its three task
+    /// tables.
+    pub(super) fn env_tasks(&mut self, env: &EnvSpec) {
+        match env.def() {
+            Some(def) => {
+                self.task(&def, "task", &env.task);
+                if let Some(t) = &env.validation_task {
+                    self.task(&def, "validation_task", t);
+                }
+                if let Some(t) = &env.test_task {
+                    self.task(&def, "test_task", t);
+                }
+            }
+            None => self.err(
+                p(&["env"]),
+                "names no environment",
+                "`kind = \"minigolf\"` (built in) or `model = \"envs/minigolf.toml\"` (a model file)",
+            ),
+        }
+        if let (Some(kind), Some(l)) = (env.kind, &env.loaded) {
+            if l.model.name != kind.as_str() {
+                self.err(
+                    p(&["env", "model"]),
+                    format!(
+                        "the model's name is `{}`, but `env.kind` is `{}`",
+                        l.model.name,
+                        kind.as_str()
+                    ),
+                    "a model named as `kind`, or no `kind`",
+                );
+            }
+        }
+    }
+
     /// A task parameter's distribution: well-formed (finite, min < max, 0 < min for
     /// log_uniform, a non-empty choice), and its whole support allowed by the environment's
     /// [`Param`] (one definition, the one the environment checks a built task with).
