@@ -73,8 +73,7 @@ fn a_spec_naming_only_the_model_checks_against_the_golden_and_records_the_model(
         ],
     );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let manifest =
-        std::fs::read_to_string(dir.path().join("r/minigolf/smoke/manifest.json")).unwrap();
+    let manifest = std::fs::read_to_string(dir.path().join("r/manifest.json")).unwrap();
     let m: serde_json::Value = serde_json::from_str(&manifest).unwrap();
     let text = std::fs::read(&model).unwrap();
     assert_eq!(m["env_model"]["path"], model.display().to_string());

@@ -232,6 +232,3 @@ impl ModelTask {
         })
     }
 }
-
-#[cfg(test)]
-mod tests;

@@ -16,11 +16,13 @@ pub struct EnvSpec {
     /// Which built-in environment: `elikoeidis`, `minigolf` or `cartpole`. Give `kind` or
     /// `model`; with both, the model's name must be `kind`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "EnvKindName")]
     pub kind: Option<EnvKindName>,
     /// An environment declared in a model file (`"envs/cartpole.toml"`), relative to the
     /// spec's directory; its name is the tables' `env`, its task parameters the names
     /// `task` may use, and its text enters every job key that reads the environment.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "String")]
     pub model: Option<String>,
     /// The model file read and compiled when the spec was loaded (`None` without `model`).
     #[serde(skip)]
