@@ -145,7 +145,7 @@ impl ModelTask {
             l.chunks(2).map(|b| (b[0], b[1])).collect()
         });
         for ((lo, hi), name) in bounds.iter().zip(&model.action_names) {
-            if !(lo <= hi) {
+            if lo.is_nan() || hi.is_nan() || lo > hi {
                 return Err(format!(
                     "{}: the bounds of action {name} are [{lo}, {hi}] for this task",
                     model.name
