@@ -355,13 +355,7 @@ pub(crate) fn validate(spec: &Spec) -> Vec<Problem> {
     let env = &spec.env;
     c.positive_size(&["env", "horizon"], env.horizon);
     c.field(p(&["env", "gamma"]), env.gamma);
-    c.task(env.kind, "task", &env.task);
-    if let Some(t) = &env.validation_task {
-        c.task(env.kind, "validation_task", t);
-    }
-    if let Some(t) = &env.test_task {
-        c.task(env.kind, "test_task", t);
-    }
+    c.env_tasks(env);
 
     // [policy]
     let pol = &spec.policy;
