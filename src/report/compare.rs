@@ -255,7 +255,14 @@ pub fn compare_table(entries: &[Entry], first: &[String]) -> Table {
         }
     }
     for k in &claims {
-        for part in ["verdict", "decision", "architecture", "diff", "ci", "margin"] {
+        for part in [
+            "verdict",
+            "decision",
+            "architecture",
+            "diff",
+            "ci",
+            "margin",
+        ] {
             columns.push(format!("claim{k}_{part}"));
         }
     }

@@ -196,6 +196,9 @@ pub struct PooledRow {
     pub dropped_runs: usize,
 }
 
+/// Each replicate's scores of a method (`None` in a replicate without them).
+type ScoreRows = Vec<Option<Vec<f64>>>;
+
 /// The scores of `m` in every replicate (`None` in a replicate without them).
 fn score_rows(
     views: &[ReplicateView<'_>],
@@ -203,7 +206,7 @@ fn score_rows(
     arch: &TestArchitecture,
     criterion: Criterion,
     m: impl Fn(&ReplicateView<'_>) -> Option<Method>,
-) -> Vec<Option<Vec<f64>>> {
+) -> ScoreRows {
     views
         .iter()
         .map(|view| {
@@ -228,7 +231,8 @@ pub fn pooled_rows(outcome: &Outcome) -> Result<Vec<PooledRow>, ReportError> {
         let meta: Vec<Vec<f64>> = meta.into_iter().flatten().collect();
         let fixed_test = best_fixed_on_test(arch, criterion).map(|b| b.method.clone());
         let schedule_test = best_schedule_on_test(arch, criterion).map(|b| b.method.clone());
-        let mut entries: Vec<(String, String, Vec<Option<Vec<f64>>>)> = Vec::new();
+        // (label, roles, each replicate's scores)
+        let mut entries: Vec<(String, String, ScoreRows)> = Vec::new();
         for m in &arch.methods {
             let roles = if m.method == Method::Meta {
                 "meta".to_string()
