@@ -47,8 +47,17 @@ fn keys_in_schema(toml: &toml::Value, schema: &Value, at: &str) {
 #[test]
 fn every_model_file_starts_with_its_schema_line_and_uses_only_schema_keys() {
     let s = schema();
-    for name in ["elikoeidis", "minigolf", "cartpole"] {
-        let text = std::fs::read_to_string(root().join(format!("specs/envs/{name}.toml"))).unwrap();
+    let mut names: Vec<_> = std::fs::read_dir(root().join("specs/envs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    names.sort();
+    // The paper's three and the two new families.
+    assert_eq!(names.len(), 5, "{names:?}");
+    for path in names {
+        let name = path.display();
+        let text = std::fs::read_to_string(&path).unwrap();
         assert_eq!(
             text.lines().next(),
             Some("#:schema ../../schema/trmeta-model.schema.json"),

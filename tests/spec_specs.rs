@@ -20,6 +20,14 @@ fn spec_files() -> Vec<PathBuf> {
     v
 }
 
+/// Every spec's name (its file stem).
+fn spec_names() -> Vec<String> {
+    spec_files()
+        .iter()
+        .map(|f| f.file_stem().unwrap().to_string_lossy().into_owned())
+        .collect()
+}
+
 fn spec(name: &str, profile: Option<&str>) -> Spec {
     let path = root().join("specs").join(format!("{name}.toml"));
     load(&path, profile, &[]).unwrap_or_else(|e| panic!("{e}"))
@@ -28,7 +36,8 @@ fn spec(name: &str, profile: Option<&str>) -> Spec {
 #[test]
 fn every_spec_validates_under_every_profile_and_has_paper_smoke_ci() {
     let files = spec_files();
-    assert_eq!(files.len(), 3, "{files:?}");
+    // The paper's three and the two families declared in model files (pendulum, lqr).
+    assert_eq!(files.len(), 5, "{files:?}");
     for f in files {
         let all = spec::load_all_profiles(&f).unwrap_or_else(|e| panic!("{e}"));
         let names: Vec<String> = all.iter().filter_map(|(p, _)| p.clone()).collect();
@@ -62,16 +71,16 @@ fn every_spec_starts_with_the_schema_line() {
 
 #[test]
 fn top_level_is_the_paper_profile() {
-    for name in ["elikoeidis", "minigolf", "cartpole"] {
-        assert_eq!(spec(name, None), spec(name, Some("paper")), "{name}");
+    for name in spec_names() {
+        assert_eq!(spec(&name, None), spec(&name, Some("paper")), "{name}");
     }
 }
 
 #[test]
 fn canonical_toml_round_trips_and_is_stable() {
-    for name in ["elikoeidis", "minigolf", "cartpole"] {
+    for name in spec_names() {
         for profile in [None, Some("smoke"), Some("ci")] {
-            let s = spec(name, profile);
+            let s = spec(&name, profile);
             let text = s.canonical_toml();
             let back = parse_str(&text, "canonical.toml", None, &[])
                 .unwrap_or_else(|e| panic!("{e}\n{text}"));
