@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 bash book/render.sh "$tmp" >/dev/null
-for spec in elikoeidis minigolf cartpole; do
+for spec in elikoeidis minigolf cartpole pendulum lqr; do
   diff -r "$tmp/figures/$spec" "book/src/figures/$spec" \
     || { echo "book/src/figures/$spec differs from what golden/$spec/paper renders: run bash book/render.sh"; exit 1; }
 done

@@ -9,7 +9,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 out="${1:-book/src}"
 cargo build --release --locked -q
-for spec in elikoeidis minigolf cartpole; do
+for spec in elikoeidis minigolf cartpole pendulum lqr; do
   dir="$out/figures/$spec"
   mkdir -p "$dir"
   rm -f "$dir"/*.svg
@@ -35,8 +35,9 @@ def split(line):
     # Markdown table cells: split on pipes that are not escaped (`\|` stays in the cell).
     return [c.strip() for c in re.split(r"(?<!\\)\|", line.strip().strip("|"))]
 rows = []
-chapters = {"elikoeidis": "figure-1.md", "minigolf": "figure-2.md", "cartpole": "figure-3.md"}
-for spec in ["elikoeidis", "minigolf", "cartpole"]:
+chapters = {"elikoeidis": "figure-1.md", "minigolf": "figure-2.md", "cartpole": "figure-3.md",
+            "pendulum": "pendulum.md", "lqr": "lqr.md"}
+for spec in chapters:
     text = open(f"golden/{spec}/paper/claims.md", encoding="utf-8").read()
     lines = text.splitlines()
     head = next(i for i, l in enumerate(lines) if l.startswith("|   # | kind"))
