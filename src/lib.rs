@@ -2,9 +2,10 @@
 //! *Trust Region Meta Learning for Policy Optimization*.
 //!
 //! See `ARCHITECTURE.md` for the rooms, their invariants and the one flow. Lower rooms
-//! (`rng`, `batch`, `env`, `policy`, `rollout`, `trpo`, `metafeatures`, `fqi`) know nothing of
-//! specs, stages or files.
+//! (`rng`, `batch`, `env`, `policy`, `rollout`, `trpo`, `metafeatures`, `fqi`, `stats`) know
+//! nothing of specs, stages or files.
 
+pub mod analysis;
 pub mod app;
 pub mod batch;
 pub mod dirset;
@@ -26,5 +27,6 @@ pub mod seed;
 pub mod session;
 pub mod spec;
 pub mod stages;
+pub mod stats;
 pub mod store;
 pub mod trpo;

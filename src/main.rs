@@ -614,7 +614,8 @@ fn ask_on_terminal(what: &str) -> bool {
 /// `trmeta run`.
 /// `trmeta compare`.
 fn compare(dirs: &[PathBuf], out: Option<&Path>) -> Result<(), Failure> {
-    use trmeta::report::compare::{compare_markdown, compare_table, read_entry};
+    use trmeta::report::compare::{compare_markdown, compare_table};
+    use trmeta::report::read::read_entry;
     let out = match out {
         Some(o) => Some(app::output_dir(o, "--out", Layout::Only(COMPARE_FILES))?),
         None => None,
@@ -640,7 +641,9 @@ fn compare(dirs: &[PathBuf], out: Option<&Path>) -> Result<(), Failure> {
 
 /// `trmeta aggregate`.
 fn aggregate(a: &AggregateArgs) -> Result<(), Failure> {
-    use trmeta::report::pooled::{pool, PoolSettings};
+    use trmeta::analysis::pooled::{pool, PoolSettings};
+    use trmeta::report::pooled::{pooled_markdown, pooled_profile_svg, pooled_table};
+    use trmeta::report::read::read_scores;
     let defaults = experiment::AggregateSettings::default();
     let reps = a.reps.unwrap_or(defaults.reps);
     if !spec::AGGREGATE_REPS.contains(&reps) {
@@ -675,17 +678,25 @@ fn aggregate(a: &AggregateArgs) -> Result<(), Failure> {
         None => None,
     };
     let failed = |e: trmeta::report::ReportError| Failure::Other(e.to_string());
-    let pooled = pool(&dirs, &settings).map_err(failed)?;
-    let md = pooled.markdown().map_err(failed)?;
+    let files = dirs
+        .iter()
+        .map(|(label, dir)| read_scores(label, dir))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(failed)?;
+    let pooled = pool(files, &settings).map_err(|e| Failure::Other(e.to_string()))?;
+    let md = pooled_markdown(&pooled).map_err(failed)?;
     print!("{md}");
     if let Some(out) = &out {
         std::fs::create_dir_all(out)
             .map_err(|e| Failure::Other(format!("cannot create {}: {e}", out.display())))?;
         let mut files = vec![
-            (AGGREGATE_FILES[0], pooled.table().map_err(failed)?.to_csv()),
+            (
+                AGGREGATE_FILES[0],
+                pooled_table(&pooled).map_err(failed)?.to_csv(),
+            ),
             (AGGREGATE_FILES[1], md),
         ];
-        if let Some(svg) = pooled.profile_svg().map_err(failed)? {
+        if let Some(svg) = pooled_profile_svg(&pooled).map_err(failed)? {
             files.push((AGGREGATE_FILES[2], svg));
         }
         for (name, text) in files {

@@ -1,13 +1,13 @@
-//! The aggregate statistics (`src/report/aggregates.rs`) against their published definitions
+//! The aggregate statistics (`src/stats/aggregates.rs`) against their published definitions
 //! (Agarwal et al. 2021, rliable), computed here by hand or re-derived step by step: the IQM
 //! of a fixed matrix, the stratified bootstrap by its documented resampling scheme, and the
 //! probability of improvement as the pairwise Mann–Whitney sum.
 
-use trmeta::report::aggregates::{
+use trmeta::rng::Rng;
+use trmeta::stats::aggregates::{
     interquartile_mean, mean, median, optimality_gap, percentile_sorted, performance_profile,
     probability_of_improvement, stratified_bootstrap,
 };
-use trmeta::rng::Rng;
 
 mod cli_common;
 use cli_common::improvement_by_pairs;

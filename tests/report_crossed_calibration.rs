@@ -1,6 +1,6 @@
 //! Calibration of the pooled interval of the crossed design (replicates × test runs): on
 //! synthetic designs y_rj = a_r + b_j + e_rj with known variance components (true mean 0),
-//! how often does the 90% interval of `report::crossed::crossed` cover 0?
+//! how often does the 90% interval of `stats::crossed::crossed` cover 0?
 //!
 //! The grid: R ∈ {3, 5, 10} replicates, n ∈ {10, 20, 30} runs, and component triples
 //! (σ²_rep, σ²_run, σ²_res) with zero and non-zero entries in several ratios; 10 000 seeded
@@ -15,9 +15,9 @@
 //!   on the run-dominated cases (it cannot see σ²_run): far below 0.9 there.
 
 use rayon::prelude::*;
-use trmeta::report::crossed::crossed;
-use trmeta::report::t_quantile;
 use trmeta::rng::Rng;
+use trmeta::stats::crossed::crossed;
+use trmeta::stats::t_quantile;
 
 const TRIALS: usize = 10_000;
 const LEVEL: f64 = 0.9;

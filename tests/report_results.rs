@@ -10,6 +10,7 @@ use std::path::Path;
 
 mod cli_common;
 use cli_common::{improvement_by_pairs, tree};
+use trmeta::analysis::decide::Decision;
 use trmeta::engine;
 use trmeta::experiment::{
     self, BestBy, Candidate, Claim, ClaimKind, Criterion, Delta, Experiment, FqiCandidate, HoldsIf,
@@ -20,7 +21,6 @@ use trmeta::outcome::{
     CandidateScore, ChosenModel, CollectRecord, Outcome, ReplicateOutcome, TestArchitecture,
     TestMethod, TestRecord, ValidationRecord, ValidationSummary,
 };
-use trmeta::report::decide::Decision;
 use trmeta::report::table::parse_csv;
 use trmeta::report::{render_results, write_results, ReportError, RunFacts};
 use trmeta::session::{SessionLog, StepLog, Stopped};
@@ -698,7 +698,7 @@ fn claim(kind: ClaimKind, delta: Option<Delta>, best_by: BestBy) -> Claim {
 }
 
 /// The first claim of `spec` evaluated on `out`.
-fn first_verdict(out: &Outcome, spec: &Experiment) -> trmeta::report::ClaimVerdict {
+fn first_verdict(out: &Outcome, spec: &Experiment) -> trmeta::analysis::ClaimVerdict {
     let r = render_results(&rekey(out, spec), &RunFacts::new()).unwrap();
     r.claims[0].clone()
 }
@@ -739,7 +739,8 @@ fn non_inferiority_tests_the_paired_lower_bound_against_minus_delta() {
     let var = d.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / 29.0;
     let hw = 1.699_127 * (var / 30.0).sqrt();
     assert!((p.half_width - hw).abs() < 1e-5, "{} vs {hw}", p.half_width);
-    assert!(a.reason.contains("lower end"), "{}", a.reason);
+    let why = trmeta::report::claims::arch_reason(&a.reason);
+    assert!(why.contains("lower end"), "{why}");
     // A relative δ is a fraction of the baseline's |mean score|.
     let mut s = base.clone();
     s.claims = vec![claim(
@@ -893,8 +894,8 @@ fn figures_show_meta_the_best_fixed_and_random_but_not_other_fixed() {
 /// it), the composite best fixed λ, and the aggregate claim.
 #[test]
 fn aggregates_follow_from_the_runs() {
+    use trmeta::analysis::aggregates::aggregates;
     use trmeta::outcome::queries::run_scores;
-    use trmeta::report::aggregate_table::aggregates;
     let spec = spec(&[
         "aggregates.claims=[{ baseline = \"best_fixed\", required = false }, { baseline = \"random\", architectures = [\"linear\"], above = 0.0 }]",
     ]);
@@ -1107,7 +1108,8 @@ fn a_diverged_run_in_the_crossed_design_follows_the_stated_rule() {
     let p = &beats.pooled[0];
     let c = p.crossed.expect("an interval over the complete runs");
     assert_eq!((c.replicates, c.runs, p.dropped_runs), (3, 29, 1));
-    assert!(p.reason.contains("1 left out"), "{}", p.reason);
+    let why = trmeta::report::claims::pooled_reason(&p.reason);
+    assert!(why.contains("1 left out"), "{why}");
     // Non-inferiority: the baseline's −∞ makes the expected difference +∞: holds by rule.
     let ge = verdict(ClaimKind::MetaGeRandom, Some(Delta::Absolute(0.1)));
     let p = &ge.pooled[0];
@@ -1133,11 +1135,8 @@ fn a_diverged_run_in_the_crossed_design_follows_the_stated_rule() {
     let p = &v.pooled[0];
     assert!(!p.holds && !v.holds, "{p:?}");
     assert_eq!(p.decided.decision, Decision::Refuted);
-    assert!(
-        p.reason.contains("meta diverged in replicate 2"),
-        "{}",
-        p.reason
-    );
+    let why = trmeta::report::claims::pooled_reason(&p.reason);
+    assert!(why.contains("meta diverged in replicate 2"), "{why}");
 }
 
 #[test]

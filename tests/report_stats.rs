@@ -1,7 +1,7 @@
 //! Student-t quantiles, p-values and confidence intervals against published and hand values.
 
-use trmeta::report::stats::inc_beta;
-use trmeta::report::{mean_ci, paired, t_cdf, t_quantile, t_two_sided_p, StatsError};
+use trmeta::stats::student::inc_beta;
+use trmeta::stats::{mean_ci, paired, t_cdf, t_quantile, t_two_sided_p, StatsError};
 
 fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * b.abs().max(1e-300)

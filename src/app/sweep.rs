@@ -14,7 +14,8 @@ use std::path::{Path, PathBuf};
 use crate::engine::Options;
 use crate::experiment::{self, Experiment};
 use crate::plan::{self, Stage};
-use crate::report::compare::{compare_markdown, compare_plots, compare_table, read_entry};
+use crate::report::compare::{compare_markdown, compare_plots, compare_table};
+use crate::report::read::read_entry;
 use crate::spec::{describe_overrides, Sweep};
 use crate::store::write_atomic;
 

@@ -1,17 +1,19 @@
 //! `claims.md`: the definition of the tests, an overview table, then per claim its note,
 //! its numbers per architecture (and, with replicates, per replicate and pooled), and whether
-//! each row it rests on is decided ([`super::decide`]); and the summary's section of the same
-//! decisions. The verdicts themselves are [`super::claims`].
+//! each row it rests on is decided ([`crate::analysis::decide`]); and the summary's section of
+//! the same decisions. The verdicts themselves are [`crate::analysis::claims`].
 
 use std::fmt::Write as _;
 
 use crate::experiment::{BaselineKind, BestBy, Claim, ClaimTest, HoldsIf};
 use crate::outcome::Outcome;
 
-use super::claims::ClaimVerdict;
-use super::decide::Decision;
-use super::fmt::{fmt_ci, fmt_f64, fmt_sig, DIGITS};
-use super::stats::{Ci, Paired};
+use crate::analysis::claims::ClaimVerdict;
+use crate::analysis::decide::Decision;
+use crate::stats::{Ci, CrossedCi, Paired};
+
+use super::claims::{arch_reason, decision_text, pooled_reason};
+use super::fmt::{fmt_ci, fmt_ci_p, fmt_f64, fmt_sig, DIGITS};
 use super::table::{Cell, Table};
 
 /// The bound a claim's test puts on the lower end of the paired interval, in words.
@@ -47,11 +49,7 @@ fn ci_cell(ci: Option<Ci>) -> Cell {
 
 fn paired_cell(p: Option<Paired>) -> Cell {
     Cell::Text(match p {
-        Some(p) => format!(
-            "{} (p = {})",
-            fmt_ci(p.mean_diff, p.half_width, DIGITS),
-            fmt_sig(p.p_value, 3)
-        ),
+        Some(p) => fmt_ci_p(p.mean_diff, p.half_width, p.p_value),
         None => "—".into(),
     })
 }
@@ -240,7 +238,7 @@ fn decided_table(verdicts: &[ClaimVerdict], level: f64, numbered: bool) -> Table
     let mut t = Table::new(&head);
     for v in verdicts {
         for row in v.basis(level) {
-            let num = |f: fn(&super::crossed::CrossedCi) -> f64| {
+            let num = |f: fn(&CrossedCi) -> f64| {
                 row.interval
                     .map_or_else(|| "—".into(), |c| fmt_sig(f(&c), DIGITS))
             };
@@ -253,7 +251,7 @@ fn decided_table(verdicts: &[ClaimVerdict], level: f64, numbered: bool) -> Table
                 Cell::Text(num(|c| c.mean)),
                 Cell::Text(num(|c| c.half_width)),
                 Cell::Text(fmt_sig(-row.delta, DIGITS)),
-                Cell::Text(row.decided.text()),
+                Cell::Text(decision_text(&row.decided)),
             ];
             if numbered {
                 cells.insert(0, Cell::from(v.number));
@@ -337,7 +335,7 @@ fn render_claim(o: &mut String, v: &ClaimVerdict, replicates: usize, level: f64)
                 Cell::Text(format!("{}, {}", a.meta_diverged, a.base_diverged)),
                 paired_cell(a.paired),
                 verdict_cell(a.holds),
-                Cell::Text(a.reason.clone()),
+                Cell::Text(arch_reason(&a.reason)),
             ];
             if replicates >= 2 {
                 row.insert(0, Cell::from(r.replicate));
@@ -362,16 +360,12 @@ fn render_claim(o: &mut String, v: &ClaimVerdict, replicates: usize, level: f64)
             let _ = t.push(vec![
                 Cell::from(p.architecture.as_str()),
                 Cell::Text(match p.crossed {
-                    Some(c) => format!(
-                        "{} (p = {})",
-                        fmt_ci(c.mean, c.half_width, DIGITS),
-                        fmt_sig(c.p_value, 3)
-                    ),
+                    Some(c) => fmt_ci_p(c.mean, c.half_width, c.p_value),
                     None => "—".into(),
                 }),
                 Cell::Text(fmt_sig(p.delta, DIGITS)),
                 verdict_cell(p.holds),
-                Cell::Text(p.reason.clone()),
+                Cell::Text(pooled_reason(&p.reason)),
             ]);
         }
         o.push_str(&t.to_markdown());

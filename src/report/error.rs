@@ -2,9 +2,10 @@
 
 use std::fmt;
 
+use crate::analysis::AnalysisError;
+use crate::stats::StatsError;
 use crate::store::StoreError;
 
-use super::stats::StatsError;
 use super::svg::PlotError;
 use super::table::TableError;
 
@@ -40,6 +41,17 @@ impl fmt::Display for ReportError {
 }
 
 impl std::error::Error for ReportError {}
+
+/// The analysis's errors keep their words: a statistic stays [`ReportError::Stats`], tables
+/// that cannot be put together stay [`ReportError::Input`].
+impl From<AnalysisError> for ReportError {
+    fn from(e: AnalysisError) -> Self {
+        match e {
+            AnalysisError::Stats { what, source } => ReportError::Stats { what, source },
+            AnalysisError::Input(m) => ReportError::Input(m),
+        }
+    }
+}
 
 impl From<StoreError> for ReportError {
     fn from(e: StoreError) -> Self {

@@ -13,10 +13,10 @@ use crate::experiment::Method;
 use crate::outcome::queries::{best_fixed_on_test, best_fixed_on_validation};
 use crate::outcome::{Outcome, TestArchitecture, TestMethod};
 
+use crate::analysis::curves::{curve_stats, pooled_meta_curve, StepStats};
+
 use super::error::ReportError;
 use super::fmt::{fmt_sig, DIGITS};
-use super::intervals::{curve_stats, StepStats};
-use super::replicates::pooled_meta_curve;
 use super::svg::{LinePlot, Series};
 use super::table::{parse_csv, Cell, Record, Table};
 use super::tables::push;
@@ -342,7 +342,7 @@ pub fn plots_from_csv(text: &str) -> Result<Vec<(String, LinePlot)>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::report::intervals::{ci_of_finite, logs};
+    use crate::stats::finite::{ci_of_finite, logs};
 
     #[test]
     fn lambda_curves_are_geometric_means_with_log_bands() {
@@ -353,9 +353,9 @@ mod tests {
             step: 0,
             runs: 2,
             diverged: 0,
-            ret: ci_of_finite(&[1.0, 2.0], 0.9, "r").unwrap(),
-            lambda: ci_of_finite(&lambdas, 0.9, "l").unwrap(),
-            log_lambda: ci_of_finite(&logs(&lambdas), 0.9, "l").unwrap(),
+            ret: ci_of_finite(&[1.0, 2.0], 0.9).unwrap(),
+            lambda: ci_of_finite(&lambdas, 0.9).unwrap(),
+            log_lambda: ci_of_finite(&logs(&lambdas), 0.9).unwrap(),
         }];
         let s = series("meta", &stats, true, 0);
         let (_, mean) = s.points[0];

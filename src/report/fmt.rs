@@ -13,6 +13,8 @@
 //! - `0.0` and `-0.0` (the sign is kept: the bits round-trip), `NaN`, `inf`, `-inf` (which
 //!   `str::parse::<f64>` and pandas read back).
 
+use crate::stats::Ci;
+
 /// Significant digits of the Markdown numbers.
 pub const DIGITS: usize = 4;
 
@@ -77,6 +79,25 @@ pub fn fmt_ci(mean: f64, half_width: f64, digits: usize) -> String {
         fmt_sig(mean, digits),
         fmt_sig(half_width, digits)
     )
+}
+
+/// A mean with its half-width and a p-value for humans: `"12.35 ± 0.4321 (p = 0.0123)"`
+/// (mean and half-width to [`DIGITS`], the p-value to 3 significant digits).
+pub fn fmt_ci_p(mean: f64, half_width: f64, p_value: f64) -> String {
+    format!(
+        "{} (p = {})",
+        fmt_ci(mean, half_width, DIGITS),
+        fmt_sig(p_value, 3)
+    )
+}
+
+/// A CI of a mean for humans: `m ± h`, `m (n = 1)` with one value, `—` without one.
+pub fn ci_text(ci: Option<Ci>) -> String {
+    match ci {
+        Some(c) if c.n >= 2 => fmt_ci(c.mean, c.half_width, DIGITS),
+        Some(c) => format!("{} (n = 1)", fmt_sig(c.mean, DIGITS)),
+        None => "—".to_string(),
+    }
 }
 
 /// Splits Rust's `{:e}` output (`-1.2345e-7`) into (negative, "12345", -7).

@@ -2,10 +2,12 @@
 //! on: per input (each Table 1 metafeature the model sees, then log10 λ) its impurity
 //! importance (scikit-learn's `feature_importances_`, normalised to sum 1) and its
 //! permutation importance (the increase of the model's mean squared error on the validation
-//! sessions' transitions when the input is shuffled), each with its rank (1 = most relied on).
+//! sessions' transitions when the input is shuffled), each with its rank (1 = most relied on;
+//! [`crate::analysis::importance::ranks`]).
 
 use std::fmt::Write as _;
 
+use crate::analysis::importance::ranks;
 use crate::outcome::Outcome;
 
 use super::error::ReportError;
@@ -24,26 +26,6 @@ pub const IMPORTANCE_COLUMNS: [&str; 7] = [
     "permutation_rank",
     "model",
 ];
-
-/// 1-based ranks by decreasing value, ties to the earlier input (NaN last).
-fn ranks(values: &[f64]) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..values.len()).collect();
-    order.sort_by(|&a, &b| {
-        let key = |i: usize| {
-            if values[i].is_nan() {
-                f64::NEG_INFINITY
-            } else {
-                values[i]
-            }
-        };
-        key(b).total_cmp(&key(a)).then(a.cmp(&b))
-    });
-    let mut r = vec![0; values.len()];
-    for (rank, &i) in order.iter().enumerate() {
-        r[i] = rank + 1;
-    }
-    r
-}
 
 /// `importance.csv`: one row per input of the model (empty without importances).
 pub fn importance_table(o: &Outcome) -> Result<Table, ReportError> {

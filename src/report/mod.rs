@@ -1,62 +1,61 @@
-//! The numerical and formatting pieces of the result tables and figures.
+//! Renders the typed results of [`crate::analysis`] into the results directory: tables (CSV
+//! exact, Markdown aligned), SVG figures, `summary.md`, `claims.md`, `compare.md`, the
+//! manifest and the column dictionary; reads its own files back for `trmeta compare`,
+//! `aggregate` and `figures`; writes the directory as one set.
 //!
-//! - [`stats`]: the Student-t distribution (CDF, quantile, two-sided p-values), confidence
-//!   intervals of a mean and paired differences.
+//! **Owns** every file format and every word and digit of the results. **Decides nothing**:
+//! no interval, p-value, verdict or ranking is computed here (they come from
+//! [`crate::analysis`], on [`crate::stats`]); the outcome is read only for its structure
+//! (names, labels, the best fixed λ's marks).
+//!
 //! - [`fmt`]: the one float formatter every table cell uses ([`fmt_f64`], shortest round trip)
-//!   and the human-readable rounding for Markdown ([`fmt_sig`]).
+//!   and the human-readable rounding for Markdown ([`fmt_sig`], [`fmt_ci`], [`fmt::fmt_ci_p`],
+//!   [`fmt::ci_text`]).
 //! - [`table`]: a small table type written as CSV (exact, RFC 4180) or Markdown (aligned),
-//!   and a CSV reader for golden comparisons.
-//! - [`svg`]: a dependency-free, deterministic SVG line plot with shaded CI bands.
-//! - [`intervals`]: the intervals every writer and the claims share (CIs over the finite
-//!   values, paired differences, curve statistics).
-//! - [`claims`]: the experiment's claims evaluated on the test results, and `claims.md`.
+//!   and a CSV reader for golden comparisons and read-back.
+//! - [`svg`]: a dependency-free, deterministic SVG line plot with shaded CI bands, and bars.
 //! - [`tables`] (`curves.csv`, `runs.csv`, `validation.csv`, `validation_runs.csv`,
-//!   `dataset.csv`), [`replicates`] (`replicates.csv`, the replicate section of the summary,
-//!   the pooled meta curve), [`summary`] (`summary.md`), [`figures`] (`figures/*.svg`) and
+//!   `dataset.csv`), [`replicates`] (`replicates.csv`, `pooled.csv`, the replicate section of
+//!   the summary), [`summary`] (`summary.md`), [`figures`] (`figures/*.svg`, `figures.csv`),
+//!   [`importance`], [`aggregate_table`] (`aggregates.csv`, `scores.csv`, the profile),
+//!   [`claims`] (`claims.csv`, the verdicts' words), [`claims_md`] (`claims.md`) and
 //!   [`manifest`] (`manifest.json`): the writers of the results directory.
+//! - [`compare`], [`stability`], [`pooled`]: `compare.csv`/`compare.md` and `aggregates.md`
+//!   of several directories; [`read`] reads those directories back.
+//! - [`columns`]: the column dictionary of every CSV.
 //! - [`mod@write`]: the results directory rendered from an [`crate::outcome::Outcome`]
 //!   ([`render_results`]) and written atomically ([`write_results`]).
 //! - [`error`]: [`ReportError`], the room's one error.
 //!
-//! The report room touches the file system only through [`crate::store::write_atomic`] (and
-//! removes stale figures). `stats`, `fmt`, `table` and `svg` know nothing of experiments:
-//! they take plain slices and structs; the rest reads an [`crate::outcome::Outcome`] — and
-//! nothing else: not the spec, the plan or the stages — and turns it into files.
+//! The report room touches the file system only through [`crate::store::write_atomic`] /
+//! [`crate::dirset`] and the readers of [`read`].
 //!
-//! **Invariant: no import cycle.** `intervals` ← `claims`, and `intervals` ← the writers
-//! (`tables`, `replicates`, `summary`, `figures`, `manifest`; `summary` and `figures` read
-//! `replicates`); `write` imports both. The claims never import
-//! a writer, and nothing here imports `write`.
+//! **Invariant: no import cycle.** The writers never import `write`; `claims_md` reads
+//! `claims`' words, never the reverse; nothing here is imported by `analysis` or `stats`.
 
 pub mod aggregate_table;
-pub mod aggregates;
 pub mod claims;
 pub mod claims_md;
 pub mod columns;
 pub mod compare;
-pub mod crossed;
-pub mod decide;
 pub mod error;
 pub mod figures;
 pub mod fmt;
 pub mod importance;
-pub mod intervals;
 pub mod manifest;
 pub mod pooled;
+pub mod read;
 pub mod replicates;
 pub mod stability;
-pub mod stats;
 pub mod summary;
 pub mod svg;
 pub mod table;
 pub mod tables;
 pub mod write;
 
-pub use claims::{ArchVerdict, ClaimVerdict, PooledVerdict, ReplicateVerdict};
 pub use error::ReportError;
 pub use fmt::{fmt_ci, fmt_f64, fmt_sig};
 pub use manifest::RunFacts;
-pub use stats::{mean_ci, paired, t_cdf, t_quantile, t_two_sided_p, Ci, Paired, StatsError};
 pub use svg::{LinePlot, PlotError, Series};
 pub use table::{parse_csv, Cell, CsvError, Record, Table, TableError};
 pub use write::{render_results, write_results, Rendered, Written};

@@ -1,15 +1,15 @@
 //! The CSV tables of the results directory: `curves.csv`, `runs.csv`, `validation.csv`,
 //! `validation_runs.csv` and `dataset.csv` (the file table is in `write.rs`, the definitions in
-//! [`super::intervals`]).
+//! [`crate::analysis::curves`]).
 
 use std::collections::BTreeSet;
 
+use crate::analysis::curves::{candidate_ci, curve_stats};
 use crate::experiment::Candidate;
 use crate::outcome::Outcome;
 use crate::session::SessionLog;
 
 use super::error::ReportError;
-use super::intervals::{ci_of_finite, curve_stats, finite_part};
 use super::table::{Cell, Table};
 
 fn empty() -> Cell {
@@ -257,8 +257,7 @@ pub fn validation_table(outcome: &Outcome, level: f64) -> Result<Table, ReportEr
     let criterion = outcome.validation.criterion.name();
     for c in &outcome.validation.candidates {
         let label = c.candidate.label();
-        let (finite, diverged) = finite_part(&c.scores);
-        let ci = ci_of_finite(&finite, level, &format!("validation of {label}"))?;
+        let (diverged, ci) = candidate_ci(c, level)?;
         let (kind, horizon, min_split, lambda) = match c.candidate {
             Candidate::Model { fqi, .. } => (
                 "model",

@@ -8,13 +8,13 @@
 //! | `validation.csv` | per candidate ((H, ψ) model or fixed λ): sessions, score mean and CI, chosen |
 //! | `validation_runs.csv` | per (candidate, task, architecture, run, step): the validation sessions |
 //! | `dataset.csv` | the meta-dataset ⟨φ_t, λ_t, l_t, φ_{t+1}, last⟩ with session metadata |
-//! | `replicates.csv` | per (replicate, architecture, method): score mean and CI, meta − method paired over runs, which claim baseline it is (see [`super::replicates`]) |
-//! | `pooled.csv` | per (architecture, method): score and meta − method pooled over the crossed design replicate × test run, with df, p-value and variance components (see [`super::replicates`]) |
-//! | `aggregates.csv` | per method: mean, median, IQM, optimality gap of the normalised scores and P(meta > method), with stratified bootstrap intervals (see [`super::aggregate_table`]) |
+//! | `replicates.csv` | per (replicate, architecture, method): score mean and CI, meta − method paired over runs, which claim baseline it is (see [`crate::analysis::replicates`]) |
+//! | `pooled.csv` | per (architecture, method): score and meta − method pooled over the crossed design replicate × test run, with df, p-value and variance components (see [`crate::analysis::replicates`]) |
+//! | `aggregates.csv` | per method: mean, median, IQM, optimality gap of the normalised scores and P(meta > method), with stratified bootstrap intervals (see [`crate::analysis::aggregates`]) |
 //! | `scores.csv` | per (method or composite, architecture, replicate, run): the raw and normalised score the aggregates read (`trmeta aggregate` pools it across experiments) |
 //! | `importance.csv` | per input of replicate 0's chosen model (metafeatures, log10 λ): impurity and permutation importance with ranks (see [`super::importance`]) |
 //! | `summary.md` | per architecture and method: mean and final return with CI, best fixed λ, paired meta − best fixed; the aggregates; the importances |
-//! | `claims.md` | each `[[claims]]` and `aggregates.claims` entry evaluated (see [`super::claims`]) |
+//! | `claims.md` | each `[[claims]]` and `aggregates.claims` entry evaluated (see [`crate::analysis::claims`]) |
 //! | `claims.csv` | the rows each claim's verdict rests on, with their numbers, decision and the runs that would decide it (`trmeta compare` reads it) |
 //! | `figures/<arch>-return.svg`, `figures/<arch>-lambda.svg` | return curves and λ_t per step with CI bands |
 //! | `figures/profile.svg` | the performance profile: per method, the fraction of runs above τ, with bootstrap bands |
@@ -23,8 +23,9 @@
 //! | `manifest.json` | resolved spec, hashes, versions, machine facts, SHA-256 of every other file |
 //!
 //! The tables are rendered by [`super::tables`], the summary by [`super::summary`], the figures
-//! by [`super::figures`], the manifest by [`super::manifest`]; the values they share (and the
-//! definitions behind every number) are [`super::intervals`] and [`crate::outcome::queries`].
+//! by [`super::figures`], the manifest by [`super::manifest`]; every number they show comes
+//! from [`crate::analysis`] (the definitions behind each: [`crate::analysis::curves`], and
+//! [`crate::outcome::queries`] for a session's score and the best fixed λ).
 //!
 //! **Determinism.** Every table is a pure function of the outcome: rows in outcome order
 //! (architectures in `policy.test` order, methods in plan order, runs in run order), columns
@@ -41,21 +42,24 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::analysis::aggregates::{aggregates, AggregateVerdict};
+use crate::analysis::claims::{self, ClaimVerdict};
+use crate::analysis::replicates::{pooled_rows, replicate_rows};
 use crate::dirset::replace_dir;
 use crate::outcome::Outcome;
 use crate::store::sha256_hex;
 
 use super::aggregate_table::{
-    aggregate_section, aggregates, aggregates_table, claims_section, profile_plot, scores_table,
-    AggregateVerdict,
+    aggregate_claim_line, aggregate_section, aggregates_table, claims_section, profile_plot,
+    scores_table,
 };
-use super::claims::{self, ClaimVerdict};
+use super::claims::{claim_line, claims_table};
 use super::claims_md;
 use super::error::ReportError;
 use super::figures::{figures_table, plots, render};
 use super::importance::{importance_figure, importance_section, importance_table};
 use super::manifest::{manifest_json, RunFacts};
-use super::replicates::{pooled_rows, pooled_table, replicates_table};
+use super::replicates::{pooled_table, replicates_table};
 use super::summary::summary_markdown;
 use super::tables::{
     curves_table, dataset_table, runs_table, validation_runs_table, validation_table,
@@ -111,8 +115,8 @@ impl Written {
     pub fn claim_lines(&self) -> Vec<String> {
         self.claims
             .iter()
-            .map(ClaimVerdict::line)
-            .chain(self.aggregate_claims.iter().map(AggregateVerdict::line))
+            .map(claim_line)
+            .chain(self.aggregate_claims.iter().map(aggregate_claim_line))
             .collect()
     }
 }
@@ -132,7 +136,10 @@ pub fn render_results(outcome: &Outcome, facts: &RunFacts) -> Result<Rendered, R
         validation_runs_table(outcome)?.to_csv(),
     );
     put("dataset.csv", dataset_table(outcome)?.to_csv());
-    put("replicates.csv", replicates_table(outcome)?.to_csv());
+    put(
+        "replicates.csv",
+        replicates_table(&replicate_rows(outcome)?)?.to_csv(),
+    );
     put("pooled.csv", pooled_table(&pooled_rows(outcome)?)?.to_csv());
     let agg = aggregates(outcome);
     put(
@@ -155,7 +162,7 @@ pub fn render_results(outcome: &Outcome, facts: &RunFacts) -> Result<Rendered, R
     );
     put(
         "claims.csv",
-        claims::claims_table(&verdicts, outcome.ci_level)?.to_csv(),
+        claims_table(&verdicts, outcome.ci_level)?.to_csv(),
     );
     // The figures and the table of what they draw, from one set of plots: `trmeta figures`
     // renders the same SVGs from figures.csv alone.

@@ -18,7 +18,7 @@
 //! - **performance profile**: the fraction of all scores above τ, for each τ.
 //!
 //! Every function is pure and sequential: the same inputs and seed give the same bits.
-//! `aggregate_table` applies them to an experiment's test scores.
+//! `analysis::aggregates` applies them to an experiment's test scores.
 
 use crate::rng::Rng;
 

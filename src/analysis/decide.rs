@@ -9,17 +9,16 @@
 //! - **undecided**: the interval straddles the bound: the runs made cannot tell.
 //!
 //! For an undecided test, the estimated variance components project the half-width to a
-//! larger design ([`super::crossed::CrossedCi::half_width_at`]) and give the smallest one found
+//! larger design ([`crate::stats::crossed::CrossedCi::half_width_at`]) and give the smallest one found
 //! whose half-width would fall below |estimate − bound|, *if the estimate stayed where it is*
 //! — a planning figure, not a promise: first more test runs at the same replicates
-//! ([`super::crossed::runs_to_decide`]); when the replicate variance alone keeps the
+//! ([`crate::stats::crossed::runs_to_decide`]); when the replicate variance alone keeps the
 //! half-width above the gap, more replicates at the same runs; when neither alone closes it,
-//! both scaled by the same factor ([`super::crossed::scale_to_decide`]). With one replicate
+//! both scaled by the same factor ([`crate::stats::crossed::scale_to_decide`]). With one replicate
 //! the replicate variance is not seen, so the figure assumes there is none.
 
-use super::crossed::{replicates_to_decide, runs_to_decide, scale_to_decide, CrossedCi};
-use super::fmt::fmt_sig;
-use super::stats::StatsError;
+use crate::stats::crossed::{replicates_to_decide, runs_to_decide, scale_to_decide, CrossedCi};
+use crate::stats::StatsError;
 
 /// Where an interval stands against a claim's bound.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -50,43 +49,9 @@ pub struct Decisiveness {
     /// The half-width achieved.
     pub half_width: f64,
     /// Undecided only: the design found to decide it (see the module doc), its test runs
-    /// and its replicates; `None` when no design up to [`super::crossed::MAX_RUNS`] runs does.
+    /// and its replicates; `None` when no design up to [`crate::stats::crossed::MAX_RUNS`] runs does.
     pub runs_to_decide: Option<usize>,
     pub replicates_to_decide: Option<usize>,
-}
-
-impl Decisiveness {
-    /// In words: `holds`, `refuted`, `undecided: ≈ 140 runs would decide it`, `undecided: ≈ 12
-    /// replicates at 30 runs would decide it (no run count at 5 replicates does)`, `undecided:
-    /// ≈ 10 replicates × 60 runs would decide it (neither alone does)`.
-    pub fn text(&self) -> String {
-        match (
-            self.decision,
-            self.replicates_to_decide,
-            self.runs_to_decide,
-        ) {
-            (Decision::Undecided, Some(r), Some(n)) if r == self.replicates => {
-                format!("undecided: ≈ {n} runs would decide it")
-            }
-            (Decision::Undecided, Some(r), Some(n)) if n == self.runs => format!(
-                "undecided: ≈ {r} replicates at {n} runs would decide it (no run count at {} \
-                 replicates does)",
-                self.replicates
-            ),
-            (Decision::Undecided, Some(r), Some(n)) => {
-                format!(
-                    "undecided: ≈ {r} replicates × {n} runs would decide it (neither alone does)"
-                )
-            }
-            (Decision::Undecided, _, _) => "undecided: out of reach".to_string(),
-            (d, _, _) => d.name().to_string(),
-        }
-    }
-
-    /// The half-width achieved, for tables.
-    pub fn half_width_text(&self) -> String {
-        fmt_sig(self.half_width, 4)
-    }
 }
 
 /// The decision of `ci` against `bound`, with the runs (or replicates) that would decide an
@@ -128,7 +93,7 @@ pub fn decisiveness(ci: &CrossedCi, bound: f64) -> Result<Decisiveness, StatsErr
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::report::stats::paired;
+    use crate::stats::paired;
 
     #[test]
     fn one_replicate_runs_to_decide_match_the_paired_t_interval() {
@@ -146,7 +111,7 @@ mod tests {
         let n = d.runs_to_decide.unwrap();
         let s = p.std_dev;
         let half = |n: usize| {
-            crate::report::stats::t_quantile(0.95, (n - 1) as f64).unwrap() * s / (n as f64).sqrt()
+            crate::stats::t_quantile(0.95, (n - 1) as f64).unwrap() * s / (n as f64).sqrt()
         };
         assert!(half(n) < 0.1 && half(n - 1) >= 0.1, "n = {n}");
         // Decided ones carry no count.

@@ -303,8 +303,9 @@ fn check_finite(values: &[f64]) -> Result<(), StatsError> {
     }
 }
 
-/// Mean and sample standard deviation in a fixed order (two passes, for accuracy).
-fn mean_sd(values: &[f64]) -> (f64, f64) {
+/// Mean and sample standard deviation (denominator n − 1; 0 with fewer than two values) in a
+/// fixed order (two passes, for accuracy).
+pub fn mean_sd(values: &[f64]) -> (f64, f64) {
     let n = values.len() as f64;
     let mean = values.iter().sum::<f64>() / n;
     if values.len() < 2 {

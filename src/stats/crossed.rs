@@ -42,7 +42,7 @@
 //! the replicate's own paired test (the design is the n runs). With one run (R ≥ 2) the run
 //! effect cannot be seen: the interval is the t-interval over the R values, df R − 1. When
 //! V̂ = 0 (every cell alike up to the additive effects being 0) the half-width is 0 and the
-//! test is decided by the sign of ȳ, as [`super::stats::paired`] does.
+//! test is decided by the sign of ȳ, as [`super::student::paired`] does.
 //!
 //! **Power.** [`CrossedCi::half_width_at`] projects the half-width to another design (R′
 //! replicates, n′ runs) from the estimated components, with the Satterthwaite ν of the
@@ -50,9 +50,9 @@
 //! half-width under a given gap.
 //!
 //! Every function is pure and sequential (fixed summation order, `libm`-free arithmetic and
-//! [`super::stats`]' t distribution): the same values give the same bits on every CPU.
+//! [`super::student`]' t distribution): the same values give the same bits on every CPU.
 
-use super::stats::{t_quantile, t_two_sided_p, Paired, StatsError};
+use super::student::{t_quantile, t_two_sided_p, Paired, StatsError};
 
 /// The pooled interval of a crossed design (R ≥ 2 replicates × n ≥ 1 runs).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -367,7 +367,7 @@ mod tests {
     fn one_run_is_the_t_interval_over_replicates() {
         let rows = vec![vec![1.0], vec![2.0], vec![4.0]];
         let c = crossed(&rows, 0.9).unwrap();
-        let m = super::super::stats::mean_ci(&[1.0, 2.0, 4.0], 0.9).unwrap();
+        let m = super::super::student::mean_ci(&[1.0, 2.0, 4.0], 0.9).unwrap();
         assert!((c.half_width - m.half_width).abs() < 1e-12);
         assert_eq!(c.df, 2.0);
     }
