@@ -11,10 +11,9 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 
 use trmeta::app::{self, AppError, Layout};
-use trmeta::engine::{self, Options};
 use trmeta::experiment::{self, Experiment};
 use trmeta::plan::Stage;
-use trmeta::spec::{self, SpecError};
+use trmeta::spec::{self, SpecError, Sweep};
 
 /// Declarative experiment specs for Trust Region Meta Learning (FQI-chosen TRPO trust
 /// regions): validate, plan, run, and check results against golden tables.
@@ -139,9 +138,18 @@ impl SpecArgs {
     /// Loads, resolves and validates the spec, then lowers it: the only place the CLI sees a
     /// spec.
     fn load(&self) -> Result<Experiment, Failure> {
-        let spec =
-            spec::load(&self.spec, self.profile.as_deref(), &self.sets).map_err(Failure::Spec)?;
+        let spec = spec::load(&self.spec, self.profile.as_deref(), &self.sets)?;
         Ok(experiment::lower(&spec))
+    }
+
+    /// A run of this spec as the library takes it (the rest of its settings default).
+    fn request(&self) -> app::RunRequest {
+        app::RunRequest {
+            origin: self.origin(),
+            profile: self.profile.clone(),
+            sets: self.sets.clone(),
+            ..app::RunRequest::default()
+        }
     }
 }
 
@@ -157,13 +165,11 @@ struct SweepArgs {
 
 impl SweepArgs {
     /// The resolved sweep, when `--sweep` was given.
-    fn load(&self, spec: &SpecArgs) -> Result<Option<trmeta::spec::Sweep>, Failure> {
+    fn load(&self, spec: &SpecArgs) -> Result<Option<Sweep>, SpecError> {
         if self.sweep.is_empty() {
             return Ok(None);
         }
-        trmeta::spec::load_sweep(&spec.spec, spec.profile.as_deref(), &spec.sets, &self.sweep)
-            .map(Some)
-            .map_err(Failure::Spec)
+        spec::load_sweep(&spec.spec, spec.profile.as_deref(), &spec.sets, &self.sweep).map(Some)
     }
 }
 
@@ -174,10 +180,10 @@ struct RunArgs {
     #[command(flatten)]
     sweep: SweepArgs,
     /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long, value_parser = parse_threads)]
+    #[arg(long, value_parser = app::parse_threads)]
     threads: Option<usize>,
     /// Run only every n-th uncached job of the ready stages: `i/n`, 0 ≤ i < n.
-    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    #[arg(long, value_name = "I/N", value_parser = app::parse_shard)]
     shard: Option<(usize, usize)>,
     /// Ignore cached artifacts.
     #[arg(long)]
@@ -215,7 +221,7 @@ struct PlanArgs {
     #[arg(long)]
     explain: bool,
     /// Cores the time estimate assumes (default: this machine's).
-    #[arg(long, value_name = "N", value_parser = parse_threads)]
+    #[arg(long, value_name = "N", value_parser = app::parse_threads)]
     threads: Option<usize>,
 }
 
@@ -225,7 +231,7 @@ struct GoldenArgs {
     #[command(flatten)]
     spec: SpecArgs,
     /// Worker threads (default: all cores).
-    #[arg(long, value_parser = parse_threads)]
+    #[arg(long, value_parser = app::parse_threads)]
     threads: Option<usize>,
     /// No progress bars.
     #[arg(long)]
@@ -239,20 +245,20 @@ impl GoldenArgs {
     /// The resolved spec and its golden directory.
     fn resolve(&self) -> Result<(Experiment, PathBuf), Failure> {
         let x = self.spec.load()?;
-        let root = app::output_dir(&self.golden, "golden root", Layout::Root)?;
-        let golden = app::golden_dir(&root, &x.name, self.spec.profile.as_deref());
-        let golden = app::output_dir(&golden, "golden directory", Layout::Only(app::GOLDEN_FILES))?;
+        let golden = app::golden_target(&self.golden, &x.name, self.spec.profile.as_deref())?;
         Ok((x, golden))
     }
 
     /// Runs the spec in a fresh temporary store (or, for `bless --store`, in `store`),
     /// printing the stage stats.
-    fn run(&self, x: &Experiment, store: Option<&Path>) -> Result<app::GoldenRun, Failure> {
-        let threads = self.threads.unwrap_or_else(app::machine_threads);
-        app::check_memory(x, &self.spec.origin(), threads)?;
-        let facts = app::gather_facts(self.spec.profile.as_deref(), &self.spec.sets, self.threads);
-        let run = app::golden_run(x, self.threads, self.quiet, &facts, store)?;
-        print_stats(&run.run, self.quiet);
+    fn run(&self, x: &Experiment, store: Option<&Path>) -> Result<app::GoldenRun, AppError> {
+        let req = app::RunRequest {
+            threads: self.threads,
+            quiet: self.quiet,
+            ..self.spec.request()
+        };
+        let run = app::golden_run_of(x, &req, store)?;
+        eprint!("{}", app::stats_text(&run.run, self.quiet));
         Ok(run)
     }
 }
@@ -305,7 +311,7 @@ struct ReportArgs {
     #[arg(long, value_name = "DIR")]
     results: Option<PathBuf>,
     /// Worker threads (default: all cores).
-    #[arg(long, value_parser = parse_threads)]
+    #[arg(long, value_parser = app::parse_threads)]
     threads: Option<usize>,
 }
 
@@ -358,86 +364,32 @@ const STORE_DIR: &str = "runs";
 /// The golden root, relative to the working directory.
 const GOLDEN_DIR: &str = "golden";
 
-/// What `compare --out` writes.
-const COMPARE_FILES: &[&str] = &["compare.csv", "compare.md"];
-
-/// What `aggregate --out` writes.
-const AGGREGATE_FILES: &[&str] = &["aggregates.csv", "aggregates.md", "profile.svg"];
-
-/// The most worker threads a command accepts.
-const MAX_THREADS: usize = 1024;
-
-/// `--threads N`, 1 ≤ N ≤ [`MAX_THREADS`] (a bad value is a usage error, exit 2).
-fn parse_threads(s: &str) -> Result<usize, String> {
-    let n: usize = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("expected a number of threads, found `{s}`"))?;
-    if n == 0 || n > MAX_THREADS {
-        return Err(format!("must be in 1..={MAX_THREADS}, found {n}"));
-    }
-    Ok(n)
-}
-
-fn parse_shard(s: &str) -> Result<(usize, usize), String> {
-    let (i, n) = s
-        .split_once('/')
-        .ok_or_else(|| format!("expected I/N, found `{s}`"))?;
-    let i: usize = i
-        .trim()
-        .parse()
-        .map_err(|_| format!("bad shard index `{i}`"))?;
-    let n: usize = n
-        .trim()
-        .parse()
-        .map_err(|_| format!("bad shard count `{n}`"))?;
-    if n == 0 || i >= n {
-        return Err(format!("need 0 ≤ I < N, found {i}/{n}"));
-    }
-    Ok((i, n))
-}
-
 /// Why a command failed; [`fail`] prints it and picks the exit code.
 enum Failure {
-    /// A bad spec or override (exit 2).
-    Spec(SpecError),
+    /// A bad spec or override, bad arguments (exit 2), anything else (exit 1).
+    App(AppError),
     /// Several bad specs, already printed (exit 2).
     SpecsReported,
-    /// Bad arguments other than the spec (exit 2).
-    Usage(String),
-    /// Anything else (store, engine): exit 1.
-    Other(String),
     /// Already reported (a failed claim, a golden mismatch): exit 1.
     Reported,
 }
 
-impl From<AppError> for Failure {
-    fn from(e: AppError) -> Self {
-        match e {
-            AppError::Spec(e) => Failure::Spec(e),
-            AppError::Usage(m) => Failure::Usage(m),
-            AppError::Other(m) => Failure::Other(m),
-        }
+impl<E: Into<AppError>> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure::App(e.into())
     }
 }
 
 fn fail(f: Failure) -> ExitCode {
-    match f {
-        Failure::Spec(e) => {
-            eprint!("{e}");
-            ExitCode::from(2)
-        }
-        Failure::SpecsReported => ExitCode::from(2),
-        Failure::Other(m) => {
-            eprintln!("error: {m}");
-            ExitCode::from(1)
-        }
-        Failure::Usage(m) => {
-            eprintln!("error: {m}");
-            ExitCode::from(2)
-        }
-        Failure::Reported => ExitCode::from(1),
+    match &f {
+        Failure::App(AppError::Spec(e)) => eprint!("{e}"),
+        Failure::App(AppError::Usage(m) | AppError::Other(m)) => eprintln!("error: {m}"),
+        Failure::SpecsReported | Failure::Reported => {}
     }
+    ExitCode::from(match f {
+        Failure::App(AppError::Spec(_) | AppError::Usage(_)) | Failure::SpecsReported => 2,
+        _ => 1,
+    })
 }
 
 fn main() -> ExitCode {
@@ -456,37 +408,32 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             sets,
         } => validate(&specs, profile.as_deref(), &sets),
         Command::Schema { model } => {
-            if model {
-                print!("{}", spec::model_json_schema());
+            let schema = if model {
+                spec::model_json_schema()
             } else {
-                print!("{}", spec::json_schema());
-            }
+                spec::json_schema()
+            };
+            print!("{schema}");
             Ok(())
         }
-        Command::Figures { dir, out } => render_figures(&dir, out.as_deref()),
-        Command::Compare { dirs, out } => compare(&dirs, out.as_deref()),
-        Command::Aggregate(a) => aggregate(&a),
+        Command::Figures { dir, out } => {
+            let (n, out) = app::figures(&dir, out.as_deref())?;
+            eprintln!("wrote {n} figures to {}", out.display());
+            Ok(())
+        }
+        Command::Compare { dirs, out } => {
+            let c = app::compare(&dirs, out.as_deref())?;
+            print!("{}", c.markdown);
+            Ok(c.write()?)
+        }
+        Command::Aggregate(a) => {
+            let r = app::aggregate(&a.dirs, a.out.as_deref(), a.seed, a.reps, a.level, a.gamma)?;
+            print!("{}", r.markdown);
+            Ok(r.write()?)
+        }
         Command::Columns { table, markdown } => {
-            use trmeta::report::columns;
-            if markdown {
-                print!("{}", columns::render_markdown());
-                return Ok(());
-            }
-            match columns::render_text(table.as_deref()) {
-                Some(text) => {
-                    print!("{text}");
-                    Ok(())
-                }
-                None => Err(Failure::Usage(format!(
-                    "no table `{}`; the tables are {}",
-                    table.unwrap_or_default(),
-                    columns::TABLES
-                        .iter()
-                        .map(|t| t.file)
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ))),
-            }
+            print!("{}", app::columns_text(table.as_deref(), markdown)?);
+            Ok(())
         }
         Command::Plan(a) => {
             if let Some(sweep) = a.sweep.load(&a.spec)? {
@@ -495,20 +442,12 @@ fn dispatch(command: Command) -> Result<(), Failure> {
                 return Ok(());
             }
             let x = a.spec.load()?;
-            // The estimate needs no job: the plan is built only to list or explain them.
             let threads = a.threads.unwrap_or_else(app::machine_threads);
-            if a.jobs || a.explain {
-                app::check_memory(&x, &a.spec.origin(), threads)?;
-            }
-            let plan = (a.jobs || a.explain).then(|| trmeta::plan::build(&x));
-            let listed = if a.jobs { plan.as_ref() } else { None };
-            print!("{}", trmeta::plan::render(&x, listed, a.json, threads));
-            if let Some(plan) = plan.filter(|_| a.explain) {
-                let store = trmeta::store::Store::open(Path::new(STORE_DIR))
-                    .map_err(|e| Failure::Other(format!("store: {e}")))?;
-                let ex = trmeta::engine::explain(&plan, &store)
-                    .map_err(|e| Failure::Other(e.to_string()))?;
-                print!("{}", trmeta::engine::render_explain(&ex));
+            let (text, plan) =
+                app::plan_text(&x, &a.spec.origin(), a.jobs, a.json, a.explain, threads)?;
+            print!("{text}");
+            if let Some(plan) = plan {
+                print!("{}", app::explain_text(&plan, Path::new(STORE_DIR))?);
             }
             Ok(())
         }
@@ -517,300 +456,85 @@ fn dispatch(command: Command) -> Result<(), Failure> {
         Command::Bless(a) => bless(a),
         Command::Rollout(a) => {
             let x = a.spec.load()?;
-            let csv = app::rollout_csv(
-                &x,
-                a.task.as_deref(),
-                a.architecture.as_deref(),
-                a.episodes,
-                a.seed,
-            )?;
+            let arch = a.architecture.as_deref();
+            let csv = app::rollout_csv(&x, a.task.as_deref(), arch, a.episodes, a.seed)?;
             print!("{csv}");
             Ok(())
         }
-        Command::Report(a) => report(a),
-        Command::Slurm(a) => slurm(a),
-    }
-}
-
-fn print_stats(run: &engine::Run, quiet: bool) {
-    for c in &run.corruptions {
-        eprintln!("warning: corrupt artifact recomputed: {c}");
-    }
-    if !quiet {
-        eprint!("{}", engine::render_stats(&run.stats));
-    }
-}
-
-/// `trmeta figures`: the SVGs of `dir/figures.csv`, written into `out` (default
-/// `dir/figures/`), each file atomically.
-fn render_figures(dir: &Path, out: Option<&Path>) -> Result<(), Failure> {
-    let out = app::output_dir(
-        &out.map(Path::to_path_buf)
-            .unwrap_or_else(|| dir.join("figures")),
-        "figures directory",
-        Layout::Svgs,
-    )?;
-    let read = |name: &str| {
-        let csv = dir.join(name);
-        std::fs::read_to_string(&csv)
-            .map_err(|e| Failure::Other(format!("cannot read {}: {e}", csv.display())))
-    };
-    // A sweep's directory (or its golden) holds compare.csv instead of figures.csv.
-    let svgs: Vec<(String, String)> = if dir.join("compare.csv").is_file() {
-        let plots = trmeta::report::compare::compare_plots(&read("compare.csv")?)
-            .map_err(Failure::Other)?;
-        plots
-            .into_iter()
-            .map(|(name, plot)| {
-                plot.to_svg()
-                    .map(|svg| (name, svg))
-                    .map_err(|e| Failure::Other(e.to_string()))
-            })
-            .collect::<Result<_, _>>()?
-    } else {
-        let plots = trmeta::report::figures::plots_from_csv(&read("figures.csv")?)
-            .map_err(Failure::Other)?;
-        let mut svgs =
-            trmeta::report::figures::render(&plots).map_err(|e| Failure::Other(e.to_string()))?;
-        // The importance figure is drawn from importance.csv (absent in older directories).
-        if dir.join("importance.csv").is_file() {
-            use trmeta::report::importance::{importance_figure_from_csv, IMPORTANCE_FIGURE};
-            if let Some(svg) =
-                importance_figure_from_csv(&read("importance.csv")?).map_err(Failure::Other)?
-            {
-                svgs.push((IMPORTANCE_FIGURE.to_string(), svg));
+        Command::Report(a) => {
+            let x = a.spec.load()?;
+            let req = app::RunRequest {
+                threads: a.threads,
+                store: a.store,
+                results: a.results,
+                ..a.spec.request()
+            };
+            print!("{}", app::rewrite_text(&app::rewrite(&x, &req)?));
+            Ok(())
+        }
+        Command::Slurm(a) => {
+            let x = a.spec.load()?;
+            let req = app::SlurmRequest {
+                spec_path: a.spec.spec.display().to_string(),
+                profile: a.spec.profile.clone(),
+                sets: a.spec.sets.clone(),
+                sweep: a.sweep.sweep.clone(),
+                shards: a.shards,
+                cpus: a.cpus,
+                binary: a.binary,
+                logs: a.logs,
+                values: vec![
+                    ("time", a.time),
+                    ("mem", a.mem),
+                    ("partition", a.partition),
+                    ("account", a.account),
+                    ("qos", a.qos),
+                ],
+                sbatch_args: a.sbatch_args,
+                out: a.out.clone(),
+            };
+            let script = app::slurm_script(&x, &req, || Ok(a.sweep.load(&a.spec)?))?;
+            match &a.out {
+                Some(path) => {
+                    app::write_script(path, &script)?;
+                    eprintln!("wrote {}", path.display());
+                }
+                None => print!("{script}"),
             }
+            Ok(())
         }
-        svgs
-    };
-    std::fs::create_dir_all(&out)
-        .map_err(|e| Failure::Other(format!("cannot create {}: {e}", out.display())))?;
-    for (file, svg) in &svgs {
-        let name = Path::new(file).file_name().unwrap_or(file.as_ref());
-        let path = out.join(name);
-        trmeta::store::write_atomic(&path, svg.as_bytes())
-            .map_err(|e| Failure::Other(format!("cannot write {}: {e}", path.display())))?;
-    }
-    eprintln!("wrote {} figures to {}", svgs.len(), out.display());
-    Ok(())
-}
-
-/// On a terminal, asks whether to run a plan over the budget (`what` says why); off one (a
-/// script, Slurm, CI) the answer is no, and the error says to pass `--yes`.
-fn ask_on_terminal(what: &str) -> bool {
-    use std::io::{BufRead, IsTerminal, Write};
-    if !(std::io::stdin().is_terminal() && std::io::stderr().is_terminal()) {
-        return false;
-    }
-    eprint!("{what}.\nRun it anyway? [y/N] ");
-    let _ = std::io::stderr().flush();
-    let mut answer = String::new();
-    if std::io::stdin().lock().read_line(&mut answer).is_err() {
-        return false;
-    }
-    matches!(answer.trim(), "y" | "Y" | "yes" | "Yes")
-}
-
-/// `trmeta run`.
-/// `trmeta compare`.
-fn compare(dirs: &[PathBuf], out: Option<&Path>) -> Result<(), Failure> {
-    use trmeta::report::compare::{compare_markdown, compare_table};
-    use trmeta::report::read::read_entry;
-    let out = match out {
-        Some(o) => Some(app::output_dir(o, "--out", Layout::Only(COMPARE_FILES))?),
-        None => None,
-    };
-    let entries = dirs
-        .iter()
-        .map(|d| read_entry(&d.display().to_string(), d))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| Failure::Other(e.to_string()))?;
-    let table = compare_table(&entries, &[]);
-    let md = compare_markdown("Comparison", &table, &entries);
-    print!("{md}");
-    if let Some(out) = &out {
-        std::fs::create_dir_all(out)
-            .map_err(|e| Failure::Other(format!("cannot create {}: {e}", out.display())))?;
-        for (name, bytes) in COMPARE_FILES.iter().zip([table.to_csv(), md]) {
-            trmeta::store::write_atomic(&out.join(name), bytes.as_bytes())
-                .map_err(|e| Failure::Other(e.to_string()))?;
-        }
-    }
-    Ok(())
-}
-
-/// `trmeta aggregate`.
-fn aggregate(a: &AggregateArgs) -> Result<(), Failure> {
-    use trmeta::analysis::pooled::{pool, PoolSettings};
-    use trmeta::report::pooled::{pooled_markdown, pooled_profile_svg, pooled_table};
-    use trmeta::report::read::read_scores;
-    let defaults = experiment::AggregateSettings::default();
-    let reps = a.reps.unwrap_or(defaults.reps);
-    if !spec::AGGREGATE_REPS.contains(&reps) {
-        return Err(Failure::Usage(format!(
-            "--reps must be in {}..={}, found {reps}",
-            spec::AGGREGATE_REPS.start(),
-            spec::AGGREGATE_REPS.end()
-        )));
-    }
-    let level = a.level.unwrap_or(defaults.level);
-    if !(level > 0.0 && level < 1.0) {
-        return Err(Failure::Usage(format!(
-            "--level must be in (0, 1), found {level}"
-        )));
-    }
-    if let Some(g) = a.gamma.filter(|g| !g.is_finite()) {
-        return Err(Failure::Usage(format!("--gamma must be finite, found {g}")));
-    }
-    let dirs: Vec<(String, &Path)> = a
-        .dirs
-        .iter()
-        .map(|d| (d.display().to_string(), d.as_path()))
-        .collect();
-    let settings = PoolSettings {
-        seed: a.seed,
-        reps,
-        level,
-        gamma: a.gamma,
-    };
-    let out = match &a.out {
-        Some(o) => Some(app::output_dir(o, "--out", Layout::Only(AGGREGATE_FILES))?),
-        None => None,
-    };
-    let failed = |e: trmeta::report::ReportError| Failure::Other(e.to_string());
-    let files = dirs
-        .iter()
-        .map(|(label, dir)| read_scores(label, dir))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(failed)?;
-    let pooled = pool(files, &settings).map_err(|e| Failure::Other(e.to_string()))?;
-    let md = pooled_markdown(&pooled).map_err(failed)?;
-    print!("{md}");
-    if let Some(out) = &out {
-        std::fs::create_dir_all(out)
-            .map_err(|e| Failure::Other(format!("cannot create {}: {e}", out.display())))?;
-        let mut files = vec![
-            (
-                AGGREGATE_FILES[0],
-                pooled_table(&pooled).map_err(failed)?.to_csv(),
-            ),
-            (AGGREGATE_FILES[1], md),
-        ];
-        if let Some(svg) = pooled_profile_svg(&pooled).map_err(failed)? {
-            files.push((AGGREGATE_FILES[2], svg));
-        }
-        for (name, text) in files {
-            trmeta::store::write_atomic(&out.join(name), text.as_bytes())
-                .map_err(|e| Failure::Other(e.to_string()))?;
-        }
-    }
-    Ok(())
-}
-
-impl RunArgs {
-    /// The engine's options of this run (one experiment or every point of a sweep).
-    fn options(&self, store: &Path) -> Options {
-        let mut opts = Options::new(store);
-        opts.threads = self.threads;
-        opts.fresh = self.fresh;
-        opts.shard = self.shard;
-        opts.quiet = self.quiet;
-        opts.last_stage = self.stage;
-        opts
     }
 }
 
-/// `trmeta run --sweep …`.
-fn run_sweep(a: &RunArgs, sweep: &trmeta::spec::Sweep) -> Result<(), Failure> {
-    let xs = app::sweep_experiments(sweep);
-    for x in &xs {
-        app::check_budget(&trmeta::plan::estimate::counts(x), a.yes, ask_on_terminal)?;
-    }
-    let threads = a.threads.unwrap_or_else(app::machine_threads);
-    for (p, x) in sweep.points.iter().zip(&xs) {
-        app::check_memory(x, &app::point_origin(sweep, p), threads)?;
-    }
-    let profile = a.spec.profile.as_deref();
-    let name = xs.first().map(|x| x.name.clone()).unwrap_or_default();
-    let results = a
-        .results
-        .clone()
-        .unwrap_or_else(|| app::default_results_dir(&name, profile, &a.spec.sets));
-    let results = app::output_dir(&results, "results directory", Layout::Root)?;
-    let dir = app::sweep_dir(&results, sweep);
-    app::output_dir(&dir, "sweep directory", Layout::Sweep)?;
-    for p in &sweep.points {
-        app::output_dir(&dir.join(&p.label), "results directory", Layout::Results)?;
-    }
-    let store = app::output_dir(&a.store, "store", Layout::Store)?;
-    if !a.quiet {
-        eprint!("{}", app::render_sharing(sweep, &app::sharing(&xs)));
-    }
-    let opts = a.options(&store);
-    let r = app::run_sweep(sweep, &opts, &results, profile)?;
-    for (p, run) in sweep.points.iter().zip(&r.points) {
-        if let Some(w) = &run.written {
-            for line in w.claim_lines() {
-                println!("{} {line}", p.label);
-            }
-        }
-    }
-    if r.compared {
-        match std::fs::read_to_string(r.dir.join("compare.md")) {
-            Ok(md) => print!("{md}"),
-            Err(e) => return Err(Failure::Other(format!("cannot read back compare.md: {e}"))),
-        }
-        eprintln!("sweep results written to {}", r.dir.display());
-    } else {
-        println!("partial sweep: run it again without --shard/--stage to write the tables");
-    }
-    Ok(())
-}
-
+/// `trmeta run` (one experiment, or every point of `--sweep`).
 fn run(a: RunArgs) -> Result<(), Failure> {
+    let req = app::RunRequest {
+        threads: a.threads,
+        shard: a.shard,
+        fresh: a.fresh,
+        quiet: a.quiet,
+        yes: a.yes,
+        stage: a.stage,
+        store: a.store.clone(),
+        results: a.results.clone(),
+        ..a.spec.request()
+    };
     if let Some(sweep) = a.sweep.load(&a.spec)? {
-        return run_sweep(&a, &sweep);
+        let r = app::run_points(&sweep, &req, app::ask_on_terminal)?;
+        print!("{}", app::sweep_text(&sweep, &r)?);
+        if r.compared {
+            eprintln!("sweep results written to {}", r.dir.display());
+        }
+        return Ok(());
     }
     let x = a.spec.load()?;
-    app::check_budget(&trmeta::plan::estimate::counts(&x), a.yes, ask_on_terminal)?;
-    app::check_memory(
-        &x,
-        &a.spec.origin(),
-        a.threads.unwrap_or_else(app::machine_threads),
-    )?;
-    let profile = a.spec.profile.as_deref();
-    let results = a
-        .results
-        .clone()
-        .unwrap_or_else(|| app::default_results_dir(&x.name, profile, &a.spec.sets));
-    let results = app::output_dir(&results, "results directory", Layout::Results)?;
-    let store = app::output_dir(&a.store, "store", Layout::Store)?;
-    let opts = a.options(&store);
-    let facts = app::gather_facts(profile, &a.spec.sets, a.threads);
-    let r = app::run_and_write(&x, &opts, &results, &facts)?;
-    print_stats(&r.run, a.quiet);
+    let r = app::run(&x, &req, app::ask_on_terminal)?;
+    eprint!("{}", app::stats_text(&r.run, a.quiet));
     let Some(w) = r.written else {
-        let computed: usize = r.run.stats.iter().map(|s| s.computed).sum();
-        let left: usize = r.run.stats.iter().map(|s| s.left).sum();
-        let what = match (a.shard, a.stage) {
-            (Some((i, n)), _) => format!("shard {i}/{n}"),
-            (None, Some(st)) => format!("stopped after stage {}", st.name()),
-            (None, None) => "partial run".to_string(),
-        };
-        println!(
-            "{what}: computed {computed} jobs, {left} left to other shards; run `trmeta run` \
-             without --shard/--stage to write the tables"
-        );
+        println!("{}", req.partial_message(&r.run));
         return Ok(());
     };
-    match std::fs::read_to_string(w.dir.join("summary.md")) {
-        Ok(summary) => print!("{summary}"),
-        Err(e) => return Err(Failure::Other(format!("cannot read back summary.md: {e}"))),
-    }
-    println!();
-    for line in w.claim_lines() {
-        println!("{line}");
-    }
+    print!("{}", app::run_text(&w)?);
     eprintln!("results written to {}", w.dir.display());
     if w.required_failed {
         eprintln!("error: a required claim fails (see claims.md)");
@@ -822,162 +546,29 @@ fn run(a: RunArgs) -> Result<(), Failure> {
 /// `trmeta check`.
 fn check(a: CheckArgs) -> Result<(), Failure> {
     let (x, golden) = a.golden.resolve()?;
+    let spec = a.golden.spec.spec.display().to_string();
     let profile = a.golden.spec.profile.as_deref();
-    if let Some(t) = a.tolerance.filter(|t| !(t.is_finite() && *t >= 0.0)) {
-        return Err(Failure::Usage(format!(
-            "--tolerance must be a finite number ≥ 0, found {t}"
-        )));
-    }
-    let no_golden = |dir: &Path| {
-        eprintln!(
-            "error: no golden files in {}; run `trmeta bless {}{}` first",
-            dir.display(),
-            a.golden.spec.spec.display(),
-            profile
-                .map(|p| format!(" --profile {p}"))
-                .unwrap_or_default()
-        );
-        Err(Failure::Reported)
-    };
-    if !app::has_golden(&golden)? {
-        return no_golden(&golden);
-    }
-    let run = a.golden.run(&x, None)?;
-    match app::check(&golden, &run, a.tolerance)? {
-        app::CheckResult::NoGolden(dir) => no_golden(&dir),
-        app::CheckResult::Compared(cmp) if cmp.is_match() => {
-            println!("ok: {} files match {}", cmp.files.len(), golden.display());
-            Ok(())
+    let run = || a.golden.run(&x, None);
+    match app::check_golden(&golden, &spec, profile, a.tolerance, run)? {
+        app::Checked::Match(n) => {
+            println!("ok: {n} files match {}", golden.display());
+            return Ok(());
         }
-        app::CheckResult::Compared(cmp) => {
-            print!("{}", cmp.render());
-            Err(Failure::Reported)
-        }
+        app::Checked::Mismatch(report) => print!("{report}"),
+        app::Checked::NoGolden(message) => eprintln!("error: {message}"),
     }
+    Err(Failure::Reported)
 }
 
 /// `trmeta bless`.
 fn bless(b: BlessArgs) -> Result<(), Failure> {
-    let a = &b.golden;
-    let (x, golden) = a.resolve()?;
+    let (x, golden) = b.golden.resolve()?;
     let store = match &b.store {
         Some(s) => Some(app::output_dir(s, "store", Layout::Store)?),
         None => None,
     };
-    let run = a.run(&x, store.as_deref())?;
-    let diff = app::bless(&golden, &run)?;
-    print!("{diff}");
-    if !diff.ends_with('\n') {
-        println!();
-    }
-    println!(
-        "blessed {} files into {}",
-        run.names.len(),
-        golden.display()
-    );
-    Ok(())
-}
-
-/// `trmeta report`.
-fn report(a: ReportArgs) -> Result<(), Failure> {
-    let x = a.spec.load()?;
-    let profile = a.spec.profile.as_deref();
-    let results = a
-        .results
-        .clone()
-        .unwrap_or_else(|| app::default_results_dir(&x.name, profile, &a.spec.sets));
-    let results = app::output_dir(&results, "results directory", Layout::Results)?;
-    let store = app::output_dir(&a.store, "store", Layout::Store)?;
-    app::check_memory(
-        &x,
-        &a.spec.origin(),
-        a.threads.unwrap_or_else(app::machine_threads),
-    )?;
-    let facts = app::gather_facts(profile, &a.spec.sets, a.threads);
-    let w = app::report(&x, &store, &results, a.threads, &facts)?;
-    for line in w.claim_lines() {
-        println!("{line}");
-    }
-    println!("wrote {} files to {}", w.files.len(), w.dir.display());
-    Ok(())
-}
-
-/// `trmeta slurm`.
-fn slurm(a: SlurmArgs) -> Result<(), Failure> {
-    let x = a.spec.load()?;
-    if a.shards == 0 || a.cpus == 0 {
-        return Err(Failure::Usage(
-            "--shards and --cpus must be at least 1".into(),
-        ));
-    }
-    let xs = match a.sweep.load(&a.spec)? {
-        Some(sweep) => app::sweep_experiments(&sweep),
-        None => vec![x.clone()],
-    };
-    let binary = match &a.binary {
-        Some(b) => b.clone(),
-        None => std::env::current_exe()
-            .and_then(|p| p.canonicalize())
-            .map_err(|e| Failure::Other(format!("cannot find this binary's path: {e}")))?,
-    };
-    let mut sbatch = Vec::new();
-    for (flag, v) in [
-        ("time", &a.time),
-        ("mem", &a.mem),
-        ("partition", &a.partition),
-        ("account", &a.account),
-        ("qos", &a.qos),
-    ] {
-        if let Some(v) = v {
-            if v.is_empty()
-                || v.chars()
-                    .any(|c| c.is_whitespace() || c == '\'' || c == '"')
-            {
-                return Err(Failure::Usage(format!(
-                    "--{flag}: `{v}` is not a single sbatch value"
-                )));
-            }
-            sbatch.push(format!("--{flag}={v}"));
-        }
-    }
-    for arg in &a.sbatch_args {
-        if !arg.starts_with("--") || arg.len() < 3 || arg.chars().any(|c| c.is_control()) {
-            return Err(Failure::Usage(format!(
-                "--sbatch-arg: `{arg}` is not one long sbatch option (`--name=value`)"
-            )));
-        }
-        sbatch.push(arg.clone());
-    }
-    let logs = a
-        .logs
-        .clone()
-        .unwrap_or_else(|| Path::new("slurm-logs").join(&x.name));
-    app::output_dir(&logs, "--logs", Layout::Root)?;
-    if let Some(out) = &a.out {
-        app::output_file(out, "--out")?;
-    }
-    let script = app::render_slurm(
-        &xs,
-        &app::SlurmOptions {
-            binary: binary.display().to_string(),
-            spec_path: a.spec.spec.display().to_string(),
-            profile: a.spec.profile.clone(),
-            sets: a.spec.sets.clone(),
-            sweep: a.sweep.sweep.clone(),
-            tasks: a.shards,
-            cpus: a.cpus,
-            logs: logs.display().to_string(),
-            sbatch,
-        },
-    );
-    match &a.out {
-        Some(path) => {
-            trmeta::store::write_atomic(path, script.as_bytes())
-                .map_err(|e| Failure::Other(format!("cannot write {}: {e}", path.display())))?;
-            eprintln!("wrote {}", path.display());
-        }
-        None => print!("{script}"),
-    }
+    let run = b.golden.run(&x, store.as_deref())?;
+    print!("{}", app::bless_text(&golden, &run)?);
     Ok(())
 }
 

@@ -1,8 +1,11 @@
-//! What the `trmeta` subcommands do beyond parsing arguments: where results and golden files
-//! live, the run budget, the machine facts of the manifest, and the `run`, `check`, `bless`,
-//! `report`, `rollout` and `slurm` flows built from the library's rooms (on the lowered
-//! [`Experiment`]; only `src/main.rs` loads and lowers the spec). `src/main.rs` parses, calls
-//! one function here per subcommand, prints and maps [`AppError`] to exit codes.
+//! What the `trmeta` subcommands do beyond parsing arguments, built from the library's rooms on
+//! the lowered [`Experiment`] (only `src/main.rs` loads and lowers the spec): `run`, a sweep's
+//! points and `report` (`run.rs`, `sweep.rs`), `check` and `bless` (`golden.rs`), `compare`,
+//! `aggregate` and `figures` (`results.rs`), `plan` and `columns` (`inspect.rs`), `rollout`
+//! (`rollout.rs`), `slurm` (`slurm.rs`), `validate` (`validate.rs`); where results and golden
+//! files live, the run budget and memory limits, the machine facts of the manifest.
+//! `src/main.rs` parses, calls one function here per subcommand, prints what it returns and
+//! maps [`AppError`] to exit codes: every flow is reachable by tests without the CLI.
 //!
 //! **Paths.** Results go to `results/<spec name>/<profile or "default">/`, golden files to
 //! `golden/<spec name>/<profile or "default">/`, artifacts to `runs/`, all relative to the
@@ -25,73 +28,49 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+mod golden;
+mod inspect;
 mod limits;
 mod paths;
+mod results;
+mod rollout;
+mod run;
 mod slurm;
 mod sweep;
 mod validate;
 
+pub use golden::{
+    bless, bless_text, check, check_golden, golden_files, golden_run, golden_run_of, golden_target,
+    has_golden, is_golden_file, CheckResult, Checked, GoldenRun, GOLDEN_COPY, GOLDEN_DIGEST,
+};
+pub use inspect::{columns_text, explain_text, plan_text};
 pub use limits::{check_memory, memory_limit, within_bound};
 pub use paths::{output_dir, output_file, Layout};
+pub use results::{
+    aggregate, compare, figures, Aggregated, Comparison, AGGREGATE_FILES, COMPARE_FILES,
+};
+pub use rollout::{parse_architecture, parse_task, rollout_csv};
+pub use run::{
+    read_back, rewrite, rewrite_text, run, run_points, run_text, stats_text, sweep_text, RunRequest,
+};
 pub use validate::{validate, Validation};
 
-pub use slurm::{render_slurm, SlurmOptions};
+pub use slurm::{render_slurm, slurm_script, write_script, SlurmOptions, SlurmRequest};
 pub use sweep::{
     experiments as sweep_experiments, point_origin, render_sharing, run_sweep, sharing, sweep_dir,
     write_comparison, StageSharing, SweepRun,
 };
 
-use crate::coords;
 use crate::engine::{self, Options, Run};
-use crate::env::Env;
 use crate::experiment::Experiment;
-use crate::golden;
 use crate::plan::estimate::{total_cpu_s, Counts};
 use crate::plan::{self, Stage};
 use crate::report::{self, RunFacts, Written};
-use crate::rng::Rng;
-use crate::rollout;
-use crate::seed;
-use crate::spec::{self, ArchitectureSpec, SpecError, MAX_HIDDEN_LAYERS, MAX_HIDDEN_WIDTH};
-use crate::stages;
+use crate::spec::SpecError;
 use crate::store::Store;
 
 /// Plans estimated above this much CPU need `--yes` (see `plan/estimate.rs`).
 pub use crate::plan::estimate::BUDGET_CPU_S;
-
-/// Result files golden keeps verbatim.
-pub const GOLDEN_COPY: &[&str] = &[
-    "aggregates.csv",
-    "claims.md",
-    "curves.csv",
-    "figures.csv",
-    "importance.csv",
-    "pooled.csv",
-    "replicates.csv",
-    "scores.csv",
-    "summary.md",
-    "validation.csv",
-];
-
-/// Result files golden keeps as a `<name>.sha256` digest line.
-pub const GOLDEN_DIGEST: &[&str] = &["dataset.csv"];
-
-/// Every file name `bless` writes into a golden directory: [`GOLDEN_COPY`] and each
-/// [`GOLDEN_DIGEST`] as `<name>.sha256`. A golden directory holding anything else is not
-/// trmeta's (bless refuses it), and bless removes only these names.
-pub const GOLDEN_FILES: &[&str] = &[
-    "aggregates.csv",
-    "claims.md",
-    "curves.csv",
-    "dataset.csv.sha256",
-    "figures.csv",
-    "importance.csv",
-    "pooled.csv",
-    "replicates.csv",
-    "scores.csv",
-    "summary.md",
-    "validation.csv",
-];
 
 /// Why a subcommand failed.
 #[derive(Debug)]
@@ -166,6 +145,56 @@ pub fn parse_stage(s: &str) -> Result<Stage, String> {
             let names: Vec<&str> = Stage::ALL.iter().map(|st| st.name()).collect();
             format!("unknown stage `{s}` (expected one of {})", names.join(", "))
         })
+}
+
+/// The most worker threads a command accepts.
+pub const MAX_THREADS: usize = 1024;
+
+/// `--threads N`, 1 ≤ N ≤ [`MAX_THREADS`] (a bad value is a usage error, exit 2).
+pub fn parse_threads(s: &str) -> Result<usize, String> {
+    let n: usize = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a number of threads, found `{s}`"))?;
+    if n == 0 || n > MAX_THREADS {
+        return Err(format!("must be in 1..={MAX_THREADS}, found {n}"));
+    }
+    Ok(n)
+}
+
+/// `--shard I/N`, 0 ≤ I < N (a bad value is a usage error, exit 2).
+pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let (i, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("expected I/N, found `{s}`"))?;
+    let i: usize = i
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad shard index `{i}`"))?;
+    let n: usize = n
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad shard count `{n}`"))?;
+    if n == 0 || i >= n {
+        return Err(format!("need 0 ≤ I < N, found {i}/{n}"));
+    }
+    Ok((i, n))
+}
+
+/// On a terminal, asks whether to run a plan over the budget (`what` says why); off one (a
+/// script, Slurm, CI) the answer is no, and the error says to pass `--yes`.
+pub fn ask_on_terminal(what: &str) -> bool {
+    use std::io::{BufRead, IsTerminal, Write};
+    if !(std::io::stdin().is_terminal() && std::io::stderr().is_terminal()) {
+        return false;
+    }
+    eprint!("{what}.\nRun it anyway? [y/N] ");
+    let _ = std::io::stderr().flush();
+    let mut answer = String::new();
+    if std::io::stdin().lock().read_line(&mut answer).is_err() {
+        return false;
+    }
+    matches!(answer.trim(), "y" | "Y" | "yes" | "Yes")
 }
 
 /// Refuses a plan estimated above [`BUDGET_CPU_S`] of CPU unless `yes` or `ask` (given what
@@ -279,102 +308,6 @@ pub fn run_and_write(
     Ok(RunResult { run, written })
 }
 
-/// A complete run in a fresh temporary store, its results and its golden view (in temporary
-/// directories dropped with the value).
-pub struct GoldenRun {
-    /// Kept so the temporary directories live as long as the view is read.
-    _store: tempfile::TempDir,
-    _results: tempfile::TempDir,
-    view: tempfile::TempDir,
-    /// The files golden holds, sorted (see [`GOLDEN_COPY`], [`GOLDEN_DIGEST`]).
-    pub names: Vec<String>,
-    /// The engine's stats of the run.
-    pub run: Run,
-}
-
-impl GoldenRun {
-    /// The directory holding the golden view of the run.
-    pub fn view(&self) -> &Path {
-        self.view.path()
-    }
-
-    fn name_refs(&self) -> Vec<&str> {
-        self.names.iter().map(String::as_str).collect()
-    }
-}
-
-fn temp_dir(what: &str) -> Result<tempfile::TempDir, AppError> {
-    tempfile::TempDir::new()
-        .map_err(|e| AppError::Other(format!("cannot create a temporary {what} directory: {e}")))
-}
-
-/// Runs `spec` in a fresh temporary store (or in `reuse`, a store whose artifacts it may
-/// reuse) and builds its golden view.
-pub fn golden_run(
-    x: &Experiment,
-    threads: Option<usize>,
-    quiet: bool,
-    facts: &RunFacts,
-    reuse: Option<&Path>,
-) -> Result<GoldenRun, AppError> {
-    let store = temp_dir("store")?;
-    let results = temp_dir("results")?;
-    let view = temp_dir("golden view")?;
-    let mut opts = Options::new(reuse.unwrap_or(store.path()));
-    opts.threads = threads;
-    opts.quiet = quiet;
-    let r = run_and_write(x, &opts, results.path(), facts)?;
-    let names = golden::golden_view(results.path(), view.path(), GOLDEN_COPY, GOLDEN_DIGEST)
-        .map_err(|e| AppError::Other(format!("golden view: {e}")))?;
-    Ok(GoldenRun {
-        _store: store,
-        _results: results,
-        view,
-        names,
-        run: r.run,
-    })
-}
-
-/// Whether `golden` holds any file (`check` says so before spending a run on it).
-pub fn has_golden(golden: &Path) -> Result<bool, AppError> {
-    golden::list_files(golden)
-        .map(|f| !f.is_empty())
-        .map_err(|e| AppError::Other(format!("golden files: {e}")))
-}
-
-/// What `trmeta check` found.
-pub enum CheckResult {
-    /// No golden directory (or no file in it) for this spec and profile.
-    NoGolden(PathBuf),
-    /// The comparison; `is_match()` decides the exit status.
-    Compared(golden::Comparison),
-}
-
-/// Compares a fresh run's golden view with `golden` (byte-exact unless `tolerance`).
-pub fn check(
-    golden: &Path,
-    run: &GoldenRun,
-    tolerance: Option<f64>,
-) -> Result<CheckResult, AppError> {
-    let existing =
-        golden::list_files(golden).map_err(|e| AppError::Other(format!("golden files: {e}")))?;
-    if existing.is_empty() {
-        return Ok(CheckResult::NoGolden(golden.to_path_buf()));
-    }
-    let cmp = golden::compare_dirs(golden, run.view(), Some(&run.name_refs()), tolerance)
-        .map_err(|e| AppError::Other(format!("golden comparison: {e}")))?;
-    Ok(CheckResult::Compared(cmp))
-}
-
-/// Writes the run's golden view into `golden`; returns the diff of what changed or
-/// `"unchanged"`.
-pub fn bless(golden: &Path, run: &GoldenRun) -> Result<String, AppError> {
-    golden::bless(golden, run.view(), Some(&run.name_refs()), |f| {
-        GOLDEN_FILES.contains(&f)
-    })
-    .map_err(|e| AppError::Other(format!("bless {}: {e}", golden.display())))
-}
-
 /// `trmeta report`: refuses unless every job of the plan is cached in `store_dir`, then runs
 /// the engine (computing nothing) and rewrites the results.
 pub fn report(
@@ -408,178 +341,9 @@ impl From<crate::store::StoreError> for AppError {
     }
 }
 
-/// Parses `name=value,…` task overrides against the environment's parameter names; an unknown
-/// name is a usage error with the nearest known name.
-pub fn parse_task(text: &str, known: &[&str]) -> Result<Vec<(String, f64)>, AppError> {
-    let mut out: Vec<(String, f64)> = Vec::new();
-    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let (name, value) = part.split_once('=').ok_or_else(|| {
-            AppError::Usage(format!("--task: expected NAME=VALUE, found `{part}`"))
-        })?;
-        let name = name.trim();
-        if !known.contains(&name) {
-            let mut m = format!(
-                "--task: unknown task parameter `{name}` (known: {})",
-                known.join(", ")
-            );
-            if let Some(n) = spec::nearest(name, known) {
-                m.push_str(&format!("; did you mean `{n}`?"));
-            }
-            return Err(AppError::Usage(m));
-        }
-        let v: f64 = value.trim().parse().map_err(|_| {
-            AppError::Usage(format!("--task: `{name}` needs a number, found `{value}`"))
-        })?;
-        if !v.is_finite() {
-            return Err(AppError::Usage(format!(
-                "--task: `{name}` must be finite, found `{value}`"
-            )));
-        }
-        if out.iter().any(|(n, _)| n == name) {
-            return Err(AppError::Usage(format!("--task: `{name}` given twice")));
-        }
-        out.push((name.to_string(), v));
-    }
-    Ok(out)
-}
-
-/// Parses an architecture in spec syntax, `{ hidden = [16], activation = "tanh" }`.
-pub fn parse_architecture(text: &str) -> Result<ArchitectureSpec, AppError> {
-    #[derive(serde::Deserialize)]
-    struct Wrap {
-        a: ArchitectureSpec,
-    }
-    let w: Wrap = toml::from_str(&format!("a = {text}")).map_err(|e| {
-        AppError::Usage(format!(
-            "--architecture: expected an inline table such as `{{ hidden = [16] }}`: {}",
-            e.message()
-        ))
-    })?;
-    // The spec's own bounds: a typo should not allocate gigabytes.
-    if w.a.hidden.len() > MAX_HIDDEN_LAYERS {
-        return Err(AppError::Usage(format!(
-            "--architecture: at most {MAX_HIDDEN_LAYERS} hidden layers, found {}",
-            w.a.hidden.len()
-        )));
-    }
-    if let Some(h) =
-        w.a.hidden
-            .iter()
-            .find(|h| **h == 0 || **h > MAX_HIDDEN_WIDTH)
-    {
-        return Err(AppError::Usage(format!(
-            "--architecture: hidden-layer width must be in 1..={MAX_HIDDEN_WIDTH}, found {h}"
-        )));
-    }
-    Ok(w.a)
-}
-
-/// The most episodes `trmeta rollout` rolls out: an inspection command, not a stage; 10 000
-/// episodes of a 200-step Cartpole are 2 million rows of CSV.
-const MAX_ROLLOUT_EPISODES: usize = 10_000;
-
-/// `trmeta rollout`: one task drawn from the training distribution (stream
-/// `derive(spec seed, [command=rollout, seed=S])`, then `[stream=task|policy|rollout]`) with
-/// `task` overrides, a fresh policy of `architecture` (default: the first training one),
-/// `episodes` trajectories; returns the inspection CSV.
-pub fn rollout_csv(
-    x: &Experiment,
-    task: Option<&str>,
-    architecture: Option<&str>,
-    episodes: usize,
-    seed: u64,
-) -> Result<String, AppError> {
-    if episodes == 0 || episodes > MAX_ROLLOUT_EPISODES {
-        return Err(AppError::Usage(format!(
-            "--episodes must be in 1..={MAX_ROLLOUT_EPISODES}, found {episodes}"
-        )));
-    }
-    let overrides = match task {
-        Some(t) => parse_task(t, &x.env.param_names())?,
-        None => Vec::new(),
-    };
-    let arch = match architecture {
-        Some(a) => parse_architecture(a)?.to_architecture(),
-        None => x
-            .architectures
-            .train
-            .first()
-            .map(|w| w.architecture.clone())
-            .ok_or_else(|| AppError::Usage("the spec has no training architecture".into()))?,
-    };
-    let base = seed::derive(x.seed, &coords![("command", "rollout"), ("seed", seed)]);
-    let mut values = x
-        .tasks
-        .train
-        .sample(&mut Rng::new(seed::stream(base, "task")));
-    for (name, v) in overrides {
-        match values.iter_mut().find(|(n, _)| *n == name) {
-            Some(slot) => slot.1 = v,
-            None => values.push((name, v)),
-        }
-    }
-    let params: Vec<(&str, f64)> = values.iter().map(|(n, v)| (n.as_str(), *v)).collect();
-    let env = Env::of(&x.env, &params).map_err(AppError::Usage)?;
-    let policy = stages::init_policy(&x.session, &env, &arch, seed::stream(base, "policy"));
-    let batch = rollout::rollout(
-        &env,
-        &policy,
-        episodes,
-        x.session.horizon,
-        x.session.gamma,
-        &mut Rng::new(seed::stream(base, "rollout")),
-    );
-    Ok(rollout::inspection_csv(&env, &batch))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn task_overrides_parse_and_unknown_names_suggest_the_nearest() {
-        let known = ["friction", "putter_length"];
-        let v = parse_task("friction=0.1, putter_length=0.8", &known).expect("parses");
-        assert_eq!(
-            v,
-            vec![
-                ("friction".to_string(), 0.1),
-                ("putter_length".to_string(), 0.8)
-            ]
-        );
-        let Err(AppError::Usage(m)) = parse_task("fricton=0.1", &known) else {
-            panic!("expected a usage error");
-        };
-        assert!(m.contains("did you mean `friction`"), "{m}");
-        assert!(matches!(
-            parse_task("friction=abc", &known),
-            Err(AppError::Usage(_))
-        ));
-        assert!(matches!(
-            parse_task("friction=0.1,friction=0.2", &known),
-            Err(AppError::Usage(_))
-        ));
-    }
-
-    #[test]
-    fn architectures_parse_in_spec_syntax_and_reject_zero_widths() {
-        let a = parse_architecture("{ hidden = [16, 8] }").expect("parses");
-        assert_eq!(a.hidden, vec![16, 8]);
-        assert!(parse_architecture("{ hidden = [0] }").is_err());
-        assert!(parse_architecture("{ hiden = [4] }").is_err());
-        assert!(parse_architecture("[16]").is_err());
-    }
-
-    #[test]
-    fn golden_files_are_the_copied_files_and_the_digests() {
-        let mut expected: Vec<String> = GOLDEN_COPY.iter().map(|f| f.to_string()).collect();
-        expected.extend(GOLDEN_DIGEST.iter().map(|f| format!("{f}.sha256")));
-        expected.sort();
-        assert_eq!(
-            GOLDEN_FILES,
-            expected.iter().map(String::as_str).collect::<Vec<_>>()
-        );
-    }
 
     #[test]
     fn stages_parse_by_name() {

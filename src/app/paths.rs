@@ -34,9 +34,11 @@ pub enum Layout {
     /// A root under which trmeta creates its own subdirectories (the golden root, the results
     /// root of a sweep, Slurm's logs): any content, nothing in it is replaced.
     Root,
-    /// Only these file names (golden files, a command's `--out` files); `.tmp-` files of an
-    /// interrupted atomic write are trmeta's too.
+    /// Only these file names (a command's `--out` files); `.tmp-` files of an interrupted
+    /// atomic write are trmeta's too.
     Only(&'static [&'static str]),
+    /// Only golden files ([`super::is_golden_file`]) and `.tmp-` files.
+    Golden,
     /// Only `*.svg` files (the figures directory).
     Svgs,
 }
@@ -162,6 +164,10 @@ fn foreign_entry(dir: &Path, layout: Layout) -> Result<Option<String>, AppError>
         Layout::Only(allowed) => names
             .iter()
             .find(|(n, d)| *d || !(allowed.contains(&n.as_str()) || ours(n)))
+            .map(|(n, _)| n.clone()),
+        Layout::Golden => names
+            .iter()
+            .find(|(n, d)| *d || !(super::is_golden_file(n) || ours(n)))
             .map(|(n, _)| n.clone()),
         Layout::Svgs => names
             .iter()

@@ -8,9 +8,109 @@
 //! its absolute path (a `cargo build` binary is not on the nodes' PATH); every job logs to
 //! `<logs>/%x-%A_%a.out`; the script prints every job id.
 
+use std::path::{Path, PathBuf};
+
 use crate::experiment::Experiment;
 use crate::plan::estimate::{counts, human_duration as duration, stage_times, Counts};
 use crate::plan::{Stage, VERSION};
+use crate::spec::Sweep;
+use crate::store::write_atomic;
+
+use super::sweep::experiments as sweep_experiments;
+use super::{output_dir, output_file, AppError, Layout};
+
+/// What `trmeta slurm` was asked besides the spec.
+#[derive(Clone, Debug, Default)]
+pub struct SlurmRequest {
+    /// The spec file, `--profile`, `--set`s and `--sweep`s as given.
+    pub spec_path: String,
+    pub profile: Option<String>,
+    pub sets: Vec<String>,
+    pub sweep: Vec<String>,
+    /// Array tasks per stage and CPUs per task (both ≥ 1).
+    pub shards: usize,
+    pub cpus: usize,
+    /// The binary the jobs run (`None`: this binary's absolute path).
+    pub binary: Option<PathBuf>,
+    /// The jobs' log directory (`None`: `slurm-logs/<spec name>`).
+    pub logs: Option<PathBuf>,
+    /// `--time`, `--mem`, `--partition`, `--account`, `--qos` (in this order, by flag name):
+    /// one sbatch value each, when given.
+    pub values: Vec<(&'static str, Option<String>)>,
+    /// Further `#SBATCH` options, each one `--name=value`.
+    pub sbatch_args: Vec<String>,
+    /// Where the script goes (`None`: stdout).
+    pub out: Option<PathBuf>,
+}
+
+/// `trmeta slurm`: checks the request (bad values are usage errors, exit 2; the paths before
+/// anything is written), resolves the sweep (`sweep`, when `--sweep` was given) and renders
+/// the script.
+pub fn slurm_script(
+    x: &Experiment,
+    req: &SlurmRequest,
+    sweep: impl FnOnce() -> Result<Option<Sweep>, AppError>,
+) -> Result<String, AppError> {
+    if req.shards == 0 || req.cpus == 0 {
+        return Err(AppError::Usage(
+            "--shards and --cpus must be at least 1".into(),
+        ));
+    }
+    let xs = match sweep()? {
+        Some(sweep) => sweep_experiments(&sweep),
+        None => vec![x.clone()],
+    };
+    let binary = match &req.binary {
+        Some(b) => b.clone(),
+        None => std::env::current_exe()
+            .and_then(|p| p.canonicalize())
+            .map_err(|e| AppError::Other(format!("cannot find this binary's path: {e}")))?,
+    };
+    let mut sbatch = Vec::new();
+    for (flag, v) in &req.values {
+        if let Some(v) = v {
+            if v.is_empty()
+                || v.chars()
+                    .any(|c| c.is_whitespace() || c == '\'' || c == '"')
+            {
+                return Err(AppError::Usage(format!(
+                    "--{flag}: `{v}` is not a single sbatch value"
+                )));
+            }
+            sbatch.push(format!("--{flag}={v}"));
+        }
+    }
+    for arg in &req.sbatch_args {
+        if !arg.starts_with("--") || arg.len() < 3 || arg.chars().any(|c| c.is_control()) {
+            return Err(AppError::Usage(format!(
+                "--sbatch-arg: `{arg}` is not one long sbatch option (`--name=value`)"
+            )));
+        }
+        sbatch.push(arg.clone());
+    }
+    let logs = req
+        .logs
+        .clone()
+        .unwrap_or_else(|| Path::new("slurm-logs").join(&x.name));
+    output_dir(&logs, "--logs", Layout::Root)?;
+    if let Some(out) = &req.out {
+        output_file(out, "--out")?;
+    }
+    Ok(render_slurm(
+        &xs,
+        &SlurmOptions {
+            binary: binary.display().to_string(),
+            spec_path: req.spec_path.clone(),
+            profile: req.profile.clone(),
+            sets: req.sets.clone(),
+            sweep: req.sweep.clone(),
+            tasks: req.shards,
+            cpus: req.cpus,
+            logs: logs.display().to_string(),
+            sbatch,
+        },
+    ))
+}
 
 /// What `trmeta slurm` needs besides the plan: how the command line reproduces the spec.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -35,6 +135,12 @@ pub struct SlurmOptions {
     /// Further `#SBATCH` options of every job, already spelled (`--time=1:00:00`,
     /// `--mem=4G`, `--partition=p`, `--account=a`, `--qos=q`).
     pub sbatch: Vec<String>,
+}
+
+/// Writes the script to `path` (checked by [`slurm_script`]) atomically.
+pub fn write_script(path: &Path, script: &str) -> Result<(), AppError> {
+    write_atomic(path, script.as_bytes())
+        .map_err(|e| AppError::Other(format!("cannot write {}: {e}", path.display())))
 }
 
 /// Single-quotes `s` for a POSIX shell.
