@@ -5,7 +5,8 @@
 
 use std::collections::BTreeMap;
 
-use super::{p, with, Checker, Problem};
+use super::checker::{p, with, Checker};
+use super::Problem;
 use crate::env::params::Param;
 use crate::env::EnvDef;
 use crate::spec::error::unknown_name_notes;
