@@ -1,6 +1,8 @@
 //! ARCHITECTURE.md is the map, and this test keeps it true: every room under `src/` has a row
 //! in its room table, every row names files that exist, a room uses only the rooms its row
-//! says it may use, and the rooms form no import cycle.
+//! says it may use, and the rooms form no import cycle. Beyond the table: results flow
+//! report → analysis → stats and lower rooms never look up, and no source file holds more
+//! than 600 lines before its tests.
 //!
 //! A *room* is a top-level module (`src/plan/`, `src/seed.rs`); it *uses* another when one of
 //! its files names `crate::<other>` (or `trmeta::<other>` in `main.rs`), comments excluded.
@@ -239,4 +241,126 @@ fn rooms_form_no_import_cycle() {
             }
         }
     }
+}
+
+/// The rooms of a code base's files and what each uses, `lib` and `main` included.
+fn room_graph() -> BTreeMap<String, BTreeSet<String>> {
+    let mut files = Vec::new();
+    rust_files(&root().join("src"), &mut files);
+    let rel = |p: &PathBuf| p.strip_prefix(root()).expect("under root").to_path_buf();
+    let rooms: BTreeSet<String> = files.iter().map(|p| room_of(&rel(p))).collect();
+    let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for f in &files {
+        let room = room_of(&rel(f));
+        let text = fs::read_to_string(f).expect("readable");
+        let mut used = uses(&code(&text), &rooms);
+        used.remove(&room);
+        graph.entry(room).or_default().extend(used);
+    }
+    graph
+}
+
+/// The directions the results take, stated once more than the table does (a row can be widened
+/// by mistake; these cannot without editing this test): the report renders the analysis, the
+/// analysis decides on the statistics, and never the other way; the statistics and every lower
+/// room know nothing of specs, the app, the report or the analysis.
+#[test]
+fn results_flow_report_to_analysis_to_stats_and_lower_rooms_never_look_up() {
+    let graph = room_graph();
+    let used = |room: &str| graph.get(room).cloned().unwrap_or_default();
+    let mut problems = Vec::new();
+    let mut forbid = |room: &str, above: &[&str]| {
+        for a in above {
+            if used(room).contains(*a) {
+                problems.push(format!("room `{room}` uses `{a}`"));
+            }
+        }
+    };
+    // stats: pure numerics on slices.
+    forbid(
+        "stats",
+        &[
+            "analysis",
+            "report",
+            "app",
+            "spec",
+            "experiment",
+            "outcome",
+            "plan",
+            "engine",
+            "stages",
+            "store",
+            "dirset",
+            "golden",
+            "session",
+        ],
+    );
+    // analysis: no formatting, no files, nothing above it.
+    forbid(
+        "analysis",
+        &[
+            "report", "app", "golden", "spec", "store", "dirset", "engine", "plan", "stages",
+        ],
+    );
+    // Lower rooms never import what reads specs, runs commands or renders results.
+    for lower in [
+        "numeric",
+        "rng",
+        "seed",
+        "batch",
+        "json_f64",
+        "env",
+        "policy",
+        "rollout",
+        "trpo",
+        "metafeatures",
+        "fqi",
+        "session",
+        "stats",
+    ] {
+        forbid(
+            lower,
+            &["spec", "app", "report", "analysis", "golden", "main"],
+        );
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+    // And the rooms that must exist for the sentence above to mean something do.
+    for room in ["stats", "analysis", "report"] {
+        assert!(graph.contains_key(room), "no room `{room}`");
+    }
+    assert!(
+        used("report").contains("analysis"),
+        "the report renders the analysis"
+    );
+    assert!(
+        used("analysis").contains("stats"),
+        "the analysis computes with stats"
+    );
+}
+
+/// The most lines a source file may hold before its `#[cfg(test)]` module.
+const MAX_CODE_LINES: usize = 600;
+
+/// Lines of a file before its first top-level `#[cfg(test)]` (the whole file without one).
+fn code_lines(text: &str) -> usize {
+    text.lines()
+        .take_while(|l| !l.starts_with("#[cfg(test)]"))
+        .count()
+}
+
+#[test]
+fn no_source_file_holds_more_than_600_lines_of_code() {
+    assert_eq!(code_lines("a\nb\n#[cfg(test)]\nmod tests {}\n"), 2);
+    assert_eq!(code_lines("a\nb\nc\n"), 3);
+    let mut files = Vec::new();
+    rust_files(&root().join("src"), &mut files);
+    let long: Vec<String> = files
+        .iter()
+        .filter_map(|f| {
+            let n = code_lines(&fs::read_to_string(f).expect("readable"));
+            let rel = f.strip_prefix(root()).expect("under root").display();
+            (n > MAX_CODE_LINES).then(|| format!("{rel}: {n} lines before its tests"))
+        })
+        .collect();
+    assert!(long.is_empty(), "{}", long.join("\n"));
 }
