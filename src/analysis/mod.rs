@@ -1,12 +1,10 @@
-//! From an [`crate::outcome::Outcome`] (or tables read back) to typed results: the claims'
-//! verdicts per replicate and pooled, their decisions, the aggregate claims, the replicate
-//! summaries, the curves' statistics, the importances' ranks and the comparison of several
-//! results directories.
+//! **Owns** every decision the results state and the numbers behind them: an outcome (or rows
+//! read back) in, typed verdicts, intervals, aggregates, ranks and comparisons out, on `stats`.
+//! **Must not** format or write: no Markdown, CSV, file or printed float; never uses `report`.
 //!
-//! **Owns** every decision the results state (holds, refuted, undecided; the binding row of a
-//! comparison; which methods a pool keeps) and the numbers behind them, each computed with
-//! [`crate::stats`]. **Must not** format or write: no Markdown, no CSV, no file, no float
-//! printed — a verdict carries *why* as a typed reason, and the report puts it in words.
+//! The decisions: holds, refuted or undecided per claim, replicate and pool; the binding row of
+//! a comparison; which methods a pool keeps. A verdict carries *why* as a typed reason, and the
+//! report puts it in words.
 //!
 //! - [`curves`]: per (architecture, method, step) the CIs of return and λ; meta's curve pooled
 //!   over the replicates; a validation candidate's interval.

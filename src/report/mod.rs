@@ -1,12 +1,10 @@
-//! Renders the typed results of [`crate::analysis`] into the results directory: tables (CSV
-//! exact, Markdown aligned), SVG figures, `summary.md`, `claims.md`, `compare.md`, the
-//! manifest and the column dictionary; reads its own files back for `trmeta compare`,
-//! `aggregate` and `figures`; writes the directory as one set.
+//! **Owns** every file format and every word and digit of the results: it renders the typed
+//! results of [`crate::analysis`], reads its own files back, and writes the directory as a set.
+//! **Decides nothing**: it computes no interval, p-value, verdict or ranking itself.
 //!
-//! **Owns** every file format and every word and digit of the results. **Decides nothing**:
-//! no interval, p-value, verdict or ranking is computed here (they come from
-//! [`crate::analysis`], on [`crate::stats`]); the outcome is read only for its structure
-//! (names, labels, the best fixed λ's marks).
+//! What it renders: tables (CSV exact, Markdown aligned), SVG figures, `summary.md`,
+//! `claims.md`, `compare.md`, the manifest and the column dictionary. The outcome is read only
+//! for its structure (names, labels, the best fixed λ's marks).
 //!
 //! - [`fmt`]: the one float formatter every table cell uses ([`fmt_f64`], shortest round trip)
 //!   and the human-readable rounding for Markdown ([`fmt_sig`], [`fmt_ci`], [`fmt::fmt_ci_p`],

@@ -1,12 +1,11 @@
-//! Pure numerics on slices: the Student-t distribution and its intervals, paired tests, the
-//! crossed design's pooled interval, rliable's aggregates and the stratified bootstrap.
+//! **Owns** every interval and p-value formula: the t distribution, mean and paired CIs, the
+//! crossed design, rliable's aggregates and the stratified bootstrap, as pure numerics on slices.
+//! **Must not** know of experiments, outcomes, methods, claims or files; uses only `rng`.
 //!
-//! **Owns** every interval and p-value formula of the crate, each in one function:
-//! [`mean_ci`] (a mean), [`paired`] (a paired difference, with its t-test), [`crossed()`]
-//! (replicates × runs), their versions over the finite values ([`finite`]), and the
-//! bootstrap percentile intervals of the aggregates ([`aggregates::stratified_bootstrap`]).
-//! **Must not** know of experiments, outcomes, methods, claims or files: it takes `&[f64]`
-//! and plain structs, and uses nothing above [`crate::rng`].
+//! Each formula is one function: [`mean_ci`] (a mean), [`paired`] (a paired difference, with
+//! its t-test), [`crossed()`] (replicates × runs), their versions over the finite values
+//! ([`finite`]), and the bootstrap percentile intervals of the aggregates
+//! ([`aggregates::stratified_bootstrap`]).
 //!
 //! - [`student`]: the t distribution (CDF, quantile, two-sided p-value) from the regularized
 //!   incomplete beta function; [`Ci`], [`Paired`], [`StatsError`].
