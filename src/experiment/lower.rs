@@ -2,7 +2,7 @@
 //! types; infallible, because validation already refused everything that cannot run.
 
 use crate::env::{ParamDist, TaskDist};
-use crate::metafeatures::MetafeatureConfig;
+use crate::metafeatures::{Estimator, MetafeatureConfig};
 use crate::spec::{self, Spec};
 use crate::trpo::{Algorithm, Baseline};
 
@@ -56,6 +56,10 @@ pub fn lower(spec: &Spec) -> Experiment {
             gamma: spec.env.gamma,
             trpo: trpo_config(&spec.inner),
             metafeatures: MetafeatureConfig {
+                estimator: match spec.meta.estimator {
+                    spec::EstimatorName::Knn => Estimator::Knn,
+                    spec::EstimatorName::Ksg => Estimator::Ksg,
+                },
                 k: spec.meta.knn_k,
                 sample_cap: spec.meta.sample_cap,
                 // Not a spec field: a numerical guard of the estimators (their default).

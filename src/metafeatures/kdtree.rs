@@ -22,6 +22,15 @@
 //! queries ([`KdTree::map_kth_self`], [`KdTree::map_kth_cross`]) only need the k-th
 //! *distance*, which is unique whatever the tie-breaking, so they prune and reject on ties
 //! too (a candidate at exactly the current k-th distance cannot change it).
+//!
+//! Two metrics, fixed when the tree is built ([`Metric`]): Euclidean, whose distance
+//! measure is the *squared* distance (the sum of u_j² in coordinate order, as above), and the
+//! max-norm of the KSG estimators, whose measure is the distance max_j |u_j| itself. Every
+//! query reports and compares the tree's measure; both are exact lower bounds on boxes in
+//! the same way (max is exact, and monotone). [`KdTree::count_within`] counts the points
+//! strictly inside a radius (the marginal counts n_x of Kraskov et al. 2004): a subtree whose
+//! box lies wholly inside is counted by its size, one wholly outside is pruned, both tests
+//! exact in floating point, so the counts equal a brute-force scan.
 
 use rayon::prelude::*;
 
@@ -33,6 +42,39 @@ const LEAF_SIZE: usize = 32;
 
 /// Queries handed to one rayon task at a time (fewer, larger tasks; no effect on results).
 const QUERY_CHUNK: usize = 64;
+
+/// The distance a tree measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Metric {
+    /// Euclidean; queries report squared distances.
+    Euclidean,
+    /// Max-norm (Chebyshev), max_j |u_j|; queries report the distance.
+    Max,
+}
+
+/// How a distance measure folds one coordinate difference into the sum so far (monotone in
+/// both arguments for |u|, so box bounds are exact).
+trait Fold: Send + Sync {
+    fn fold(acc: f64, u: f64) -> f64;
+}
+
+/// Σ u_j², left to right.
+struct SquaredSum;
+impl Fold for SquaredSum {
+    #[inline(always)]
+    fn fold(acc: f64, u: f64) -> f64 {
+        acc + u * u
+    }
+}
+
+/// max_j |u_j|.
+struct MaxAbs;
+impl Fold for MaxAbs {
+    #[inline(always)]
+    fn fold(acc: f64, u: f64) -> f64 {
+        acc.max(u.abs())
+    }
+}
 
 #[derive(Clone, Copy, Debug)]
 struct Node {
@@ -50,6 +92,7 @@ struct Node {
 #[derive(Clone, Debug)]
 pub struct KdTree {
     dim: usize,
+    metric: Metric,
     /// The points in tree order, row-major (n × dim): the query coordinates.
     data: Vec<f64>,
     /// The points in tree order again, each leaf's block column-major (a leaf of `len`
@@ -146,32 +189,43 @@ impl<const TIES: bool> Neighbours<TIES> {
     }
 }
 
-/// Calls `$f::<D>` with the dimension `$dim` as a compile-time constant where it is small,
-/// `D = 0` ("read it at run time") otherwise.
+/// Calls `$f::<D, M>` with the dimension `$dim` as a compile-time constant where it is
+/// small (`D = 0`, "read it at run time", otherwise) and `M` the fold of the tree's metric.
 macro_rules! with_dim {
-    ($dim:expr, $f:ident, $($arg:expr),*) => {
+    ($tree:expr, $f:ident, $($arg:expr),*) => {
+        match $tree.metric {
+            Metric::Euclidean => with_dim!(@dim $tree.dim, SquaredSum, $f, $($arg),*),
+            Metric::Max => with_dim!(@dim $tree.dim, MaxAbs, $f, $($arg),*),
+        }
+    };
+    (@dim $dim:expr, $m:ty, $f:ident, $($arg:expr),*) => {
         match $dim {
-            1 => $f::<1>($($arg),*),
-            2 => $f::<2>($($arg),*),
-            3 => $f::<3>($($arg),*),
-            4 => $f::<4>($($arg),*),
-            5 => $f::<5>($($arg),*),
-            6 => $f::<6>($($arg),*),
-            7 => $f::<7>($($arg),*),
-            8 => $f::<8>($($arg),*),
-            9 => $f::<9>($($arg),*),
-            10 => $f::<10>($($arg),*),
-            11 => $f::<11>($($arg),*),
-            12 => $f::<12>($($arg),*),
-            _ => $f::<0>($($arg),*),
+            1 => $f::<1, $m>($($arg),*),
+            2 => $f::<2, $m>($($arg),*),
+            3 => $f::<3, $m>($($arg),*),
+            4 => $f::<4, $m>($($arg),*),
+            5 => $f::<5, $m>($($arg),*),
+            6 => $f::<6, $m>($($arg),*),
+            7 => $f::<7, $m>($($arg),*),
+            8 => $f::<8, $m>($($arg),*),
+            9 => $f::<9, $m>($($arg),*),
+            10 => $f::<10, $m>($($arg),*),
+            11 => $f::<11, $m>($($arg),*),
+            12 => $f::<12, $m>($($arg),*),
+            _ => $f::<0, $m>($($arg),*),
         }
     };
 }
 
 impl KdTree {
-    /// Builds the tree over `points` (row-major, n × dim). `dim` must be positive and
-    /// divide `points.len()`; n must fit in `u32`.
+    /// Builds the Euclidean tree over `points` (row-major, n × dim). `dim` must be positive
+    /// and divide `points.len()`; n must fit in `u32`.
     pub fn build(points: &[f64], dim: usize) -> KdTree {
+        KdTree::build_with(points, dim, Metric::Euclidean)
+    }
+
+    /// Builds the tree over `points` measuring `metric` (the shape does not depend on it).
+    pub fn build_with(points: &[f64], dim: usize, metric: Metric) -> KdTree {
         assert!(dim > 0, "KdTree::build: dim must be positive");
         assert_eq!(points.len() % dim, 0, "KdTree::build: ragged points");
         let n = points.len() / dim;
@@ -202,6 +256,7 @@ impl KdTree {
         }
         KdTree {
             dim,
+            metric,
             data,
             leaf_cols,
             index: perm,
@@ -225,7 +280,12 @@ impl KdTree {
         self.dim
     }
 
-    /// The k nearest neighbours of `query` as (squared distance, original index), ascending
+    /// The metric the tree measures.
+    pub fn metric(&self) -> Metric {
+        self.metric
+    }
+
+    /// The k nearest neighbours of `query` as (distance measure, original index), ascending
     /// by (distance, index); the point with original index `exclude` is skipped (own-sample
     /// queries). Fewer than k are returned when the tree holds fewer candidates.
     pub fn knn(&self, query: &[f64], k: usize, exclude: Option<usize>) -> Vec<(f64, usize)> {
@@ -235,16 +295,16 @@ impl KdTree {
         }
         let mut nb = Neighbours::<true>::new(k);
         let ex = exclude.map_or(u32::MAX, |e| e.min(u32::MAX as usize - 1) as u32);
-        fn go<const D: usize>(t: &KdTree, q: &[f64], nb: &mut Neighbours<true>, ex: u32) {
-            t.search::<D, true>(0, q, nb, ex)
+        fn go<const D: usize, M: Fold>(t: &KdTree, q: &[f64], nb: &mut Neighbours<true>, ex: u32) {
+            t.search::<D, M, true>(0, q, nb, ex)
         }
-        with_dim!(self.dim, go, self, query, &mut nb, ex);
+        with_dim!(self, go, self, query, &mut nb, ex);
         (0..nb.len)
             .map(|t| (nb.d2[t], nb.idx[t] as usize))
             .collect()
     }
 
-    /// For every point of this tree, `f` of the squared distance to its k-th nearest *other*
+    /// For every point of this tree, `f` of the distance measure to its k-th nearest *other*
     /// point of the same tree, returned in original index order. Requires k < n.
     pub fn map_kth_self<F>(&self, k: usize, f: F) -> Vec<f64>
     where
@@ -257,8 +317,8 @@ impl KdTree {
         self.map_kth_queries(self, k, true, f)
     }
 
-    /// For every point of `queries` (another tree, for its tree order), `f` of the squared
-    /// distance to its k-th nearest point of this tree, in the original index order of
+    /// For every point of `queries` (another tree, for its tree order), `f` of the distance
+    /// measure to its k-th nearest point of this tree, in the original index order of
     /// `queries`. Requires 1 ≤ k ≤ n and equal dimensions.
     pub fn map_kth_cross<F>(&self, queries: &KdTree, k: usize, f: F) -> Vec<f64>
     where
@@ -282,7 +342,7 @@ impl KdTree {
     where
         F: Fn(f64) -> f64 + Sync,
     {
-        fn go<const D: usize>(
+        fn go<const D: usize, M: Fold>(
             t: &KdTree,
             queries: &KdTree,
             k: usize,
@@ -299,38 +359,142 @@ impl KdTree {
                         nb.clear();
                         let q = &queries.data[s * dim..(s + 1) * dim];
                         let ex = if own { queries.index[s] } else { u32::MAX };
-                        t.search::<D, false>(0, q, nb, ex);
+                        t.search::<D, M, false>(0, q, nb, ex);
                         f(nb.worst)
                     },
                 )
                 .collect()
         }
-        let in_tree_order = with_dim!(self.dim, go, self, queries, k, own, &f);
-        let mut out = vec![0.0; queries.len()];
+        let in_tree_order = with_dim!(self, go, self, queries, k, own, &f);
+        queries.scatter(in_tree_order, 0.0)
+    }
+
+    /// For every point of `queries` (another tree of the same metric and dimension, or this
+    /// one), how many points of this tree lie at a distance measure strictly below its
+    /// radius (`radii` in the original index order of `queries`); a query point that is
+    /// also a point of this tree counts itself. Results in original index order.
+    pub fn count_within(&self, queries: &KdTree, radii: &[f64]) -> Vec<u32> {
+        assert_eq!(
+            (self.dim, self.metric),
+            (queries.dim, queries.metric),
+            "KdTree::count_within: trees differ in dimension or metric"
+        );
+        assert_eq!(radii.len(), queries.len(), "KdTree::count_within: radii");
+        fn go<const D: usize, M: Fold>(t: &KdTree, queries: &KdTree, radii: &[f64]) -> Vec<u32> {
+            let dim = t.dim;
+            (0..queries.len())
+                .into_par_iter()
+                .with_min_len(QUERY_CHUNK)
+                .map(|s| {
+                    let q = &queries.data[s * dim..(s + 1) * dim];
+                    let r = radii[queries.index[s] as usize];
+                    if t.is_empty() || !(t.box_dist::<D, M>(0, q) < r) {
+                        return 0;
+                    }
+                    t.count::<D, M>(0, q, r)
+                })
+                .collect()
+        }
+        let in_tree_order = with_dim!(self, go, self, queries, radii);
+        queries.scatter(in_tree_order, 0)
+    }
+
+    /// Values computed per point in tree order, put back into original index order.
+    fn scatter<T: Copy>(&self, in_tree_order: Vec<T>, zero: T) -> Vec<T> {
+        let mut out = vec![zero; self.len()];
         for (t, v) in in_tree_order.into_iter().enumerate() {
-            out[queries.index[t] as usize] = v;
+            out[self.index[t] as usize] = v;
         }
         out
     }
 
-    /// Squared distance from `q` to the bounding box of `node`: a lower bound, exact in
+    /// Points of the subtree at `node` strictly within `r` of `q`; the node's box is known
+    /// to reach inside `r`.
+    fn count<const D: usize, M: Fold>(&self, node: usize, q: &[f64], r: f64) -> u32 {
+        let nd = self.nodes[node];
+        if self.box_far::<D, M>(node, q) < r {
+            return nd.end - nd.start;
+        }
+        if nd.right == 0 {
+            return self.count_leaf::<D, M>(&nd, q, r);
+        }
+        let mut total = 0;
+        for child in [node + 1, nd.right as usize] {
+            if self.box_dist::<D, M>(child, q) < r {
+                total += self.count::<D, M>(child, q, r);
+            }
+        }
+        total
+    }
+
+    fn count_leaf<const D: usize, M: Fold>(&self, nd: &Node, q: &[f64], r: f64) -> u32 {
+        let (start, end) = (nd.start as usize, nd.end as usize);
+        let dim = if D == 0 { self.dim } else { D };
+        if nd.duplicates {
+            let p = &self.data[start * dim..(start + 1) * dim];
+            let d = (0..dim).fold(0.0, |s, j| M::fold(s, q[j] - p[j]));
+            return if d < r { (end - start) as u32 } else { 0 };
+        }
+        let d = self.leaf_distances::<D, M>(start, end, q);
+        d[..end - start].iter().filter(|&&d| d < r).count() as u32
+    }
+
+    /// The distance measures from `q` to the points of a leaf that is not all duplicates
+    /// (so of at most `LEAF_SIZE` points), in tree order.
+    #[inline(always)]
+    fn leaf_distances<const D: usize, M: Fold>(
+        &self,
+        start: usize,
+        end: usize,
+        q: &[f64],
+    ) -> [f64; LEAF_SIZE] {
+        let dim = if D == 0 { self.dim } else { D };
+        let len = end - start;
+        let block = &self.leaf_cols[start * dim..end * dim];
+        let mut d = [0.0; LEAF_SIZE];
+        for j in 0..dim {
+            let col = &block[j * len..(j + 1) * len];
+            let qj = q[j];
+            for (s, x) in d[..len].iter_mut().zip(col) {
+                *s = M::fold(*s, qj - x);
+            }
+        }
+        d
+    }
+
+    /// Distance measure from `q` to the farthest corner of the bounding box of `node`: an
+    /// upper bound, exact in floating point, of every point distance in it
+    /// (fl(hi_j − q_j) ≥ fl(p_j − q_j) for every point p, rounding being monotone).
+    #[inline(always)]
+    fn box_far<const D: usize, M: Fold>(&self, node: usize, q: &[f64]) -> f64 {
+        let dim = if D == 0 { self.dim } else { D };
+        let b = &self.bounds[2 * dim * node..2 * dim * (node + 1)];
+        let (lo, hi) = b.split_at(dim);
+        let mut s = 0.0;
+        for j in 0..dim {
+            s = M::fold(s, (q[j] - lo[j]).max(hi[j] - q[j]));
+        }
+        s
+    }
+
+    /// Distance measure from `q` to the bounding box of `node`: a lower bound, exact in
     /// floating point, of every point distance in it (see the module doc).
     #[inline(always)]
-    fn box_dist2<const D: usize>(&self, node: usize, q: &[f64]) -> f64 {
+    fn box_dist<const D: usize, M: Fold>(&self, node: usize, q: &[f64]) -> f64 {
         let dim = if D == 0 { self.dim } else { D };
         let b = &self.bounds[2 * dim * node..2 * dim * (node + 1)];
         let (lo, hi) = b.split_at(dim);
         let mut s = 0.0;
         for j in 0..dim {
             let gap = (lo[j] - q[j]).max(q[j] - hi[j]).max(0.0);
-            s += gap * gap;
+            s = M::fold(s, gap);
         }
         s
     }
 
     /// Depth-first search, nearer child first, pruning boxes that cannot beat the k-th
     /// distance. `D` = the dimension, or 0 for "read it from `self.dim`".
-    fn search<const D: usize, const TIES: bool>(
+    fn search<const D: usize, M: Fold, const TIES: bool>(
         &self,
         node: usize,
         q: &[f64],
@@ -339,26 +503,26 @@ impl KdTree {
     ) {
         let nd = self.nodes[node];
         if nd.right == 0 {
-            self.scan_leaf::<D, TIES>(&nd, q, nb, ex);
+            self.scan_leaf::<D, M, TIES>(&nd, q, nb, ex);
             return;
         }
         let (left, right) = (node + 1, nd.right as usize);
-        let (bl, br) = (self.box_dist2::<D>(left, q), self.box_dist2::<D>(right, q));
+        let (bl, br) = (self.box_dist::<D, M>(left, q), self.box_dist::<D, M>(right, q));
         let (near, b_near, far, b_far) = if bl <= br {
             (left, bl, right, br)
         } else {
             (right, br, left, bl)
         };
         if nb.admits(b_near) {
-            self.search::<D, TIES>(near, q, nb, ex);
+            self.search::<D, M, TIES>(near, q, nb, ex);
         }
         if nb.admits(b_far) {
-            self.search::<D, TIES>(far, q, nb, ex);
+            self.search::<D, M, TIES>(far, q, nb, ex);
         }
     }
 
     #[inline(always)]
-    fn scan_leaf<const D: usize, const TIES: bool>(
+    fn scan_leaf<const D: usize, M: Fold, const TIES: bool>(
         &self,
         nd: &Node,
         q: &[f64],
@@ -373,8 +537,7 @@ impl KdTree {
             let p = &self.data[start * dim..(start + 1) * dim];
             let mut d2 = 0.0;
             for j in 0..dim {
-                let u = q[j] - p[j];
-                d2 += u * u;
+                d2 = M::fold(d2, q[j] - p[j]);
             }
             for t in start..end {
                 let i = self.index[t];
@@ -385,19 +548,8 @@ impl KdTree {
             return;
         }
         // Not all identical, so at most LEAF_SIZE points.
-        let len = end - start;
-        let block = &self.leaf_cols[start * dim..end * dim];
-        let mut d2 = [0.0; LEAF_SIZE];
-        let d2 = &mut d2[..len];
-        for j in 0..dim {
-            let col = &block[j * len..(j + 1) * len];
-            let qj = q[j];
-            for (s, x) in d2.iter_mut().zip(col) {
-                let u = qj - x;
-                *s += u * u;
-            }
-        }
-        for (p, &d2) in d2.iter().enumerate() {
+        let d2 = self.leaf_distances::<D, M>(start, end, q);
+        for (p, &d2) in d2[..end - start].iter().enumerate() {
             if nb.admits(d2) {
                 let i = self.index[start + p];
                 if i != ex {

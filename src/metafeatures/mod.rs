@@ -69,9 +69,10 @@
 
 pub mod estimators;
 pub mod kdtree;
+pub mod ksg;
 
 use crate::batch::Batch;
-use kdtree::KdTree;
+use kdtree::{KdTree, Metric};
 use std::fmt;
 
 /// Number of metafeatures.
@@ -104,9 +105,23 @@ pub const NAMES: [&str; COUNT] = [
     "return_var",
 ];
 
+/// Which estimators give the conditional features (those of `a_given_s` and
+/// `next_given_sa`); the state features are the same k-NN ones under both.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Estimator {
+    /// Joint minus marginal, each a separate Euclidean k-NN estimate ([`estimators`]).
+    #[default]
+    Knn,
+    /// Shared radii: the k-th neighbour found in the joint space, counts within it in the
+    /// conditioning space, max-norm ([`ksg`]).
+    Ksg,
+}
+
 /// Estimator settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MetafeatureConfig {
+    /// The family of the conditional estimators.
+    pub estimator: Estimator,
     /// k of the k-NN estimators (≥ 1; lowered for tiny batches, see the module doc).
     pub k: usize,
     /// At most this many samples per batch (deterministic evenly spaced subsample; ≥ 2).
@@ -121,6 +136,7 @@ impl Default for MetafeatureConfig {
     /// far below any genuine nearest-neighbour distance of a few thousand samples).
     fn default() -> Self {
         MetafeatureConfig {
+            estimator: Estimator::Knn,
             k: 4,
             sample_cap: usize::MAX,
             dist_floor: 1e-10,
@@ -188,13 +204,29 @@ pub fn try_compute(
             None => cfg.k.min(cur.len() - 1),
         };
         let est = |cols: &[Column]| pair_estimates(&cur, prev.as_ref(), cols, k, cfg.dist_floor);
-        let (s, (sa, sas)) = rayon::join(
-            || est(&s_cols),
-            || rayon::join(|| est(&sa_cols), || est(&sas_cols)),
-        );
-        write_six(&mut phi[0..6], s);
-        write_six(&mut phi[6..12], sa.minus(&s));
-        write_six(&mut phi[12..18], sas.minus(&sa));
+        match cfg.estimator {
+            Estimator::Knn => {
+                let (s, (sa, sas)) = rayon::join(
+                    || est(&s_cols),
+                    || rayon::join(|| est(&sa_cols), || est(&sas_cols)),
+                );
+                write_six(&mut phi[0..6], s);
+                write_six(&mut phi[6..12], sa.minus(&s));
+                write_six(&mut phi[12..18], sas.minus(&sa));
+            }
+            Estimator::Ksg => {
+                let cond = |x: &[Column], y: &[Column]| {
+                    ksg_pair_estimates(&cur, prev.as_ref(), x, y, k, cfg.dist_floor)
+                };
+                let (s, (a_s, n_sa)) = rayon::join(
+                    || est(&s_cols),
+                    || rayon::join(|| cond(&obs, &act), || cond(&sa_cols, &next)),
+                );
+                write_six(&mut phi[0..6], s);
+                write_six(&mut phi[6..12], a_s);
+                write_six(&mut phi[12..18], n_sa);
+            }
+        }
     }
     phi[18] = current.return_mean();
     phi[19] = current.return_var();
@@ -313,15 +345,9 @@ fn subsample(n: usize, cap: usize) -> Vec<usize> {
 /// A coordinate counts as spread when max − min exceeds this fraction of its magnitude.
 const SPREAD_REL_TOL: f64 = 1e-12;
 
-/// H and C of the joint over `cols` for the pair; the first-step convention without `prev`.
-fn pair_estimates(
-    cur: &Rows,
-    prev: Option<&Rows>,
-    cols: &[Column],
-    k: usize,
-    dist_floor: f64,
-) -> PairEstimates {
-    // Pooled spreads decide the kept coordinates and the floor, the same for both batches.
+/// The coordinates of `cols` with a spread over the pair (both batches pooled, so the same
+/// for both), and the largest of those spreads.
+fn kept_columns(cur: &Rows, prev: Option<&Rows>, cols: &[Column]) -> (Vec<Column>, f64) {
     let mut kept = Vec::with_capacity(cols.len());
     let mut scale: f64 = 0.0;
     for &c in cols {
@@ -337,6 +363,19 @@ fn pair_estimates(
             scale = scale.max(spread);
         }
     }
+    (kept, scale)
+}
+
+/// H and C of the joint over `cols` for the pair; the first-step convention without `prev`.
+fn pair_estimates(
+    cur: &Rows,
+    prev: Option<&Rows>,
+    cols: &[Column],
+    k: usize,
+    dist_floor: f64,
+) -> PairEstimates {
+    // Pooled spreads decide the kept coordinates and the floor, the same for both batches.
+    let (kept, scale) = kept_columns(cur, prev, cols);
     if kept.is_empty() {
         return PairEstimates::POINT_MASS;
     }
@@ -365,6 +404,96 @@ fn pair_estimates(
                 c_prev_t: estimators::cross_entropy(&tp, &tc, k, floor),
             }
         }
+    }
+}
+
+/// The `ksg` H and C of the conditional `y_cols | x_cols` for the pair (first step as in
+/// [`pair_estimates`]). Kept coordinates and the floor come from the joint, as there; a
+/// target with no kept coordinate is a point mass given anything (0), a conditioning set
+/// with none leaves the target's own entropy.
+fn ksg_pair_estimates(
+    cur: &Rows,
+    prev: Option<&Rows>,
+    x_cols: &[Column],
+    y_cols: &[Column],
+    k: usize,
+    dist_floor: f64,
+) -> PairEstimates {
+    let (kx, _) = kept_columns(cur, prev, x_cols);
+    let (ky, _) = kept_columns(cur, prev, y_cols);
+    if ky.is_empty() {
+        return PairEstimates::POINT_MASS;
+    }
+    let (dx, dy) = (kx.len(), ky.len());
+    let rows = |r: &Rows| (r.matrix(&kx), r.matrix(&ky));
+    let (cur_rows, prev_rows) = (rows(cur), prev.map(rows));
+    let (mc, mp, ln_det) = ksg::normalise(
+        (&cur_rows.0, &cur_rows.1),
+        prev_rows.as_ref().map(|(x, y)| (&x[..], &y[..])),
+        dx,
+        dy,
+    );
+    let trees = |m: &ksg::Mapped| -> KsgTrees {
+        (
+            KdTree::build_with(&m.joint, dx + dy, Metric::Max),
+            (dx > 0).then(|| KdTree::build_with(&m.x, dx, Metric::Max)),
+        )
+    };
+    // The floor relative to the mapped coordinates' largest spread over the pair.
+    let mut scale: f64 = 0.0;
+    for j in 0..dx + dy {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for m in std::iter::once(&mc).chain(mp.as_ref()) {
+            for v in m.joint.iter().skip(j).step_by(dx + dy) {
+                lo = lo.min(*v);
+                hi = hi.max(*v);
+            }
+        }
+        scale = scale.max(hi - lo);
+    }
+    let (tc, tp) = match &mp {
+        Some(m) => {
+            let (a, b) = rayon::join(|| trees(&mc), || trees(m));
+            (a, Some(b))
+        }
+        None => (trees(&mc), None),
+    };
+    ksg_terms(&tc, tp.as_ref(), k, dist_floor * scale, ln_det)
+}
+
+/// The trees of one batch for a `ksg` conditional: the joint one and, unless there is
+/// nothing to condition on, the conditioning one.
+type KsgTrees = (KdTree, Option<KdTree>);
+
+/// H and C of both batches from their `ksg` trees, `ln_det` added to each (the first-step
+/// convention without `prev`).
+fn ksg_terms(
+    cur: &KsgTrees,
+    prev: Option<&KsgTrees>,
+    k: usize,
+    floor: f64,
+    ln_det: f64,
+) -> PairEstimates {
+    let h = |t: &KsgTrees| ksg::conditional_entropy(&t.0, t.1.as_ref(), k, floor) + ln_det;
+    let c = |p: &KsgTrees, q: &KsgTrees| {
+        ksg::conditional_cross_entropy(&p.0, p.1.as_ref(), &q.0, q.1.as_ref(), k, floor) + ln_det
+    };
+    match prev {
+        None => {
+            let h = h(cur);
+            PairEstimates {
+                h_t: h,
+                h_prev: h,
+                c_t_prev: h,
+                c_prev_t: h,
+            }
+        }
+        Some(p) => PairEstimates {
+            h_t: h(cur),
+            h_prev: h(p),
+            c_t_prev: c(cur, p),
+            c_prev_t: c(p, cur),
+        },
     }
 }
 

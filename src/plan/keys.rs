@@ -21,6 +21,7 @@ use serde::Serialize;
 
 use crate::env::{ParamDist, TaskDist};
 use crate::experiment::{Experiment, FqiCandidate, LambdaRange, Method};
+use crate::metafeatures::Estimator;
 use crate::policy::{Activation, Architecture};
 use crate::store::{sha256_hex, Key};
 use crate::trpo::{Algorithm, Baseline};
@@ -107,6 +108,10 @@ struct Session<'a> {
     inner: Inner,
     knn_k: usize,
     sample_cap: usize,
+    /// Only when not the default `knn`, so every key of a `knn` spec is what it was before
+    /// the field existed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    estimator: Option<&'static str>,
 }
 
 fn session(x: &Experiment) -> Session<'_> {
@@ -138,6 +143,10 @@ fn session(x: &Experiment) -> Session<'_> {
         },
         knn_k: s.metafeatures.k,
         sample_cap: s.metafeatures.sample_cap,
+        estimator: match s.metafeatures.estimator {
+            Estimator::Knn => None,
+            Estimator::Ksg => Some("ksg"),
+        },
     }
 }
 

@@ -19,6 +19,14 @@ pub struct MetaSpec {
     /// `{ count = 13 }` (the prototype).
     #[serde(default = "defaults::lambda_grid")]
     pub grid: LambdaGrid,
+    /// The estimators of the conditional metafeatures (those of p(a|s) and p(s'|s,a)):
+    /// `"knn"` (the default), each conditional the difference of two separate k-NN
+    /// estimates, joint minus marginal; or `"ksg"`, one k-th neighbour radius per sample
+    /// found in the joint space and counts within it in the conditioning space
+    /// (Kraskov–Stögbauer–Grassberger 2004, Frenzel–Pompe 2007; across batches
+    /// Wang–Kulkarni–Verdú 2009), so that the two terms' biases cancel.
+    #[serde(default)]
+    pub estimator: EstimatorName,
     /// k of the k-nearest-neighbour entropy and divergence estimators. Default 4.
     #[serde(default = "defaults::knn_k")]
     #[schemars(range(min = 1, max = 1000000))]
@@ -30,6 +38,17 @@ pub struct MetaSpec {
     /// Meta-discount γ̃ of FQI, in (0, 1] (the paper: 1).
     #[serde(default = "defaults::one")]
     pub discount: f64,
+}
+
+/// The family of the conditional metafeature estimators.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum EstimatorName {
+    /// Joint minus marginal k-NN estimates (Kozachenko–Leonenko, Leonenko–Pronzato–Savani).
+    #[default]
+    Knn,
+    /// Shared joint-space radii, marginal counts (Kraskov–Stögbauer–Grassberger).
+    Ksg,
 }
 
 /// The λ range: `[min, max]` and how λ_t is drawn on it.
