@@ -10,7 +10,7 @@
 //! shows up here, and the book's "Aggregates" chapter reads them beside the importances.
 
 use trmeta::batch::Batch;
-use trmeta::metafeatures::{compute, MetafeatureConfig, NAMES};
+use trmeta::metafeatures::{compute, Estimator, MetafeatureConfig, NAMES};
 use trmeta::rng::Rng;
 
 const LN_TAU: f64 = 1.837_877_066_409_345_3; // ln 2π
@@ -116,6 +116,18 @@ fn pair(d: usize, sigma_nu: f64) -> (System, System) {
 
 /// Estimated − analytic for the 18 distribution features.
 fn errors(d: usize, n: usize, horizon: usize, sigma_nu: f64, seed: u64) -> [f64; 18] {
+    errors_of(Estimator::Knn, d, n, horizon, sigma_nu, seed)
+}
+
+/// The same with the chosen estimator family.
+fn errors_of(
+    estimator: Estimator,
+    d: usize,
+    n: usize,
+    horizon: usize,
+    sigma_nu: f64,
+    seed: u64,
+) -> [f64; 18] {
     let (now, before) = pair(d, sigma_nu);
     let mut rng = Rng::new(seed);
     let (bt, bp) = (
@@ -123,6 +135,7 @@ fn errors(d: usize, n: usize, horizon: usize, sigma_nu: f64, seed: u64) -> [f64;
         before.sample(&mut rng, n, horizon),
     );
     let cfg = MetafeatureConfig {
+        estimator,
         sample_cap: 1000,
         ..MetafeatureConfig::default()
     };
@@ -191,4 +204,33 @@ fn where_the_features_carry_signal_and_where_they_do_not() {
     assert!(err("cartpole", 0.03)[index("h_next_given_sa_t")] > 7.0);
     // Eight samples (Elikoeidis' batch): the state entropy half a nat low.
     assert!(err("elikoeidis", 0.3)[index("h_s_t")] < -0.5);
+}
+
+/// The `ksg` family on the same batches (the state features are the same estimates): the
+/// book's table beside the pinned `knn` one. Its H(s'|s,a) is within 0.1 nats in every
+/// shape, near-deterministic Cartpole included (`knn`: +7.7).
+#[test]
+fn ksg_on_the_environments_shapes() {
+    let index = |f: &str| NAMES.iter().position(|n| *n == f).expect("name");
+    let cols = [
+        "h_a_given_s_t",
+        "kl_a_given_s_t_prev",
+        "kl_a_given_s_prev_t",
+        "h_next_given_sa_t",
+        "kl_next_given_sa_t_prev",
+    ];
+    for (name, sigma_nu, knn) in RECORDED {
+        let (_, d, n, horizon) = ENVS.iter().copied().find(|e| e.0 == name).expect("env");
+        let ksg = errors_of(Estimator::Ksg, d, n, horizon, sigma_nu, 7);
+        let row: Vec<String> = cols
+            .iter()
+            .map(|c| format!("{c} {:+.3} (knn {:+.3})", ksg[index(c)], knn[index(c)]))
+            .collect();
+        println!("{name} σ_ν = {sigma_nu}: {}", row.join(", "));
+        for i in 0..6 {
+            assert!((ksg[i] - knn[i]).abs() < 6e-5, "{name}: state feature {i} moved");
+        }
+        let h = ksg[index("h_next_given_sa_t")];
+        assert!(h.abs() < 0.1, "{name} σ_ν = {sigma_nu}: H(s'|s,a) error {h}");
+    }
 }

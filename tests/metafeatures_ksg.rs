@@ -157,16 +157,21 @@ fn conditional_entropies_give_the_published_ksg_mutual_information() {
             assert!((brute - lib).abs() < 1e-11, "dx {dx} dy {dy} k {k}: {brute} vs {lib}");
         }
     }
-    // And near the truth: bivariate Gaussian, I = −½ ln(1 − ρ²), ρ = 0.6: 0.2231 nats.
-    let mut x = Vec::new();
-    let mut y = Vec::new();
-    for _ in 0..4000 {
-        let a = rng.normal();
-        x.push(a);
-        y.push(0.6 * a + 0.8 * rng.normal());
+    // And near the truth: bivariate Gaussian, I = −½ ln(1 − ρ²), ρ = 0.6: 0.2231 nats. KSG
+    // I(1) is nearly unbiased here; the mean of 8 samples of n = 1000 has a standard error
+    // of about 0.006 (scikit-learn's own estimator: sd 0.0095 at n = 4000).
+    let mut mean = 0.0;
+    for _ in 0..8 {
+        let mut x = Vec::new();
+        let mut y = Vec::new();
+        for _ in 0..1000 {
+            let a = rng.normal();
+            x.push(a);
+            y.push(0.6 * a + 0.8 * rng.normal());
+        }
+        mean += ksg_i1_library(&x, &y, 1, 1, 4) / 8.0;
     }
-    let i1 = ksg_i1_library(&x, &y, 1, 1, 4);
-    assert!((i1 - 0.223_143_551).abs() < 0.02, "{i1}");
+    assert!((mean - 0.223_143_551).abs() < 0.02, "{mean}");
 }
 
 /// PCG's 64-bit LCG step (Knuth's MMIX constants) as 53-bit uniforms: exactly reproducible
@@ -226,9 +231,11 @@ fn cell(t: &[ErrorCell], est: Estimator, q: Quantity, d: usize, n: usize) -> f64
         .expect("cell")
 }
 
-/// The key inequalities on a small grid (6 seeds), in release a few seconds: in 6 and 9
+/// The key inequalities on a small grid (6 seeds; a few seconds in release): in 6 and 9
 /// dimensions the `ksg` conditional entropy and cross-entropy are nearer their closed forms
-/// than the `knn` ones, and their errors shrink from n = 250 to 1000.
+/// than the `knn` ones (by a factor of 5 and more), and the `ksg` entropy's error shrinks
+/// from n = 250 to 1000. (Its cross-entropy's does not everywhere: a residual bias of
+/// about −0.06 nats remains at n = 1000 and 4000 in the book's full table.)
 #[test]
 fn ksg_conditionals_beat_joint_minus_marginal_in_high_dimensions() {
     let ds = [2, 6, 9];
@@ -241,21 +248,30 @@ fn ksg_conditionals_beat_joint_minus_marginal_in_high_dimensions() {
                     cell(&t, Estimator::Knn, q, d, n),
                     cell(&t, Estimator::Ksg, q, d, n),
                 );
-                assert!(s < k, "d {d} n {n} {q:?}: ksg {s} knn {k}");
+                assert!(5.0 * s < k, "d {d} n {n} {q:?}: ksg {s} knn {k}");
             }
-            let (small, large) = (
-                cell(&t, Estimator::Ksg, q, d, 250),
-                cell(&t, Estimator::Ksg, q, d, 1000),
-            );
-            assert!(large < small, "d {d} {q:?}: ksg {small} → {large}");
         }
+        let (small, large) = (
+            cell(&t, Estimator::Ksg, Quantity::Entropy, d, 250),
+            cell(&t, Estimator::Ksg, Quantity::Entropy, d, 1000),
+        );
+        assert!(large < small, "d {d}: ksg H(Y|X) {small} → {large}");
+        assert!(large < 0.1, "d {d}: ksg H(Y|X) at n = 1000: {large}");
+    }
+    // Where joint minus marginal is fine (d = 2), ksg is as good.
+    for q in [Quantity::Entropy, Quantity::CrossEntropy, Quantity::Kl] {
+        let (k, s) = (
+            cell(&t, Estimator::Knn, q, 2, 1000),
+            cell(&t, Estimator::Ksg, q, 2, 1000),
+        );
+        assert!(s < 0.1 && k < 0.1, "d 2 {q:?}: ksg {s} knn {k}");
     }
 }
 
-/// The book's tables (metafeatures page): 20 seeds × n ∈ {250, 1000, 4000} × d = 1…9, both
-/// estimators, printed as Markdown; it also asserts the inequalities on the whole
-/// grid. `cargo test --release --test metafeatures_ksg -- --ignored --nocapture`
-/// (about a minute on one core).
+/// The book's tables ("How good the metafeatures are", Aggregates chapter): 20 seeds ×
+/// n ∈ {250, 1000, 4000} × d = 1…9, both estimators, printed as Markdown, then the `ksg`
+/// errors by n. `cargo test --release --test metafeatures_ksg -- --ignored --nocapture`
+/// (about a minute and a half on one core).
 #[test]
 #[ignore]
 fn full_error_table() {
