@@ -3,6 +3,10 @@
 //! - the full 20-feature vector of a Cartpole-shaped pair of batches, 12 800 samples each
 //!   (obs 4, act 1): ≤ 150 ms.
 //!
+//! - issue 30: the `ksg` vector costs ≤ 1.5× the `knn` one, both on one thread, at n = 1000
+//!   and 5000 samples per batch of a linear-Gaussian system with d_s = 3, d_a = 2 (so the
+//!   (s, a, s') joint has d = 8), no sample cap.
+//!
 //! Each runs on rayon's global pool and on a one-thread pool. On a shared machine wall time
 //! overstates the work, so the one-thread cases also print their CPU time per call, read from
 //! the pool thread's `/proc/thread-self/schedstat` (Linux; skipped elsewhere).
@@ -13,7 +17,7 @@ use std::hint::black_box;
 use trmeta::batch::Batch;
 use trmeta::metafeatures::estimators::entropy;
 use trmeta::metafeatures::kdtree::KdTree;
-use trmeta::metafeatures::{compute, MetafeatureConfig};
+use trmeta::metafeatures::{compute, Estimator, MetafeatureConfig};
 use trmeta::rng::Rng;
 
 /// Cartpole (Barto, Sutton & Anderson 1983; the gym constants): Euler steps of τ = 0.02 s,
@@ -108,6 +112,37 @@ fn print_cpu_ms<R>(name: &str, pool: &rayon::ThreadPool, calls: usize, f: impl F
     );
 }
 
+/// n samples of s ~ N(0, I₃), a = W s + 0.5 ε (d_a = 2), s' = 0.9 s + B a + 0.1 η: a batch
+/// whose (s, a, s') joint has d = 8.
+fn gaussian_batch(rng: &mut Rng, n: usize, shift: f64) -> Batch {
+    let (ds, da) = (3, 2);
+    let mut b = Batch {
+        obs_dim: ds,
+        act_dim: da,
+        horizon: n,
+        gamma: 1.0,
+        traj_starts: vec![0, n],
+        returns: vec![0.0],
+        rewards: vec![0.0; n],
+        timesteps: (0..n).collect(),
+        terminal: vec![false; n],
+        ..Batch::default()
+    };
+    for _ in 0..n {
+        let s: Vec<f64> = (0..ds).map(|_| shift + rng.normal()).collect();
+        let a: Vec<f64> = (0..da)
+            .map(|i| 0.4 * s[i] - 0.3 * s[(i + 1) % ds] + 0.5 * rng.normal())
+            .collect();
+        for j in 0..ds {
+            b.next_obs
+                .push(0.9 * s[j] + 0.2 * a[j % da] + 0.1 * rng.normal());
+        }
+        b.obs.extend(s);
+        b.actions.extend(a);
+    }
+    b
+}
+
 fn benches(c: &mut Criterion) {
     let one_thread = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
@@ -143,6 +178,21 @@ fn benches(c: &mut Criterion) {
         3,
         full,
     );
+
+    for n in [1000, 5000] {
+        let b_prev = gaussian_batch(&mut rng, n, 0.0);
+        let b_t = gaussian_batch(&mut rng, n, 0.1);
+        for (label, estimator) in [("knn", Estimator::Knn), ("ksg", Estimator::Ksg)] {
+            let cfg = MetafeatureConfig {
+                estimator,
+                ..MetafeatureConfig::default()
+            };
+            let vector = || compute(black_box(&b_t), Some(black_box(&b_prev)), &cfg);
+            let name = format!("metafeatures_{label}_d8_n{n}_1thread");
+            c.bench_function(&name, |b| b.iter(|| one_thread.install(vector)));
+            print_cpu_ms(&name, &one_thread, if n == 1000 { 10 } else { 3 }, vector);
+        }
+    }
 }
 
 criterion_group! {

@@ -228,9 +228,15 @@ fn ksg_on_the_environments_shapes() {
             .collect();
         println!("{name} σ_ν = {sigma_nu}: {}", row.join(", "));
         for i in 0..6 {
-            assert!((ksg[i] - knn[i]).abs() < 6e-5, "{name}: state feature {i} moved");
+            assert!(
+                (ksg[i] - knn[i]).abs() < 6e-5,
+                "{name}: state feature {i} moved"
+            );
         }
         let h = ksg[index("h_next_given_sa_t")];
-        assert!(h.abs() < 0.1, "{name} σ_ν = {sigma_nu}: H(s'|s,a) error {h}");
+        assert!(
+            h.abs() < 0.1,
+            "{name} σ_ν = {sigma_nu}: H(s'|s,a) error {h}"
+        );
     }
 }

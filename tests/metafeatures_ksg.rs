@@ -69,7 +69,9 @@ fn max_norm_kth_distances_and_radius_counts_equal_brute_force() {
             for i in 0..n {
                 let q = row(&a, i);
                 let brute = |p: &[f64], len: usize| {
-                    (0..len).filter(|&j| max_dist(&q, &row(p, j)) < radii[i]).count() as u32
+                    (0..len)
+                        .filter(|&j| max_dist(&q, &row(p, j)) < radii[i])
+                        .count() as u32
                 };
                 assert_eq!(in_a[i], brute(&a, n), "dim {dim} tied {tied} count {i}");
                 assert_eq!(in_b[i], brute(&b, m), "dim {dim} tied {tied} count {i}");
@@ -112,8 +114,12 @@ fn ksg_i1_brute(x: &[f64], y: &[f64], dx: usize, dy: usize, k: usize) -> f64 {
             .collect();
         d.sort_by(f64::total_cmp);
         let eps = d[k - 1];
-        let nx = (0..n).filter(|&j| j != i && max_dist(xi(i), xi(j)) < eps).count();
-        let ny = (0..n).filter(|&j| j != i && max_dist(yi(i), yi(j)) < eps).count();
+        let nx = (0..n)
+            .filter(|&j| j != i && max_dist(xi(i), xi(j)) < eps)
+            .count();
+        let ny = (0..n)
+            .filter(|&j| j != i && max_dist(yi(i), yi(j)) < eps)
+            .count();
         sum += digamma_int(nx + 1) + digamma_int(ny + 1);
     }
     digamma_int(k) + digamma_int(n) - sum / n as f64
@@ -154,7 +160,10 @@ fn conditional_entropies_give_the_published_ksg_mutual_information() {
         for k in [1, 4, 7] {
             let brute = ksg_i1_brute(&x, &y, dx, dy, k);
             let lib = ksg_i1_library(&x, &y, dx, dy, k);
-            assert!((brute - lib).abs() < 1e-11, "dx {dx} dy {dy} k {k}: {brute} vs {lib}");
+            assert!(
+                (brute - lib).abs() < 1e-11,
+                "dx {dx} dy {dy} k {k}: {brute} vs {lib}"
+            );
         }
     }
     // And near the truth: bivariate Gaussian, I = −½ ln(1 − ρ²), ρ = 0.6: 0.2231 nats. KSG
@@ -219,7 +228,10 @@ fn ksg_mutual_information_matches_scikit_learn() {
         .collect();
     for (k, want) in SKLEARN_MI {
         let got = ksg_i1_library(&u, &y, 1, 1, k);
-        assert!((got - want).abs() < 1e-12, "k = {k}: {got} vs scikit-learn {want}");
+        assert!(
+            (got - want).abs() < 1e-12,
+            "k = {k}: {got} vs scikit-learn {want}"
+        );
     }
 }
 
@@ -281,8 +293,35 @@ fn full_error_table() {
     println!("{}", conditional_gaussian::markdown(&t, &ds, &ns));
     for &d in &ds {
         for q in [Quantity::Entropy, Quantity::CrossEntropy, Quantity::Kl] {
-            let e: Vec<f64> = ns.iter().map(|&n| cell(&t, Estimator::Ksg, q, d, n)).collect();
+            let e: Vec<f64> = ns
+                .iter()
+                .map(|&n| cell(&t, Estimator::Ksg, q, d, n))
+                .collect();
             println!("ksg {q:?} d {d}: {e:?}");
         }
     }
+}
+
+/// The `ksg` vector is the same bits on 1 and 3 threads (counts are integers, sums run in
+/// sample order) and on a rerun.
+#[test]
+fn ksg_vector_is_bit_identical_across_thread_counts() {
+    let (now, before) = conditional_gaussian::Step::pair(7, &mut Rng::new(5));
+    let mut rng = Rng::new(6);
+    let (bt, bp) = (now.sample(&mut rng, 700), before.sample(&mut rng, 600));
+    let cfg = trmeta::metafeatures::MetafeatureConfig {
+        estimator: Estimator::Ksg,
+        ..Default::default()
+    };
+    let on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool")
+            .install(|| trmeta::metafeatures::compute(&bt, Some(&bp), &cfg))
+    };
+    let bits = |phi: [f64; trmeta::metafeatures::COUNT]| phi.map(f64::to_bits);
+    let one = bits(on(1));
+    assert_eq!(one, bits(on(3)));
+    assert_eq!(one, bits(on(1)));
 }

@@ -207,12 +207,15 @@ fn combine(eps: &[f64], counts: &[u32], k: usize, dy: usize) -> f64 {
         sum_psi += psi[c as usize + 1];
         sum_ln += libm::log(e);
     }
-    sum_psi / n as f64 - digamma_int(k)
-        + dy as f64 * (std::f64::consts::LN_2 + sum_ln / n as f64)
+    sum_psi / n as f64 - digamma_int(k) + dy as f64 * (std::f64::consts::LN_2 + sum_ln / n as f64)
 }
 
 fn check_max(t: &KdTree, what: &str) {
-    assert_eq!(t.metric(), Metric::Max, "ksg: the {what} tree must use the max-norm");
+    assert_eq!(
+        t.metric(),
+        Metric::Max,
+        "ksg: the {what} tree must use the max-norm"
+    );
 }
 
 /// Ĥ(Y|X) of one sample. `joint` holds the points (x, y) (any column order), `x` the same

@@ -25,7 +25,19 @@
 //! joint and marginal KL). Actions are the raw Gaussian draws of the batch, never the clipped
 //! ones: clipping piles samples up on the bounds as exact duplicates.
 //!
-//! Coordinates are **not standardised**: the features are differential entropies in the
+//! A second family for the conditional features, chosen by [`MetafeatureConfig::estimator`]
+//! ([`Estimator::Ksg`], the spec's `meta.estimator = "ksg"`; [`ksg`] has the formulas and
+//! their references): H(a|s), H(s'|s,a) and the matching cross-entropies are estimated
+//! *directly*, with one k-th neighbour radius per sample found in the joint space under the
+//! max-norm and counts within it in the conditioning space (Kraskov–Stögbauer–Grassberger,
+//! Frenzel–Pompe; across the pair's two batches after Wang–Kulkarni–Verdú), so the joint
+//! and marginal biases cancel instead of adding up. Before that, the pair's samples pass a
+//! shared affine map, x standardised and y replaced by its standardised residual from the
+//! pooled least-squares regression on x ([`ksg::normalise`]); conditional entropies and
+//! cross-entropies move under it by exactly ln|det S|, which is added back. The state
+//! features are the `knn` ones under both families, and KL = C − H as above.
+//!
+//! Coordinates are **not standardised** (by `knn`): the features are differential entropies in the
 //! units of the environment. (Any rescaling would shift each entropy by ln|det scale| and
 //! would have to be shared by both batches of a pair; leaving the data as it is keeps the
 //! features comparable across steps of a session without that bookkeeping.)

@@ -83,7 +83,11 @@ impl Step {
                 .map(|a| a + 0.15 * r * rng.uniform(-1.0, 1.0))
                 .collect(),
             b: (0..dy).map(|_| 0.05 * rng.uniform(-1.0, 1.0)).collect(),
-            l: before.l.iter().map(|x| x * rng.uniform(0.85, 1.15)).collect(),
+            l: before
+                .l
+                .iter()
+                .map(|x| x * rng.uniform(0.85, 1.15))
+                .collect(),
         };
         (now, before)
     }
@@ -138,9 +142,7 @@ impl Step {
         let (dx, dy) = (self.dx, self.dy);
         let d: Vec<f64> = self.a.iter().zip(&q.a).map(|(a, b)| a - b).collect();
         let mean: Vec<f64> = (0..dy)
-            .map(|i| {
-                (0..dx).map(|j| d[i * dx + j] * self.mu[j]).sum::<f64>() + self.b[i] - q.b[i]
-            })
+            .map(|i| (0..dx).map(|j| d[i * dx + j] * self.mu[j]).sum::<f64>() + self.b[i] - q.b[i])
             .collect();
         let norm2 = |v: &[f64]| solve_lower(&q.l, dy, v).iter().map(|x| x * x).sum::<f64>();
         let mut quad = norm2(&mean);
@@ -242,7 +244,9 @@ pub fn markdown(t: &[ErrorCell], ds: &[usize], ns: &[usize]) -> String {
         (Quantity::CrossEntropy, "C(Y|X)"),
         (Quantity::Kl, "KL(Y|X)"),
     ] {
-        s += &format!("\n{title}: mean absolute error, nats (mean signed error)\n\n| d (d_x + d_y) |");
+        s += &format!(
+            "\n{title}: mean absolute error, nats (mean signed error)\n\n| d (d_x + d_y) |"
+        );
         for n in ns {
             s += &format!(" knn n={n} | ksg n={n} |");
         }

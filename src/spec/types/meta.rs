@@ -24,7 +24,9 @@ pub struct MetaSpec {
     /// estimates, joint minus marginal; or `"ksg"`, one k-th neighbour radius per sample
     /// found in the joint space and counts within it in the conditioning space
     /// (Kraskov–Stögbauer–Grassberger 2004, Frenzel–Pompe 2007; across batches
-    /// Wang–Kulkarni–Verdú 2009), so that the two terms' biases cancel.
+    /// Wang–Kulkarni–Verdú 2009), so that the two terms' biases cancel, on the pair's samples
+    /// with y replaced by its standardised residual from a least-squares fit on x (an exact
+    /// change of variables, corrected for). The state features are the same under both.
     #[serde(default)]
     pub estimator: EstimatorName,
     /// k of the k-nearest-neighbour entropy and divergence estimators. Default 4.

@@ -67,12 +67,19 @@ impl Fold for SquaredSum {
     }
 }
 
-/// max_j |u_j|.
+/// max_j |u_j|. A plain comparison, not `f64::max` (whose NaN rule costs a blend per lane):
+/// the same value for the finite, non-negative operands here (the first is +0 or an earlier
+/// |u|), so the same bits.
 struct MaxAbs;
 impl Fold for MaxAbs {
     #[inline(always)]
     fn fold(acc: f64, u: f64) -> f64 {
-        acc.max(u.abs())
+        let a = u.abs();
+        if a > acc {
+            a
+        } else {
+            acc
+        }
     }
 }
 
@@ -216,6 +223,8 @@ macro_rules! with_dim {
         }
     };
 }
+
+mod count;
 
 impl KdTree {
     /// Builds the Euclidean tree over `points` (row-major, n × dim). `dim` must be positive
@@ -369,36 +378,6 @@ impl KdTree {
         queries.scatter(in_tree_order, 0.0)
     }
 
-    /// For every point of `queries` (another tree of the same metric and dimension, or this
-    /// one), how many points of this tree lie at a distance measure strictly below its
-    /// radius (`radii` in the original index order of `queries`); a query point that is
-    /// also a point of this tree counts itself. Results in original index order.
-    pub fn count_within(&self, queries: &KdTree, radii: &[f64]) -> Vec<u32> {
-        assert_eq!(
-            (self.dim, self.metric),
-            (queries.dim, queries.metric),
-            "KdTree::count_within: trees differ in dimension or metric"
-        );
-        assert_eq!(radii.len(), queries.len(), "KdTree::count_within: radii");
-        fn go<const D: usize, M: Fold>(t: &KdTree, queries: &KdTree, radii: &[f64]) -> Vec<u32> {
-            let dim = t.dim;
-            (0..queries.len())
-                .into_par_iter()
-                .with_min_len(QUERY_CHUNK)
-                .map(|s| {
-                    let q = &queries.data[s * dim..(s + 1) * dim];
-                    let r = radii[queries.index[s] as usize];
-                    if t.is_empty() || !(t.box_dist::<D, M>(0, q) < r) {
-                        return 0;
-                    }
-                    t.count::<D, M>(0, q, r)
-                })
-                .collect()
-        }
-        let in_tree_order = with_dim!(self, go, self, queries, radii);
-        queries.scatter(in_tree_order, 0)
-    }
-
     /// Values computed per point in tree order, put back into original index order.
     fn scatter<T: Copy>(&self, in_tree_order: Vec<T>, zero: T) -> Vec<T> {
         let mut out = vec![zero; self.len()];
@@ -406,37 +385,6 @@ impl KdTree {
             out[self.index[t] as usize] = v;
         }
         out
-    }
-
-    /// Points of the subtree at `node` strictly within `r` of `q`; the node's box is known
-    /// to reach inside `r`.
-    fn count<const D: usize, M: Fold>(&self, node: usize, q: &[f64], r: f64) -> u32 {
-        let nd = self.nodes[node];
-        if self.box_far::<D, M>(node, q) < r {
-            return nd.end - nd.start;
-        }
-        if nd.right == 0 {
-            return self.count_leaf::<D, M>(&nd, q, r);
-        }
-        let mut total = 0;
-        for child in [node + 1, nd.right as usize] {
-            if self.box_dist::<D, M>(child, q) < r {
-                total += self.count::<D, M>(child, q, r);
-            }
-        }
-        total
-    }
-
-    fn count_leaf<const D: usize, M: Fold>(&self, nd: &Node, q: &[f64], r: f64) -> u32 {
-        let (start, end) = (nd.start as usize, nd.end as usize);
-        let dim = if D == 0 { self.dim } else { D };
-        if nd.duplicates {
-            let p = &self.data[start * dim..(start + 1) * dim];
-            let d = (0..dim).fold(0.0, |s, j| M::fold(s, q[j] - p[j]));
-            return if d < r { (end - start) as u32 } else { 0 };
-        }
-        let d = self.leaf_distances::<D, M>(start, end, q);
-        d[..end - start].iter().filter(|&&d| d < r).count() as u32
     }
 
     /// The distance measures from `q` to the points of a leaf that is not all duplicates
@@ -460,21 +408,6 @@ impl KdTree {
             }
         }
         d
-    }
-
-    /// Distance measure from `q` to the farthest corner of the bounding box of `node`: an
-    /// upper bound, exact in floating point, of every point distance in it
-    /// (fl(hi_j − q_j) ≥ fl(p_j − q_j) for every point p, rounding being monotone).
-    #[inline(always)]
-    fn box_far<const D: usize, M: Fold>(&self, node: usize, q: &[f64]) -> f64 {
-        let dim = if D == 0 { self.dim } else { D };
-        let b = &self.bounds[2 * dim * node..2 * dim * (node + 1)];
-        let (lo, hi) = b.split_at(dim);
-        let mut s = 0.0;
-        for j in 0..dim {
-            s = M::fold(s, (q[j] - lo[j]).max(hi[j] - q[j]));
-        }
-        s
     }
 
     /// Distance measure from `q` to the bounding box of `node`: a lower bound, exact in
@@ -507,7 +440,10 @@ impl KdTree {
             return;
         }
         let (left, right) = (node + 1, nd.right as usize);
-        let (bl, br) = (self.box_dist::<D, M>(left, q), self.box_dist::<D, M>(right, q));
+        let (bl, br) = (
+            self.box_dist::<D, M>(left, q),
+            self.box_dist::<D, M>(right, q),
+        );
         let (near, b_near, far, b_far) = if bl <= br {
             (left, bl, right, br)
         } else {

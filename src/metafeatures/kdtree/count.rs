@@ -1,0 +1,84 @@
+//! Radius counts: how many points of a tree lie strictly within a radius of each query point
+//! (the marginal counts n_x of the KSG estimators), exact and in original index order.
+
+use rayon::prelude::*;
+
+use super::{Fold, KdTree, MaxAbs, Metric, Node, SquaredSum, QUERY_CHUNK};
+
+impl KdTree {
+    /// For every point of `queries` (another tree of the same metric and dimension, or this
+    /// one), how many points of this tree lie at a distance measure strictly below its
+    /// radius (`radii` in the original index order of `queries`); a query point that is
+    /// also a point of this tree counts itself. Results in original index order.
+    pub fn count_within(&self, queries: &KdTree, radii: &[f64]) -> Vec<u32> {
+        assert_eq!(
+            (self.dim, self.metric),
+            (queries.dim, queries.metric),
+            "KdTree::count_within: trees differ in dimension or metric"
+        );
+        assert_eq!(radii.len(), queries.len(), "KdTree::count_within: radii");
+        fn go<const D: usize, M: Fold>(t: &KdTree, queries: &KdTree, radii: &[f64]) -> Vec<u32> {
+            let dim = t.dim;
+            (0..queries.len())
+                .into_par_iter()
+                .with_min_len(QUERY_CHUNK)
+                .map(|s| {
+                    let q = &queries.data[s * dim..(s + 1) * dim];
+                    let r = radii[queries.index[s] as usize];
+                    if t.is_empty() || !(t.box_dist::<D, M>(0, q) < r) {
+                        return 0;
+                    }
+                    t.count::<D, M>(0, q, r)
+                })
+                .collect()
+        }
+        let in_tree_order = with_dim!(self, go, self, queries, radii);
+        queries.scatter(in_tree_order, 0)
+    }
+
+    /// Points of the subtree at `node` strictly within `r` of `q`; the node's box is known
+    /// to reach inside `r`.
+    fn count<const D: usize, M: Fold>(&self, node: usize, q: &[f64], r: f64) -> u32 {
+        let nd = self.nodes[node];
+        if self.box_far::<D, M>(node, q) < r {
+            return nd.end - nd.start;
+        }
+        if nd.right == 0 {
+            return self.count_leaf::<D, M>(&nd, q, r);
+        }
+        let mut total = 0;
+        for child in [node + 1, nd.right as usize] {
+            if self.box_dist::<D, M>(child, q) < r {
+                total += self.count::<D, M>(child, q, r);
+            }
+        }
+        total
+    }
+
+    fn count_leaf<const D: usize, M: Fold>(&self, nd: &Node, q: &[f64], r: f64) -> u32 {
+        let (start, end) = (nd.start as usize, nd.end as usize);
+        let dim = if D == 0 { self.dim } else { D };
+        if nd.duplicates {
+            let p = &self.data[start * dim..(start + 1) * dim];
+            let d = (0..dim).fold(0.0, |s, j| M::fold(s, q[j] - p[j]));
+            return if d < r { (end - start) as u32 } else { 0 };
+        }
+        let d = self.leaf_distances::<D, M>(start, end, q);
+        d[..end - start].iter().filter(|&&d| d < r).count() as u32
+    }
+
+    /// Distance measure from `q` to the farthest corner of the bounding box of `node`: an
+    /// upper bound, exact in floating point, of every point distance in it
+    /// (fl(hi_j − q_j) ≥ fl(p_j − q_j) for every point p, rounding being monotone).
+    #[inline(always)]
+    fn box_far<const D: usize, M: Fold>(&self, node: usize, q: &[f64]) -> f64 {
+        let dim = if D == 0 { self.dim } else { D };
+        let b = &self.bounds[2 * dim * node..2 * dim * (node + 1)];
+        let (lo, hi) = b.split_at(dim);
+        let mut s = 0.0;
+        for j in 0..dim {
+            s = M::fold(s, (q[j] - lo[j]).max(hi[j] - q[j]));
+        }
+        s
+    }
+}
