@@ -3,9 +3,12 @@
 //! - the full 20-feature vector of a Cartpole-shaped pair of batches, 12 800 samples each
 //!   (obs 4, act 1): ≤ 150 ms.
 //!
-//! - issue 30: the `ksg` vector costs ≤ 1.5× the `knn` one, both on one thread, at n = 1000
-//!   and 5000 samples per batch of a linear-Gaussian system with d_s = 3, d_a = 2 (so the
-//!   (s, a, s') joint has d = 8), no sample cap.
+//! - issue 30's target: the `ksg` vector at ≤ 1.5× the `knn` one, both on one thread, at
+//!   n = 1000 and 5000 samples per batch of a linear-Gaussian system with d_s = 3, d_a = 2
+//!   (so the (s, a, s') joint has d = 8), no sample cap. Measured (CPU time, shared 2-core
+//!   AMD EPYC, AVX2): 14.3 → 25.3 ms (1.8×) and 123 → 255 ms (2.1×), missed: the normalised
+//!   joint `ksg` searches is genuinely 8-dimensional, the raw one `knn` searches nearly
+//!   degenerate.
 //!
 //! Each runs on rayon's global pool and on a one-thread pool. On a shared machine wall time
 //! overstates the work, so the one-thread cases also print their CPU time per call, read from
