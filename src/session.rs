@@ -287,7 +287,7 @@ fn all_finite(xs: &[f64]) -> bool {
 /// `rollout_base` seeds the rollout noise of every batch (see [`rollout_seed`]). A non-finite
 /// return, metafeature or λ ends the session early with [`SessionLog::stopped`] set; an update
 /// that meets a non-finite value is rejected by the inner learner, logged, and the session goes
-/// on. Never panics on numerical trouble.
+/// on. Never panics on numerical trouble. [`run_many`] with this one chooser.
 pub fn run(
     env: &Env,
     policy: Policy,
@@ -295,101 +295,243 @@ pub fn run(
     chooser: &mut dyn Chooser,
     rollout_base: u64,
 ) -> SessionLog {
-    let sample = |policy: &Policy, t: usize| -> Batch {
-        let mut rng = Rng::new(rollout_seed(rollout_base, t));
+    let mut logs = run_many(env, policy, cfg, &mut [chooser], rollout_base);
+    logs.pop().unwrap_or_else(|| SessionLog {
+        steps: Vec::new(),
+        final_return_mean: f64::NAN,
+        final_return_var: f64::NAN,
+        final_phi: Vec::new(),
+        stopped: None,
+    })
+}
+
+/// One session per chooser, all from the same task, initial policy, settings and rollout
+/// base: their logs in chooser order, each exactly the one [`run`] gives that chooser alone.
+///
+/// Such sessions see the same batches until their choosers first pick different λ: B_t is a
+/// function of the initial policy, the rollout noise of step t (the base and t only) and the
+/// λ chosen before t. So they run as a tree, depth first: every distinct prefix
+/// λ_0, …, λ_{t−1} of the sessions is one node, whose batch B_t, φ_t (when a chooser there
+/// reads it) and update direction ([`trpo::Direction`], the same for every λ) are computed
+/// once; each distinct λ_t chosen there is one line search, one B_{t+1} and one child.
+/// Every value a session logs comes from the same operations on the same inputs as alone.
+pub fn run_many(
+    env: &Env,
+    policy: Policy,
+    cfg: &SessionConfig,
+    choosers: &mut [&mut dyn Chooser],
+    rollout_base: u64,
+) -> Vec<SessionLog> {
+    let tree = Tree {
+        env,
+        cfg,
+        rollout_base,
+    };
+    let members: Vec<Member<'_, '_>> = choosers
+        .iter_mut()
+        .enumerate()
+        .map(|(index, chooser)| Member {
+            index,
+            reads: cfg.record_features || chooser.reads_features(),
+            chooser: &mut **chooser,
+            steps: Vec::with_capacity(cfg.steps),
+        })
+        .collect();
+    let mut logs: Vec<Option<SessionLog>> = (0..members.len()).map(|_| None).collect();
+    let b_0 = tree.sample(&policy, 0);
+    tree.grow(0, &policy, &b_0, None, members, &mut logs);
+    logs.into_iter().flatten().collect()
+}
+
+/// What [`run_many`]'s nodes share: the task, the settings and the rollout base.
+struct Tree<'e> {
+    env: &'e Env,
+    cfg: &'e SessionConfig,
+    rollout_base: u64,
+}
+
+/// One session of [`run_many`] on its way down the tree.
+struct Member<'c, 'd> {
+    /// Its position among the choosers (and the logs).
+    index: usize,
+    chooser: &'c mut (dyn Chooser + 'd),
+    /// Whether it computes φ_t: it records features or its chooser reads them.
+    reads: bool,
+    steps: Vec<StepLog>,
+}
+
+impl Tree<'_> {
+    /// B_t of `policy`.
+    fn sample(&self, policy: &Policy, t: usize) -> Batch {
+        let mut rng = Rng::new(rollout_seed(self.rollout_base, t));
+        let cfg = self.cfg;
         rollout(
-            env,
+            self.env,
             policy,
             cfg.trajectories,
             cfg.horizon,
             cfg.gamma,
             &mut rng,
         )
-    };
-    let mut policy = policy;
-    let mut steps = Vec::with_capacity(cfg.steps);
-    let mut previous: Option<Batch> = None;
-    let mut current = sample(&policy, 0);
-    let mut stopped = None;
-    let compute_phi = cfg.record_features || chooser.reads_features();
-    for t in 0..cfg.steps {
+    }
+
+    /// The node of the `members`' common prefix λ_0, …, λ_{t−1}: policy π_t, batch B_t
+    /// (`current`) and B_{t−1} (`previous`). Each member's log goes to `logs` when its session
+    /// ends, here or below.
+    fn grow(
+        &self,
+        t: usize,
+        policy: &Policy,
+        current: &Batch,
+        previous: Option<&Batch>,
+        members: Vec<Member<'_, '_>>,
+        logs: &mut [Option<SessionLog>],
+    ) {
+        let cfg = self.cfg;
+        if t == cfg.steps {
+            let final_phi = (cfg.record_features && final_stats_finite(current))
+                .then(|| features(current, previous, &cfg.metafeatures, cfg.steps));
+            for m in members {
+                let (phi, stopped) = match &final_phi {
+                    Some(Ok(phi)) => (phi.to_vec(), None),
+                    Some(Err(reason)) => (
+                        Vec::new(),
+                        Some(Stopped {
+                            step: cfg.steps,
+                            reason: reason.clone(),
+                        }),
+                    ),
+                    None => (Vec::new(), None),
+                };
+                self.end(m, current, phi, stopped, logs);
+            }
+            return;
+        }
         let j_t = current.return_mean();
         let var_t = current.return_var();
         if !j_t.is_finite() || !var_t.is_finite() {
-            stopped = Some(Stopped {
-                step: t,
-                reason: format!("non-finite return statistics of B_{t}: mean {j_t}, var {var_t}"),
-            });
-            break;
+            for m in members {
+                let reason =
+                    format!("non-finite return statistics of B_{t}: mean {j_t}, var {var_t}");
+                self.end(
+                    m,
+                    current,
+                    Vec::new(),
+                    Some(Stopped { step: t, reason }),
+                    logs,
+                );
+            }
+            return;
         }
-        let phi = if compute_phi {
-            match features(&current, previous.as_ref(), &cfg.metafeatures, t) {
-                Ok(phi) => Some(phi),
-                Err(reason) => {
-                    stopped = Some(Stopped { step: t, reason });
-                    break;
+        let phi = members
+            .iter()
+            .any(|m| m.reads)
+            .then(|| features(current, previous, &cfg.metafeatures, t));
+        // The members that go on, grouped by λ_t (bit for bit), in order of first choice.
+        let mut groups: Vec<(f64, Vec<Member<'_, '_>>)> = Vec::new();
+        for mut m in members {
+            let seen = match (&phi, m.reads) {
+                (Some(Ok(phi)), true) => Some(phi),
+                (Some(Err(reason)), true) => {
+                    let stopped = Stopped {
+                        step: t,
+                        reason: reason.clone(),
+                    };
+                    self.end(m, current, Vec::new(), Some(stopped), logs);
+                    continue;
+                }
+                _ => None,
+            };
+            let lambda = m.chooser.choose(seen.unwrap_or(&UNREAD), t);
+            if !(lambda.is_finite() && lambda > 0.0) {
+                let stopped = Stopped {
+                    step: t,
+                    reason: format!("chooser returned lambda {lambda} at step {t}"),
+                };
+                self.end(m, current, Vec::new(), Some(stopped), logs);
+                continue;
+            }
+            m.steps.push(StepLog {
+                t,
+                return_mean: j_t,
+                return_var: var_t,
+                lambda,
+                kl: 0.0,
+                surrogate_change: 0.0,
+                halvings: 0,
+                accepted: false,
+                non_finite: false,
+                phi: seen.map(|p| p.to_vec()).unwrap_or_default(),
+                reward: 0.0,
+            });
+            match groups
+                .iter_mut()
+                .find(|(l, _)| l.to_bits() == lambda.to_bits())
+            {
+                Some((_, group)) => group.push(m),
+                None => groups.push((lambda, vec![m])),
+            }
+        }
+        if groups.is_empty() {
+            return;
+        }
+        let direction = trpo::Direction::new(policy, current, &cfg.trpo);
+        for (lambda, mut group) in groups {
+            let (next_policy, report) = match &direction {
+                Ok(d) => d.step(lambda),
+                Err(report) => (policy.clone(), report.clone()),
+            };
+            let next = self.sample(&next_policy, t + 1);
+            let reward = next.return_mean() - j_t;
+            for m in &mut group {
+                if let Some(s) = m.steps.last_mut() {
+                    s.kl = report.kl;
+                    s.surrogate_change = report.surrogate_change;
+                    s.halvings = report.halvings;
+                    s.accepted = report.accepted;
+                    s.non_finite = report.non_finite;
+                    s.reward = reward;
                 }
             }
-        } else {
-            None
-        };
-        let lambda = chooser.choose(phi.as_ref().unwrap_or(&UNREAD), t);
-        if !(lambda.is_finite() && lambda > 0.0) {
-            stopped = Some(Stopped {
-                step: t,
-                reason: format!("chooser returned lambda {lambda} at step {t}"),
-            });
-            break;
-        }
-        let (next_policy, report) = trpo::step(&policy, &current, lambda, &cfg.trpo);
-        policy = next_policy;
-        let next = sample(&policy, t + 1);
-        let reward = next.return_mean() - j_t;
-        steps.push(StepLog {
-            t,
-            return_mean: j_t,
-            return_var: var_t,
-            lambda,
-            kl: report.kl,
-            surrogate_change: report.surrogate_change,
-            halvings: report.halvings,
-            accepted: report.accepted,
-            non_finite: report.non_finite,
-            phi: phi.map(|p| p.to_vec()).unwrap_or_default(),
-            reward,
-        });
-        previous = Some(std::mem::replace(&mut current, next));
-    }
-    let final_return_mean = current.return_mean();
-    let final_return_var = current.return_var();
-    if stopped.is_none() && !(final_return_mean.is_finite() && final_return_var.is_finite()) {
-        stopped = Some(Stopped {
-            step: cfg.steps,
-            reason: format!(
-                "non-finite return statistics of B_{}: mean {final_return_mean}, var {final_return_var}",
-                cfg.steps
-            ),
-        });
-    }
-    let mut final_phi = Vec::new();
-    if stopped.is_none() && cfg.record_features {
-        match features(&current, previous.as_ref(), &cfg.metafeatures, cfg.steps) {
-            Ok(phi) => final_phi = phi.to_vec(),
-            Err(reason) => {
-                stopped = Some(Stopped {
-                    step: cfg.steps,
-                    reason,
-                })
-            }
+            self.grow(t + 1, &next_policy, &next, Some(current), group, logs);
         }
     }
-    SessionLog {
-        steps,
-        final_return_mean,
-        final_return_var,
-        final_phi,
-        stopped,
+
+    /// Ends `m`'s session on B_T = `last` (the batch of the step it stopped at, or of the last
+    /// step), with φ_T and why it stopped, if it did.
+    fn end(
+        &self,
+        m: Member<'_, '_>,
+        last: &Batch,
+        final_phi: Vec<f64>,
+        stopped: Option<Stopped>,
+        logs: &mut [Option<SessionLog>],
+    ) {
+        let steps = self.cfg.steps;
+        let final_return_mean = last.return_mean();
+        let final_return_var = last.return_var();
+        let stopped = stopped.or_else(|| {
+            (!(final_return_mean.is_finite() && final_return_var.is_finite())).then(|| Stopped {
+                step: steps,
+                reason: format!(
+                    "non-finite return statistics of B_{steps}: mean {final_return_mean}, var {final_return_var}"
+                ),
+            })
+        });
+        logs[m.index] = Some(SessionLog {
+            steps: m.steps,
+            final_return_mean,
+            final_return_var,
+            final_phi,
+            stopped,
+        });
     }
+}
+
+/// Whether B_T's return statistics are finite (otherwise the session stops there and φ_T is
+/// not computed).
+fn final_stats_finite(b: &Batch) -> bool {
+    b.return_mean().is_finite() && b.return_var().is_finite()
 }
 
 /// φ_t of `current` against `previous`, or why the session must stop: the estimator refused

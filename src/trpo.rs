@@ -92,131 +92,199 @@ impl StepReport {
 
 /// One (x)TRPO update with trust region λ on `batch`: the new policy and what happened.
 /// The old policy comes back unchanged when no candidate is accepted, the batch does not fit
-/// the policy, or a non-finite value appears.
+/// the policy, or a non-finite value appears. The same as [`Direction::new`] then
+/// [`Direction::step`], after the checks of λ.
 pub fn step(policy: &Policy, batch: &Batch, lambda: f64, cfg: &TrpoConfig) -> (Policy, StepReport) {
     let stays = |why, non_finite| (policy.clone(), StepReport::stays(0, non_finite, why));
     if let Err(why) = check_batch(policy, batch) {
         return stays(why, false);
     }
-    if lambda.is_nan() || !all_finite(&batch.obs) || !all_finite(&batch.actions) {
-        return stays("non-finite input (λ, observations or actions)", true);
+    if lambda.is_nan() || !finite_input(batch) {
+        return stays(NON_FINITE_INPUT, true);
     }
     if lambda <= 0.0 {
         return stays("trust region λ ≤ 0", false);
     }
-    let n = batch.len();
+    match Direction::new(policy, batch, cfg) {
+        Ok(direction) => direction.step(lambda),
+        Err(report) => (policy.clone(), report),
+    }
+}
 
-    // 1. Advantages Â by GAE on the baseline, normalised to mean 0 and std 1.
-    let advantages = normalise(&gae(batch, batch.gamma, cfg.gae_lambda, cfg.baseline));
-    if !all_finite(&advantages) {
-        return stays("non-finite advantages", true);
-    }
+const NON_FINITE_INPUT: &str = "non-finite input (λ, observations or actions)";
 
-    // 2. g = ∇θ L(θ_old) = mean(Â ∇θ log π_old(a|s)): the ratio is 1 at θ_old.
-    let old = policy.forward_cache(&batch.obs);
-    let old_means = old.means();
-    let old_log_prob = log_probs(&batch.actions, &old_means, policy.log_std(), n);
-    let g = old.grad_log_prob(&batch.actions, &advantages);
-    if !all_finite(&g) || !all_finite(&old_log_prob) {
-        return stays("non-finite policy gradient", true);
-    }
-    if g.iter().all(|&g_k| g_k == 0.0) {
-        return stays("zero policy gradient", false);
-    }
+/// Steps 1–4 of an update without λ: the advantages, the natural-gradient direction x and
+/// its curvature xᵀFx on one batch at θ_old. Only the full step's length √(2λ / xᵀFx) and
+/// the line search depend on λ, so updates of the same policy on the same batch with
+/// several λ share one direction ([`Direction::step`] per λ), with the bits of [`step`].
+pub struct Direction<'a> {
+    policy: &'a Policy,
+    batch: &'a Batch,
+    cfg: &'a TrpoConfig,
+    advantages: Vec<f64>,
+    old_means: Vec<f64>,
+    old_log_prob: Vec<f64>,
+    /// x ≈ (F + δI)⁻¹ g.
+    x: Vec<f64>,
+    x_fx: f64,
+}
 
-    // 3. The natural-gradient direction: x ≈ (F + δI)⁻¹ g by conjugate gradient, F the Fisher
-    //    information, i.e. the Hessian of the mean KL at θ_old ("an iterative conjugate
-    //    gradient optimization to find the search direction, to approximate the natural
-    //    gradient", §2).
-    let sub_obs: Option<Vec<f64>> = (cfg.fisher_subsample > 1)
-        .then(|| every_kth_row(&batch.obs, batch.obs_dim, cfg.fisher_subsample));
-    let sub = sub_obs.as_deref().map(|o| policy.forward_cache(o));
-    let fisher = sub.as_ref().unwrap_or(&old);
-    let x = conjugate_gradient(fisher, &g, cfg);
-    if !all_finite(&x) {
-        return stays("non-finite conjugate-gradient solution", true);
-    }
-
-    // 4. The full step β·x with ½ (βx)ᵀF(βx) = λ: the quadratic model of the constraint
-    //    D_KL(π_t ‖ π_{t+1}) ≤ λ of eq. (3) is tight there.
-    let x_fx = dot(&x, &fisher.fisher_vector_product(&x));
-    if !x_fx.is_finite() {
-        return stays("non-finite xᵀFx", true);
-    }
-    if x_fx <= 0.0 {
-        return stays("no curvature along the search direction (xᵀFx ≤ 0)", false);
-    }
-    let beta = (2.0 * lambda / x_fx).sqrt();
-    let full_step: Vec<f64> = x.iter().map(|x_k| beta * x_k).collect();
-    if !all_finite(&full_step) {
-        return stays("non-finite full step", true);
-    }
-
-    // 5. Backtracking line search: "starting from a maximum threshold following the direction
-    //    found in the previous phase, the stepsize is halved if the trust region constraint
-    //    is not satisfied or if the surrogate function does not predict a return
-    //    improvement" (§2). xTRPO "does not shrink the step size when the surrogate loss does
-    //    not predict an improvement" (§3.1): only the KL decides.
-    let surrogate_old = surrogate(&old_log_prob, &old_log_prob, &advantages);
-    let mut coef = 1.0;
-    for halvings in 0..=cfg.line_search_steps {
-        let theta: Vec<f64> = policy
-            .params()
-            .iter()
-            .zip(&full_step)
-            .map(|(t, s)| t + coef * s)
-            .collect();
-        let Some(candidate) = policy.with_params(theta) else {
-            return stays("parameter length mismatch", false);
-        };
-        let new_means = candidate.means(&batch.obs);
-        let kl = mean_kl(
-            &old_means,
-            policy.log_std(),
-            &new_means,
-            candidate.log_std(),
-            n,
-        );
-        if kl.is_nan() {
-            return (
-                policy.clone(),
-                StepReport::stays(halvings, true, "NaN KL in line search"),
-            );
+impl<'a> Direction<'a> {
+    /// The direction of an update of `policy` on `batch`, or the report of an update that
+    /// leaves the policy unchanged whatever λ (a batch that does not fit, a non-finite
+    /// value, a zero gradient, no curvature).
+    pub fn new(
+        policy: &'a Policy,
+        batch: &'a Batch,
+        cfg: &'a TrpoConfig,
+    ) -> Result<Direction<'a>, StepReport> {
+        let stays = |why, non_finite| Err(StepReport::stays(0, non_finite, why));
+        if let Err(why) = check_batch(policy, batch) {
+            return stays(why, false);
         }
-        // KL = +∞ is a legitimate "far outside the trust region": halve.
-        if kl <= lambda {
-            let new_log_prob = log_probs(&batch.actions, &new_means, candidate.log_std(), n);
-            let surrogate_change =
-                surrogate(&new_log_prob, &old_log_prob, &advantages) - surrogate_old;
-            if !surrogate_change.is_finite() {
+        if !finite_input(batch) {
+            return stays(NON_FINITE_INPUT, true);
+        }
+        let n = batch.len();
+
+        // 1. Advantages Â by GAE on the baseline, normalised to mean 0 and std 1.
+        let advantages = normalise(&gae(batch, batch.gamma, cfg.gae_lambda, cfg.baseline));
+        if !all_finite(&advantages) {
+            return stays("non-finite advantages", true);
+        }
+
+        // 2. g = ∇θ L(θ_old) = mean(Â ∇θ log π_old(a|s)): the ratio is 1 at θ_old.
+        let old = policy.forward_cache(&batch.obs);
+        let old_means = old.means();
+        let old_log_prob = log_probs(&batch.actions, &old_means, policy.log_std(), n);
+        let g = old.grad_log_prob(&batch.actions, &advantages);
+        if !all_finite(&g) || !all_finite(&old_log_prob) {
+            return stays("non-finite policy gradient", true);
+        }
+        if g.iter().all(|&g_k| g_k == 0.0) {
+            return stays("zero policy gradient", false);
+        }
+
+        // 3. The natural-gradient direction: x ≈ (F + δI)⁻¹ g by conjugate gradient, F the
+        //    Fisher information, i.e. the Hessian of the mean KL at θ_old ("an iterative
+        //    conjugate gradient optimization to find the search direction, to approximate the
+        //    natural gradient", §2).
+        let sub_obs: Option<Vec<f64>> = (cfg.fisher_subsample > 1)
+            .then(|| every_kth_row(&batch.obs, batch.obs_dim, cfg.fisher_subsample));
+        let sub = sub_obs.as_deref().map(|o| policy.forward_cache(o));
+        let fisher = sub.as_ref().unwrap_or(&old);
+        let x = conjugate_gradient(fisher, &g, cfg);
+        if !all_finite(&x) {
+            return stays("non-finite conjugate-gradient solution", true);
+        }
+
+        // 4. The curvature along x, for the full step β·x with ½ (βx)ᵀF(βx) = λ: the
+        //    quadratic model of the constraint D_KL(π_t ‖ π_{t+1}) ≤ λ of eq. (3) is tight
+        //    there.
+        let x_fx = dot(&x, &fisher.fisher_vector_product(&x));
+        if !x_fx.is_finite() {
+            return stays("non-finite xᵀFx", true);
+        }
+        if x_fx <= 0.0 {
+            return stays("no curvature along the search direction (xᵀFx ≤ 0)", false);
+        }
+        Ok(Direction {
+            policy,
+            batch,
+            cfg,
+            advantages,
+            old_means,
+            old_log_prob,
+            x,
+            x_fx,
+        })
+    }
+
+    /// The update with trust region λ (positive and finite) along this direction: steps 4
+    /// and 5 of [`step`].
+    pub fn step(&self, lambda: f64) -> (Policy, StepReport) {
+        let (policy, batch, cfg) = (self.policy, self.batch, self.cfg);
+        let (advantages, old_means, old_log_prob) =
+            (&self.advantages, &self.old_means, &self.old_log_prob);
+        let n = batch.len();
+        let stays = |why, non_finite| (policy.clone(), StepReport::stays(0, non_finite, why));
+        let beta = (2.0 * lambda / self.x_fx).sqrt();
+        let full_step: Vec<f64> = self.x.iter().map(|x_k| beta * x_k).collect();
+        if !all_finite(&full_step) {
+            return stays("non-finite full step", true);
+        }
+
+        // 5. Backtracking line search: "starting from a maximum threshold following the
+        //    direction found in the previous phase, the stepsize is halved if the trust region
+        //    constraint is not satisfied or if the surrogate function does not predict a
+        //    return improvement" (§2). xTRPO "does not shrink the step size when the surrogate
+        //    loss does not predict an improvement" (§3.1): only the KL decides.
+        let surrogate_old = surrogate(old_log_prob, old_log_prob, advantages);
+        let mut coef = 1.0;
+        for halvings in 0..=cfg.line_search_steps {
+            let theta: Vec<f64> = policy
+                .params()
+                .iter()
+                .zip(&full_step)
+                .map(|(t, s)| t + coef * s)
+                .collect();
+            let Some(candidate) = policy.with_params(theta) else {
+                return stays("parameter length mismatch", false);
+            };
+            let new_means = candidate.means(&batch.obs);
+            let kl = mean_kl(
+                old_means,
+                policy.log_std(),
+                &new_means,
+                candidate.log_std(),
+                n,
+            );
+            if kl.is_nan() {
                 return (
                     policy.clone(),
-                    StepReport::stays(halvings, true, "non-finite surrogate"),
+                    StepReport::stays(halvings, true, "NaN KL in line search"),
                 );
             }
-            let improves = surrogate_change > 0.0;
-            if cfg.algorithm == Algorithm::Xtrpo || improves {
-                let report = StepReport {
-                    kl,
-                    surrogate_change,
-                    halvings,
-                    accepted: true,
-                    non_finite: false,
-                    rejection: None,
-                };
-                return (candidate, report);
+            // KL = +∞ is a legitimate "far outside the trust region": halve.
+            if kl <= lambda {
+                let new_log_prob = log_probs(&batch.actions, &new_means, candidate.log_std(), n);
+                let surrogate_change =
+                    surrogate(&new_log_prob, old_log_prob, advantages) - surrogate_old;
+                if !surrogate_change.is_finite() {
+                    return (
+                        policy.clone(),
+                        StepReport::stays(halvings, true, "non-finite surrogate"),
+                    );
+                }
+                let improves = surrogate_change > 0.0;
+                if cfg.algorithm == Algorithm::Xtrpo || improves {
+                    let report = StepReport {
+                        kl,
+                        surrogate_change,
+                        halvings,
+                        accepted: true,
+                        non_finite: false,
+                        rejection: None,
+                    };
+                    return (candidate, report);
+                }
             }
+            coef *= 0.5;
         }
-        coef *= 0.5;
+        let why = match cfg.algorithm {
+            Algorithm::Trpo => "no halving met KL ≤ λ with a surrogate improvement",
+            Algorithm::Xtrpo => "no halving met KL ≤ λ",
+        };
+        (
+            policy.clone(),
+            StepReport::stays(cfg.line_search_steps, false, why),
+        )
     }
-    let why = match cfg.algorithm {
-        Algorithm::Trpo => "no halving met KL ≤ λ with a surrogate improvement",
-        Algorithm::Xtrpo => "no halving met KL ≤ λ",
-    };
-    (
-        policy.clone(),
-        StepReport::stays(cfg.line_search_steps, false, why),
-    )
+}
+
+/// The batch's observations and actions are finite.
+fn finite_input(batch: &Batch) -> bool {
+    all_finite(&batch.obs) && all_finite(&batch.actions)
 }
 
 // ---------------------------------------------------------------------------------------
