@@ -176,7 +176,8 @@ struct RunArgs {
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, value_parser = parse_threads)]
     threads: Option<usize>,
-    /// Run only every n-th uncached job of the ready stages: `i/n`, 0 ≤ i < n.
+    /// Run only every n-th unit of uncached jobs of the ready stages (a unit is one job, or a
+    /// validation run's candidates): `i/n`, 0 ≤ i < n.
     #[arg(long, value_name = "I/N", value_parser = parse_shard)]
     shard: Option<(usize, usize)>,
     /// Ignore cached artifacts.

@@ -53,10 +53,10 @@ impl<A> Slot<A> {
     }
 }
 
-/// Whether `job` is in the share of `shard` (all jobs without one).
+/// Whether `job` is in the share of `shard` (all jobs without one): its unit's.
 fn in_share(shard: Option<(usize, usize)>, job: &JobId) -> bool {
     match shard {
-        Some((i, n)) => job.index % n == i,
+        Some((i, n)) => job.unit % n == i,
         None => true,
     }
 }
@@ -191,6 +191,7 @@ impl<'a> Engine<'a> {
     /// Computes the jobs `todo` in parallel, storing each artifact (and its index entry) as
     /// soon as it is computed; results in `todo` order. An error is reported for the first
     /// failing job in job order. The stage's other jobs of this share count as done work.
+    /// [`Engine::compute_units`] with one job per call.
     pub fn compute<A, W, F>(
         &mut self,
         stage: Stage,
@@ -203,42 +204,94 @@ impl<'a> Engine<'a> {
         W: Sync + JobCost,
         F: Fn(&Job<W>) -> Result<A, String> + Sync,
     {
+        self.compute_units(stage, jobs, todo, |unit| {
+            unit.iter().map(|&job| f(job)).collect()
+        })
+    }
+
+    /// Computes the jobs `todo` unit by unit ([`JobId::unit`]), the units in parallel: `f`
+    /// gets a unit's jobs of `todo` in job order and returns one result per job, in that
+    /// order. Each artifact (and its index entry) is stored as soon as its unit is computed;
+    /// results in `todo` order, an error reported for the first failing job in job order.
+    /// The stage's other jobs of this share count as done work.
+    pub fn compute_units<A, W, F>(
+        &mut self,
+        stage: Stage,
+        jobs: &[Job<W>],
+        todo: &[usize],
+        f: F,
+    ) -> Result<Vec<(usize, A)>, EngineError>
+    where
+        A: Serialize + Send,
+        W: Sync + JobCost,
+        F: Fn(&[&Job<W>]) -> Vec<Result<A, String>> + Sync,
+    {
         let x = self.x;
-        let cost: Vec<u64> = todo
-            .iter()
-            .map(|&i| units(jobs[i].work.cost_s(x)))
-            .collect();
-        let todo_units: u64 = cost.iter().sum();
+        let cost = |i: usize| units(jobs[i].work.cost_s(x));
+        let todo_units: u64 = todo.iter().map(|&i| cost(i)).sum();
         let share = work_of(x, jobs, |j| self.mine(&j.id));
         self.tracker.cached(share.saturating_sub(todo_units));
         let pb = self.tracker.stage(stage.name(), todo.len(), todo_units);
         let (name, store) = (self.name, self.store);
-        let results: Vec<Result<A, EngineError>> = self.pool.install(|| {
-            todo.par_iter()
-                .zip(&cost)
-                .map(|(&i, &units)| {
-                    let job = &jobs[i];
-                    let a = f(job).map_err(|message| EngineError::Job {
-                        stage,
-                        job: job.id.describe(),
-                        message,
-                    })?;
-                    store.put_json(&job.id.key, &a)?;
-                    let entry = IndexEntry {
-                        version: plan::VERSION.to_string(),
-                        key: job.id.key.as_str().to_string(),
-                        fragment: job.id.fragment.to_string(),
-                        inputs: job.id.inputs.to_string(),
-                    };
-                    store.put_json(&index_key(name, &job.id), &entry)?;
-                    pb.inc(units);
-                    Ok(a)
+        // The units of `todo`, in the order of their first job, each in job order.
+        let mut groups: Vec<Vec<usize>> = Vec::new();
+        let mut group_of: std::collections::BTreeMap<usize, usize> = Default::default();
+        for &i in todo {
+            let g = *group_of.entry(jobs[i].id.unit).or_insert_with(|| {
+                groups.push(Vec::new());
+                groups.len() - 1
+            });
+            groups[g].push(i);
+        }
+        let store_one = |job: &Job<W>, a: &A| -> Result<(), EngineError> {
+            store.put_json(&job.id.key, a)?;
+            let entry = IndexEntry {
+                version: plan::VERSION.to_string(),
+                key: job.id.key.as_str().to_string(),
+                fragment: job.id.fragment.to_string(),
+                inputs: job.id.inputs.to_string(),
+            };
+            store.put_json(&index_key(name, &job.id), &entry)?;
+            Ok(())
+        };
+        let results: Vec<Vec<(usize, Result<A, EngineError>)>> = self.pool.install(|| {
+            groups
+                .par_iter()
+                .map(|group| {
+                    let unit: Vec<&Job<W>> = group.iter().map(|&i| &jobs[i]).collect();
+                    let mut out = f(&unit);
+                    // A unit that returns too few results fails its remaining jobs.
+                    out.truncate(group.len());
+                    let mut out = out.into_iter();
+                    group
+                        .iter()
+                        .map(|&i| {
+                            let job = &jobs[i];
+                            let r = out
+                                .next()
+                                .unwrap_or_else(|| Err("no result computed".to_string()))
+                                .map_err(|message| EngineError::Job {
+                                    stage,
+                                    job: job.id.describe(),
+                                    message,
+                                })
+                                .and_then(|a| {
+                                    store_one(job, &a)?;
+                                    pb.inc(cost(i));
+                                    Ok(a)
+                                });
+                            (i, r)
+                        })
+                        .collect()
                 })
                 .collect()
         });
         pb.finish();
+        let mut results: Vec<(usize, Result<A, EngineError>)> =
+            results.into_iter().flatten().collect();
+        results.sort_by_key(|(i, _)| *i);
         let mut out = Vec::with_capacity(todo.len());
-        for (&i, r) in todo.iter().zip(results) {
+        for (i, r) in results {
             out.push((i, r?));
             self.stats[stage as usize].computed += 1;
         }
@@ -258,8 +311,26 @@ impl<'a> Engine<'a> {
         W: Sync + JobCost,
         F: Fn(&Job<W>) -> Result<A, String> + Sync,
     {
+        self.fill_units(stage, jobs, slots, |unit| {
+            unit.iter().map(|&job| f(job)).collect()
+        })
+    }
+
+    /// [`Engine::compute_units`] of this process's missing share, into the slots.
+    pub fn fill_units<A, W, F>(
+        &mut self,
+        stage: Stage,
+        jobs: &[Job<W>],
+        slots: &mut [Slot<A>],
+        f: F,
+    ) -> Result<(), EngineError>
+    where
+        A: Serialize + Send,
+        W: Sync + JobCost,
+        F: Fn(&[&Job<W>]) -> Vec<Result<A, String>> + Sync,
+    {
         let todo = self.todo(jobs, slots);
-        for (i, a) in self.compute(stage, jobs, &todo, f)? {
+        for (i, a) in self.compute_units(stage, jobs, todo.as_slice(), f)? {
             slots[i] = Slot::Have(a);
         }
         Ok(())

@@ -17,8 +17,13 @@
 //! thread count, any shard split and any mix of cached and computed jobs. Nested parallelism
 //! (the Extra Trees of a fit) runs on the same pool.
 //!
+//! **Units.** Jobs with the same [`crate::plan::JobId::unit`] (a validation run's candidates)
+//! are computed by one call, whose sessions share their common prefix; each job's artifact is
+//! still its own, with the bits it has computed alone (so a unit of which some jobs are
+//! cached computes the others, and the same bytes come out).
+//!
 //! **Shards.** With `shard = Some((i, n))` a process computes only the missing jobs whose
-//! stage index is ≡ i (mod n) — a split fixed by the plan, not by timing, so n processes
+//! unit is ≡ i (mod n) — a split fixed by the plan, not by timing, so n processes
 //! sharing a store never race for the same job — goes on to the next stage only when the
 //! current one is complete (its own share and, by then, everyone else's), and never builds
 //! the outcome: a last plain run finds every artifact cached and builds it.
@@ -54,7 +59,7 @@ pub struct Options {
     pub threads: Option<usize>,
     /// Recompute every job (of this process's share), ignoring cached artifacts.
     pub fresh: bool,
-    /// `Some((i, n))`: compute only the jobs with index ≡ i (mod n), 0 ≤ i < n.
+    /// `Some((i, n))`: compute only the jobs whose unit is ≡ i (mod n), 0 ≤ i < n.
     pub shard: Option<(usize, usize)>,
     /// No progress bars.
     pub quiet: bool,

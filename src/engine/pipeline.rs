@@ -221,14 +221,18 @@ fn validate_stage(
             }
         }
     }
-    e.fill(Stage::Validate, validate_jobs, &mut vslots, |job| {
-        let model = match job.work.candidate {
-            Candidate::Model { index, .. } => loaded
-                .get(&Models::index(plan, job.work.replicate, index))
-                .map(|a| a.as_ref()),
-            Candidate::Fixed(_) => None,
-        };
-        validate::session(x, job, model)
+    // A unit is one validation run: its candidates' sessions run together as a tree.
+    e.fill_units(Stage::Validate, validate_jobs, &mut vslots, |unit| {
+        let models: Vec<Option<&FqiModel>> = unit
+            .iter()
+            .map(|job| match job.work.candidate {
+                Candidate::Model { index, .. } => loaded
+                    .get(&Models::index(plan, job.work.replicate, index))
+                    .map(|a| a.as_ref()),
+                Candidate::Fixed(_) => None,
+            })
+            .collect();
+        validate::sessions(x, unit, &models)
     })?;
     if !e.complete_with(Stage::Validate, validate_jobs, &mut vslots, |store, key| {
         store.lookup_json::<ValidationRecord>(key).map(Lookup::hit)

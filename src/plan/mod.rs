@@ -19,8 +19,11 @@
 //! same tasks, initial policies and rollout noise as the baselines (common random numbers),
 //! and the baselines' sessions, which do not depend on any model, run once for all.
 //!
-//! One session per job keeps jobs small and evenly sized (good for `--shard` and resume) and
-//! lets a new method or a new run add jobs without touching the others.
+//! One session per job keeps jobs small and evenly sized (good for resume) and lets a new
+//! method or a new run add jobs without touching the others. The candidates of one
+//! validation run form one *unit* ([`JobId::unit`]): they are computed together, as a tree of
+//! their λ prefixes ([`crate::session::run_many`]), and `--shard` splits a stage by units;
+//! every other job is a unit of its own. A job's artifact and key do not depend on its unit.
 //!
 //! **Seeds.** A job's seed is `seed::derive(master, coordinates)`. Every stream a stage draws
 //! from is computed here and carried by the job's work ([`Collect`], [`Validate`], [`Test`]):
@@ -105,9 +108,14 @@ impl CoordValue {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct JobId {
     pub stage: Stage,
-    /// Position within its stage (results are collected in this order; `--shard i/n` takes
-    /// the jobs with `index % n == i`).
+    /// Position within its stage (results are collected in this order).
     pub index: usize,
+    /// The jobs of a stage with the same unit are computed together, by one process
+    /// (`--shard i/n` takes the units with `unit % n == i`): a validation run's candidates,
+    /// whose sessions share their batches until their λ differ ([`crate::session::run_many`]).
+    /// Every other job is a unit of its own (`unit == index`).
+    #[serde(skip)]
+    pub unit: usize,
     /// Named coordinates, the path of its seed.
     pub coords: Vec<(String, CoordValue)>,
     /// `seed::derive(master, coords)`.
@@ -312,6 +320,7 @@ fn job_id(
     JobId {
         stage,
         index,
+        unit: index,
         coords,
         seed,
         identity,
@@ -447,24 +456,33 @@ pub fn build(x: &Experiment) -> Plan {
                             ),
                         );
                         let index = validate_jobs.len();
-                        validate_jobs.push(Job {
-                            id: job_id(
-                                x,
-                                Stage::Validate,
-                                index,
-                                replicated(
-                                    vec![
-                                        text("stage", "validate"),
-                                        text("method", candidate.label()),
-                                        int("task", task),
-                                        text("architecture", label.clone()),
-                                        int("run", run),
-                                    ],
-                                    r,
-                                ),
-                                fragment.clone(),
-                                inputs.clone(),
+                        let mut id = job_id(
+                            x,
+                            Stage::Validate,
+                            index,
+                            replicated(
+                                vec![
+                                    text("stage", "validate"),
+                                    text("method", candidate.label()),
+                                    int("task", task),
+                                    text("architecture", label.clone()),
+                                    int("run", run),
+                                ],
+                                r,
                             ),
+                            fragment.clone(),
+                            inputs.clone(),
+                        );
+                        // The validation run (replicate, task, architecture, run), numbered
+                        // across replicates: its candidates form one unit.
+                        let runs_per_replicate = x.validation.tasks
+                            * x.architectures.validation.len()
+                            * x.validation.runs;
+                        id.unit = r * runs_per_replicate
+                            + (task * x.architectures.validation.len() + a) * x.validation.runs
+                            + run;
+                        validate_jobs.push(Job {
+                            id,
                             work: Validate {
                                 replicate: r,
                                 candidate: *candidate,
