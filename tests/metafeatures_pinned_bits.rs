@@ -437,6 +437,7 @@ fn full_feature_vectors_keep_their_pinned_bits() {
     let b_t = walk_batch(&mut rng, 1800, 1.0);
     let cfg = MetafeatureConfig::default();
     let capped = MetafeatureConfig {
+        estimator: Default::default(),
         k: 6,
         sample_cap: 1000,
         dist_floor: 1e-8,

@@ -257,7 +257,11 @@ fn sessions_run_together_equal_each_session_run_alone_bit_for_bit() {
 fn a_session_run_together_does_not_depend_on_the_others() {
     let cfg = config(3, false);
     let all = together(&cfg, |_| true);
-    for keep in [|i: usize| i % 2 == 0, |i: usize| i >= 4, |i: usize| i == 7] {
+    for keep in [
+        |i: usize| i.is_multiple_of(2),
+        |i: usize| i >= 4,
+        |i: usize| i == 7,
+    ] {
         for (i, log) in together(&cfg, keep) {
             assert_eq!(json(&log), json(&all[i].1), "chooser {i}");
         }

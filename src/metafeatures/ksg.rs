@@ -132,8 +132,8 @@ pub fn normalise(
                 joint.push(v);
                 x.push(v);
             }
-            for c in 0..dy {
-                joint.push(residual(b, i, c) / r_sd[c]);
+            for (c, sd) in r_sd.iter().enumerate().take(dy) {
+                joint.push(residual(b, i, c) / sd);
             }
         }
         Mapped { joint, x }

@@ -25,7 +25,9 @@ impl KdTree {
                 .map(|s| {
                     let q = &queries.data[s * dim..(s + 1) * dim];
                     let r = radii[queries.index[s] as usize];
-                    if t.is_empty() || !(t.box_dist::<D, M>(0, q) < r) {
+                    // Nothing within r (NaN included): no point counts.
+                    let near = t.box_dist::<D, M>(0, q).partial_cmp(&r);
+                    if t.is_empty() || near != Some(std::cmp::Ordering::Less) {
                         return 0;
                     }
                     t.count::<D, M>(0, q, r)
