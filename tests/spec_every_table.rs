@@ -106,6 +106,13 @@ fn one_unknown_key_in_every_table_of_every_spec_is_located() {
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .collect();
     specs.sort();
+    // Specs naming a model file (`model = "envs/…"`) read it next to themselves.
+    let envs = dir.path().join("envs");
+    std::fs::create_dir(&envs).expect("envs/");
+    for e in std::fs::read_dir(root.join("envs")).expect("specs/envs/") {
+        let p = e.expect("entry").path();
+        std::fs::copy(&p, envs.join(p.file_name().unwrap())).expect("copy a model");
+    }
     let mut checked = 0;
     let mut unlocated = Vec::new();
     for spec in &specs {

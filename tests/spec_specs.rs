@@ -82,7 +82,9 @@ fn canonical_toml_round_trips_and_is_stable() {
         for profile in [None, Some("smoke"), Some("ci")] {
             let s = spec(&name, profile);
             let text = s.canonical_toml();
-            let back = parse_str(&text, "canonical.toml", None, &[])
+            // Named as if beside the spec, so a model file (`envs/…`) resolves as it did.
+            let beside = root().join("specs").join("canonical.toml");
+            let back = parse_str(&text, &beside.display().to_string(), None, &[])
                 .unwrap_or_else(|e| panic!("{e}\n{text}"));
             assert_eq!(back, s, "{name} {profile:?}");
             assert_eq!(back.canonical_toml(), text);
