@@ -8,11 +8,9 @@ use std::path::{Path, PathBuf};
 
 use crate::analysis::pooled::{pool, PoolSettings};
 use crate::experiment::AggregateSettings;
-use crate::report::compare::{compare_markdown, compare_plots, compare_table};
-use crate::report::figures::{plots_from_csv, render};
-use crate::report::importance::{importance_figure_from_csv, IMPORTANCE_FIGURE};
+use crate::report::compare::{compare_markdown, compare_table};
 use crate::report::pooled::{pooled_markdown, pooled_profile_svg, pooled_table};
-use crate::report::read::{read_entry, read_scores};
+use crate::report::read::{read_entry, read_figures, read_scores};
 use crate::report::ReportError;
 use crate::spec::AGGREGATE_REPS;
 use crate::store::write_atomic;
@@ -177,31 +175,7 @@ pub fn figures(dir: &Path, out: Option<&Path>) -> Result<(usize, PathBuf), AppEr
         "figures directory",
         Layout::Svgs,
     )?;
-    let read = |name: &str| {
-        let csv = dir.join(name);
-        std::fs::read_to_string(&csv)
-            .map_err(|e| AppError::Other(format!("cannot read {}: {e}", csv.display())))
-    };
-    // A sweep's directory (or its golden) holds compare.csv instead of figures.csv.
-    let svgs: Vec<(String, String)> = if dir.join("compare.csv").is_file() {
-        let plots = compare_plots(&read("compare.csv")?).map_err(AppError::Other)?;
-        plots
-            .into_iter()
-            .map(|(name, plot)| plot.to_svg().map(|svg| (name, svg)).map_err(other))
-            .collect::<Result<_, _>>()?
-    } else {
-        let plots = plots_from_csv(&read("figures.csv")?).map_err(AppError::Other)?;
-        let mut svgs = render(&plots).map_err(other)?;
-        // The importance figure is drawn from importance.csv (absent in older directories).
-        if dir.join("importance.csv").is_file() {
-            if let Some(svg) =
-                importance_figure_from_csv(&read("importance.csv")?).map_err(AppError::Other)?
-            {
-                svgs.push((IMPORTANCE_FIGURE.to_string(), svg));
-            }
-        }
-        svgs
-    };
+    let svgs = read_figures(dir).map_err(other)?;
     std::fs::create_dir_all(&out)
         .map_err(|e| AppError::Other(format!("cannot create {}: {e}", out.display())))?;
     for (file, svg) in &svgs {

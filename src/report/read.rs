@@ -1,5 +1,5 @@
-//! Results directories read back (`trmeta compare`, `trmeta aggregate`, a sweep's
-//! comparison): the report room owns the file formats, so it is the one reader of them. Each
+//! Results directories read back (`trmeta compare`, `trmeta aggregate`, `trmeta figures`, a
+//! sweep's comparison): the report room owns the file formats, so it is the one reader of them. Each
 //! reader checks what it reads (a missing file, a bad cell is an error naming the file and the
 //! line) and hands typed rows to the analysis ([`crate::analysis::compare`],
 //! [`crate::analysis::pooled`]).
@@ -13,8 +13,39 @@ use crate::analysis::pooled::{ScoreFile, Stratum};
 use crate::experiment::{Method, Normalisation};
 
 use super::aggregate_table::SCORE_COLUMNS;
+use super::compare::compare_plots;
 use super::error::ReportError;
+use super::figures::{plots_from_csv, render};
+use super::importance::{importance_figure_from_csv, IMPORTANCE_FIGURE};
 use super::table::header_and_rows;
+
+/// The SVG figures (file name, text) a results directory's tables describe: a sweep's
+/// directory (or its golden) by its `compare.csv`, any other by its `figures.csv` and, where
+/// present (absent in older directories), its `importance.csv`.
+pub fn read_figures(dir: &Path) -> Result<Vec<(String, String)>, ReportError> {
+    let read = |name: &str| {
+        let csv = dir.join(name);
+        std::fs::read_to_string(&csv)
+            .map_err(|e| ReportError::Input(format!("cannot read {}: {e}", csv.display())))
+    };
+    let bad = |name: &str| {
+        let csv = dir.join(name);
+        move |m: String| ReportError::Input(format!("{}: {m}", csv.display()))
+    };
+    if dir.join("compare.csv").is_file() {
+        let plots = compare_plots(&read("compare.csv")?).map_err(bad("compare.csv"))?;
+        return render(&plots);
+    }
+    let plots = plots_from_csv(&read("figures.csv")?).map_err(bad("figures.csv"))?;
+    let mut svgs = render(&plots)?;
+    if dir.join("importance.csv").is_file() {
+        let text = read("importance.csv")?;
+        if let Some(svg) = importance_figure_from_csv(&text).map_err(bad("importance.csv"))? {
+            svgs.push((IMPORTANCE_FIGURE.to_string(), svg));
+        }
+    }
+    Ok(svgs)
+}
 
 /// Reads `manifest.json`, `claims.csv` and `pooled.csv` (`replicates.csv` in a directory
 /// written before `pooled.csv` existed) of the results directory `dir`.
