@@ -6,7 +6,8 @@
 #     qemu-user installed from Debian when missing;
 #   - working directory and absolute path of the spec, TZ, LANG/LC_ALL;
 #   - the environment as its model file (`--set env.model=…`, specs/envs/<spec>.toml), native
-#     and under Nehalem: the same bytes as the built-in environment's run.
+#     and under Nehalem: the same bytes as the built-in environment's run;
+#   - the pinned metafeature bits (tests/metafeatures_pinned_bits.rs, knn and ksg) under Nehalem.
 # manifest.json is excluded: it is the one file that records machine facts (threads, CPU
 # features); every other file must be identical.
 set -euo pipefail
@@ -69,6 +70,12 @@ if ! command -v qemu-x86_64 >/dev/null 2>&1; then
   apt-get install -y -qq qemu-user >/dev/null
 fi
 run "$work/nehalem" "$spec" 2 qemu-x86_64 -cpu Nehalem
+# The metafeatures' pinned bits (knn in every dimension, the knn and ksg vectors, recorded on
+# an AVX-512 machine) under Nehalem too: cargo's target runner puts the test binary under qemu.
+(cd "$root" && CARGO_TARGET_X86_64_UNKNOWN_LINUX_GNU_RUNNER="qemu-x86_64 -cpu Nehalem" \
+  cargo test --release --locked -q --test metafeatures_pinned_bits >"$work/pins.out" 2>&1) \
+  || { cat "$work/pins.out" >&2; echo "determinism FAILED: pinned metafeature bits under Nehalem" >&2; exit 1; }
+echo "determinism ok: pinned knn and ksg metafeature bits under qemu-x86_64 -cpu Nehalem"
 same "native CPU vs qemu-x86_64 -cpu Nehalem" "$work/threads2" "$work/nehalem"
 # A model environment: the spec's environment declared in its model file (the interpreter's
 # transcendentals go through libm), native and under Nehalem.

@@ -182,6 +182,20 @@ fn benches(c: &mut Criterion) {
         full,
     );
 
+    // Both families at the paper specs' sample cap of 1 000 on the Cartpole-shaped pair: the
+    // ratio `plan/estimate.rs` charges a `ksg` spec's metafeatures.
+    for (label, estimator) in [("knn", Estimator::Knn), ("ksg", Estimator::Ksg)] {
+        let cfg = MetafeatureConfig {
+            estimator,
+            sample_cap: 1000,
+            ..MetafeatureConfig::default()
+        };
+        let vector = || compute(black_box(&b_t), Some(black_box(&b_prev)), &cfg);
+        let name = format!("metafeatures_{label}_cartpole_cap1000_1thread");
+        c.bench_function(&name, |b| b.iter(|| one_thread.install(vector)));
+        print_cpu_ms(&name, &one_thread, 10, vector);
+    }
+
     for n in [1000, 5000] {
         let b_prev = gaussian_batch(&mut rng, n, 0.0);
         let b_t = gaussian_batch(&mut rng, n, 0.1);

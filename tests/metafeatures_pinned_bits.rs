@@ -14,7 +14,7 @@
 use trmeta::batch::Batch;
 use trmeta::metafeatures::estimators::{cross_entropy, entropy};
 use trmeta::metafeatures::kdtree::KdTree;
-use trmeta::metafeatures::{compute, MetafeatureConfig, COUNT, NAMES};
+use trmeta::metafeatures::{compute, Estimator, MetafeatureConfig, COUNT, NAMES};
 use trmeta::rng::Rng;
 
 fn print_mode() -> bool {
@@ -446,6 +446,109 @@ fn full_feature_vectors_keep_their_pinned_bits() {
         ("PAIR", compute(&b_t, Some(&b_prev), &cfg), &PAIR),
         ("FIRST", compute(&b_t, None, &cfg), &FIRST),
         ("CAPPED", compute(&b_prev, Some(&b_t), &capped), &CAPPED),
+    ] {
+        if print_mode() {
+            print_features(name, &got);
+        } else {
+            assert_bits(name, &got, want);
+        }
+    }
+}
+
+/// The `ksg` vectors of the same batches (commit after 5f486a3, recorded on an AVX-512 AMD
+/// EPYC): the estimator's kd-tree searches, radius counts, affine normalisation and digamma
+/// sums are plain scalar code, so these bits hold on every x86-64 CPU; `.ci/determinism.sh`
+/// runs this test binary under `qemu-x86_64 -cpu Nehalem` to show it.
+const PAIR_KSG: [f64; COUNT] = [
+    82.04455808801987,  // h_s_t
+    72.05797170646423,  // h_s_prev
+    85.99437549935335,  // c_s_t_prev
+    75.34288040208165,  // c_s_prev_t
+    3.949817411333484,  // kl_s_t_prev
+    3.2849086956174176, // kl_s_prev_t
+    21.991686573082916, // h_a_given_s_t
+    20.058096004868986, // h_a_given_s_prev
+    22.85943521203366,  // c_a_given_s_t_prev
+    21.10272864860714,  // c_a_given_s_prev_t
+    0.8677486389507436, // kl_a_given_s_t_prev
+    1.0446326437381543, // kl_a_given_s_prev_t
+    12.12555069736392,  // h_next_given_sa_t
+    4.032108299321145,  // h_next_given_sa_prev
+    15.20745579726659,  // c_next_given_sa_t_prev
+    8.097582796238413,  // c_next_given_sa_prev_t
+    3.08190509990267,   // kl_next_given_sa_t_prev
+    4.065474496917268,  // kl_next_given_sa_prev_t
+    900.0,              // return_mean
+    1573538.0,          // return_var
+];
+const FIRST_KSG: [f64; COUNT] = [
+    82.04455808801987,  // h_s_t
+    82.04455808801987,  // h_s_prev
+    82.04455808801987,  // c_s_t_prev
+    82.04455808801987,  // c_s_prev_t
+    0.0,                // kl_s_t_prev
+    0.0,                // kl_s_prev_t
+    21.991487049746027, // h_a_given_s_t
+    21.991487049746027, // h_a_given_s_prev
+    21.991487049746027, // c_a_given_s_t_prev
+    21.991487049746027, // c_a_given_s_prev_t
+    0.0,                // kl_a_given_s_t_prev
+    0.0,                // kl_a_given_s_prev_t
+    12.10907720814781,  // h_next_given_sa_t
+    12.10907720814781,  // h_next_given_sa_prev
+    12.10907720814781,  // c_next_given_sa_t_prev
+    12.10907720814781,  // c_next_given_sa_prev_t
+    0.0,                // kl_next_given_sa_t_prev
+    0.0,                // kl_next_given_sa_prev_t
+    900.0,              // return_mean
+    1573538.0,          // return_var
+];
+const CAPPED_KSG: [f64; COUNT] = [
+    83.94945868328459,  // h_s_t
+    92.35378925545751,  // h_s_prev
+    85.09347755065569,  // c_s_t_prev
+    94.12555373268869,  // c_s_prev_t
+    1.144018867371102,  // kl_s_t_prev
+    1.771764477231173,  // kl_s_prev_t
+    23.30378512137417,  // h_a_given_s_t
+    24.726162425576796, // h_a_given_s_prev
+    23.82233765502623,  // c_a_given_s_t_prev
+    25.23429262000253,  // c_a_given_s_prev_t
+    0.5185525336520627, // kl_a_given_s_t_prev
+    0.5081301944257355, // kl_a_given_s_prev_t
+    15.659400228554489, // h_next_given_sa_t
+    22.037286866189774, // h_next_given_sa_prev
+    17.59950830826147,  // c_next_given_sa_t_prev
+    23.897593151870574, // c_next_given_sa_prev_t
+    1.940108079706981,  // kl_next_given_sa_t_prev
+    1.8603062856807995, // kl_next_given_sa_prev_t
+    750.0,              // return_mean
+    1107072.0,          // return_var
+];
+
+#[test]
+fn ksg_feature_vectors_keep_their_pinned_bits() {
+    let mut rng = Rng::new(2027);
+    let b_prev = walk_batch(&mut rng, 1500, 0.8);
+    let b_t = walk_batch(&mut rng, 1800, 1.0);
+    let cfg = MetafeatureConfig {
+        estimator: Estimator::Ksg,
+        ..MetafeatureConfig::default()
+    };
+    let capped = MetafeatureConfig {
+        estimator: Estimator::Ksg,
+        k: 6,
+        sample_cap: 1000,
+        dist_floor: 1e-8,
+    };
+    for (name, got, want) in [
+        ("PAIR_KSG", compute(&b_t, Some(&b_prev), &cfg), &PAIR_KSG),
+        ("FIRST_KSG", compute(&b_t, None, &cfg), &FIRST_KSG),
+        (
+            "CAPPED_KSG",
+            compute(&b_prev, Some(&b_t), &capped),
+            &CAPPED_KSG,
+        ),
     ] {
         if print_mode() {
             print_features(name, &got);
