@@ -6,7 +6,7 @@
 mod common;
 
 use trmeta::env::{Env, EnvKind};
-use trmeta::plan::estimate::{counts, policy_params, stage_times, StageTime};
+use trmeta::plan::estimate::{counts, policy_params, stage_times, StageTime, KSG_PHI_FACTOR};
 use trmeta::policy::{Activation, Architecture, Policy};
 use trmeta::rng::Rng;
 
@@ -63,4 +63,18 @@ fn the_estimate_follows_the_work() {
         assert!((a.wall_s * 2.0 - b.wall_s).abs() <= 1e-12 * b.wall_s);
     }
     assert!(base.iter().all(|t| t.cpu_s > 0.0 && t.cpu_s.is_finite()));
+}
+
+/// The `ksg` estimator costs its measured factor on the metafeatures only: the stages that
+/// compute φ (collect, validate, test: every session records or reads it) grow, training does
+/// not, and by less than the whole factor (the rollouts and updates cost the same).
+#[test]
+fn the_ksg_estimator_costs_more_metafeature_time_only() {
+    let knn = times(&[], 1);
+    let ksg = times(&["meta.estimator=\"ksg\""], 1);
+    assert_eq!(ksg[1], knn[1]);
+    for s in [0, 2, 3] {
+        let r = ksg[s].cpu_s / knn[s].cpu_s;
+        assert!(r > 1.0 && r < KSG_PHI_FACTOR, "stage {s}: {r}");
+    }
 }
