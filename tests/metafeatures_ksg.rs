@@ -325,3 +325,86 @@ fn ksg_vector_is_bit_identical_across_thread_counts() {
     assert_eq!(one, bits(on(3)));
     assert_eq!(one, bits(on(1)));
 }
+
+/// A batch of y = A x + shift + σ ε with x ~ N(0, I) (d_x state coordinates, d_y action
+/// coordinates; next states independent noise, which the a | s features never read).
+fn linear_gaussian_batch(
+    rng: &mut Rng,
+    n: usize,
+    (dx, dy): (usize, usize),
+    a: &[f64],
+    shift: f64,
+    sigma: f64,
+) -> trmeta::batch::Batch {
+    let mut b = trmeta::batch::Batch {
+        obs_dim: dx,
+        act_dim: dy,
+        horizon: n,
+        gamma: 1.0,
+        traj_starts: vec![0, n],
+        returns: vec![0.0],
+        rewards: vec![0.0; n],
+        timesteps: (0..n).collect(),
+        terminal: vec![false; n],
+        ..Default::default()
+    };
+    for _ in 0..n {
+        let x: Vec<f64> = (0..dx).map(|_| rng.normal()).collect();
+        for j in 0..dy {
+            let m: f64 = (0..dx).map(|i| a[j * dx + i] * x[i]).sum();
+            b.actions.push(m + shift + sigma * rng.normal());
+        }
+        b.next_obs.extend((0..dx).map(|_| rng.normal()));
+        b.obs.extend(x);
+    }
+    b
+}
+
+/// Where the `ksg` cross-entropy's residual bias in the book's table comes from: with q an
+/// independent sample of p's own distribution, C(p, q) = H(Y|X) exactly, and `ksg` is
+/// unbiased there (d = 4 + 4, n = 2000, 6 seeds: within 0.05 nats, where `knn` is ≈ 0.6 off);
+/// with q's conditional mean shifted by one noise σ in each of its 4 coordinates (KL = 2 nats)
+/// both families underestimate C by ≈ 0.5 nats or more — the bias every k-NN cross-entropy
+/// has where p's points sit on the flank of q's density (the k-th neighbour ball reaches
+/// towards q's mode, so it holds more mass than the density at its centre says), shared by
+/// the two families and shrinking only as the radius does (∝ n^(−1/d)).
+#[test]
+fn ksg_cross_entropy_is_unbiased_between_samples_of_one_distribution() {
+    use trmeta::metafeatures::{compute, MetafeatureConfig, NAMES};
+    let (dx, dy, n, sigma) = (4usize, 4usize, 2000, 0.3f64);
+    let h_true =
+        dy as f64 * (0.5 * (2.0 * std::f64::consts::PI * std::f64::consts::E).ln() + sigma.ln());
+    let at = |name: &str| NAMES.iter().position(|&s| s == name).expect(name);
+    let (ic, ih) = (at("c_a_given_s_t_prev"), at("h_a_given_s_t"));
+    // Mean signed errors (H, C) over the seeds, q shifted by `shift`.
+    let errors = |estimator: Estimator, shift: f64| {
+        let seeds = 6;
+        let (mut eh, mut ec) = (0.0, 0.0);
+        for seed in 0..seeds {
+            let mut rng = Rng::new(500 + seed);
+            let r = 1.0 / (dx as f64).sqrt();
+            let a: Vec<f64> = (0..dx * dy).map(|_| r * rng.uniform(-1.0, 1.0)).collect();
+            let p = linear_gaussian_batch(&mut rng, n, (dx, dy), &a, 0.0, sigma);
+            let q = linear_gaussian_batch(&mut rng, n, (dx, dy), &a, shift * sigma, sigma);
+            let cfg = MetafeatureConfig {
+                estimator,
+                ..MetafeatureConfig::default()
+            };
+            let phi = compute(&p, Some(&q), &cfg);
+            let c_true = h_true + dy as f64 * shift * shift / 2.0;
+            eh += phi[ih] - h_true;
+            ec += phi[ic] - c_true;
+        }
+        let (eh, ec) = (eh / seeds as f64, ec / seeds as f64);
+        println!("{estimator:?}, q shifted by {shift} σ: mean error H {eh:+.3}, C {ec:+.3}");
+        (eh, ec)
+    };
+    let (h, c) = errors(Estimator::Ksg, 0.0);
+    assert!(h.abs() < 0.05 && c.abs() < 0.05, "ksg, p = q: H {h}, C {c}");
+    let (h, c) = errors(Estimator::Knn, 0.0);
+    assert!(h > 0.3 && c > 0.3, "knn, p = q: H {h}, C {c}");
+    for estimator in [Estimator::Ksg, Estimator::Knn] {
+        let (_, c) = errors(estimator, 1.0);
+        assert!(c < -0.4, "{estimator:?}, q shifted by σ: C {c}");
+    }
+}
