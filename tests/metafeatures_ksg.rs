@@ -360,6 +360,43 @@ fn linear_gaussian_batch(
     b
 }
 
+/// Mean signed errors (H(Y|X), C(Y|X)) of `estimator` over `seeds` seeds from `seed0`: p and
+/// q linear-Gaussian batches (d = 4 + 4, noise σ = 0.3, n samples each) with q's conditional
+/// mean shifted by `shift` σ in each target coordinate (KL = 4·shift²/2 nats).
+fn shifted_errors(
+    estimator: Estimator,
+    shift: f64,
+    n: usize,
+    seeds: u64,
+    seed0: u64,
+) -> (f64, f64) {
+    use trmeta::metafeatures::{compute, MetafeatureConfig, NAMES};
+    let (dx, dy, sigma) = (4usize, 4usize, 0.3f64);
+    let h_true =
+        dy as f64 * (0.5 * (2.0 * std::f64::consts::PI * std::f64::consts::E).ln() + sigma.ln());
+    let c_true = h_true + dy as f64 * shift * shift / 2.0;
+    let at = |name: &str| NAMES.iter().position(|&s| s == name).expect(name);
+    let (ic, ih) = (at("c_a_given_s_t_prev"), at("h_a_given_s_t"));
+    let (mut eh, mut ec) = (0.0, 0.0);
+    for seed in 0..seeds {
+        let mut rng = Rng::new(seed0 + seed);
+        let r = 1.0 / (dx as f64).sqrt();
+        let a: Vec<f64> = (0..dx * dy).map(|_| r * rng.uniform(-1.0, 1.0)).collect();
+        let p = linear_gaussian_batch(&mut rng, n, (dx, dy), &a, 0.0, sigma);
+        let q = linear_gaussian_batch(&mut rng, n, (dx, dy), &a, shift * sigma, sigma);
+        let cfg = MetafeatureConfig {
+            estimator,
+            ..MetafeatureConfig::default()
+        };
+        let phi = compute(&p, Some(&q), &cfg);
+        eh += phi[ih] - h_true;
+        ec += phi[ic] - c_true;
+    }
+    let (eh, ec) = (eh / seeds as f64, ec / seeds as f64);
+    println!("{estimator:?}, n {n}, q shifted by {shift:.2} σ: mean error H {eh:+.3}, C {ec:+.3}");
+    (eh, ec)
+}
+
 /// Where the `ksg` cross-entropy's residual bias in the book's table comes from: with q an
 /// independent sample of p's own distribution, C(p, q) = H(Y|X) exactly, and `ksg` is
 /// unbiased there (d = 4 + 4, n = 2000, 6 seeds: within 0.05 nats, where `knn` is ≈ 0.6 off);
@@ -370,41 +407,27 @@ fn linear_gaussian_batch(
 /// the two families and shrinking only as the radius does (∝ n^(−1/d)).
 #[test]
 fn ksg_cross_entropy_is_unbiased_between_samples_of_one_distribution() {
-    use trmeta::metafeatures::{compute, MetafeatureConfig, NAMES};
-    let (dx, dy, n, sigma) = (4usize, 4usize, 2000, 0.3f64);
-    let h_true =
-        dy as f64 * (0.5 * (2.0 * std::f64::consts::PI * std::f64::consts::E).ln() + sigma.ln());
-    let at = |name: &str| NAMES.iter().position(|&s| s == name).expect(name);
-    let (ic, ih) = (at("c_a_given_s_t_prev"), at("h_a_given_s_t"));
-    // Mean signed errors (H, C) over the seeds, q shifted by `shift`.
-    let errors = |estimator: Estimator, shift: f64| {
-        let seeds = 6;
-        let (mut eh, mut ec) = (0.0, 0.0);
-        for seed in 0..seeds {
-            let mut rng = Rng::new(500 + seed);
-            let r = 1.0 / (dx as f64).sqrt();
-            let a: Vec<f64> = (0..dx * dy).map(|_| r * rng.uniform(-1.0, 1.0)).collect();
-            let p = linear_gaussian_batch(&mut rng, n, (dx, dy), &a, 0.0, sigma);
-            let q = linear_gaussian_batch(&mut rng, n, (dx, dy), &a, shift * sigma, sigma);
-            let cfg = MetafeatureConfig {
-                estimator,
-                ..MetafeatureConfig::default()
-            };
-            let phi = compute(&p, Some(&q), &cfg);
-            let c_true = h_true + dy as f64 * shift * shift / 2.0;
-            eh += phi[ih] - h_true;
-            ec += phi[ic] - c_true;
-        }
-        let (eh, ec) = (eh / seeds as f64, ec / seeds as f64);
-        println!("{estimator:?}, q shifted by {shift} σ: mean error H {eh:+.3}, C {ec:+.3}");
-        (eh, ec)
-    };
-    let (h, c) = errors(Estimator::Ksg, 0.0);
+    let (h, c) = shifted_errors(Estimator::Ksg, 0.0, 2000, 6, 500);
     assert!(h.abs() < 0.05 && c.abs() < 0.05, "ksg, p = q: H {h}, C {c}");
-    let (h, c) = errors(Estimator::Knn, 0.0);
+    let (h, c) = shifted_errors(Estimator::Knn, 0.0, 2000, 6, 500);
     assert!(h > 0.3 && c > 0.3, "knn, p = q: H {h}, C {c}");
     for estimator in [Estimator::Ksg, Estimator::Knn] {
-        let (_, c) = errors(estimator, 1.0);
+        let (_, c) = shifted_errors(estimator, 1.0, 2000, 6, 500);
         assert!(c < -0.4, "{estimator:?}, q shifted by σ: C {c}");
+    }
+}
+
+/// The book's n-dependence of that bias: 20 seeds, n = 1000, 4000, 16 000, shifts 0, ⅓ σ and
+/// σ (KL 0, 0.22 and 2 nats), both families. `cargo test --release --test metafeatures_ksg
+/// mismatch_bias_by_n -- --ignored --nocapture` (3.5 minutes on the shared 2-core machine).
+#[test]
+#[ignore]
+fn mismatch_bias_by_n() {
+    for shift in [0.0, 1.0 / 3.0, 1.0] {
+        for n in [1000, 4000, 16_000] {
+            for estimator in [Estimator::Knn, Estimator::Ksg] {
+                shifted_errors(estimator, shift, n, 20, 100);
+            }
+        }
     }
 }
