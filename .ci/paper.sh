@@ -3,7 +3,7 @@
 # every table compared byte for byte with golden/<spec>/paper/), timed with /usr/bin/time.
 # Usage: bash .ci/paper.sh [SPEC[:PROFILE] ...]   (default: elikoeidis minigolf cartpole, and
 # PROFILE paper). CI runs `elikoeidis elikoeidis:extended minigolf` (seconds, seconds and
-# ≈ 6 minutes on 2 cores); cartpole's takes ≈ 50 minutes on 2 cores and is run by hand (the
+# ≈ 6 minutes on 2 cores); cartpole's (5 replicates) takes ≈ 80 minutes on 2 cores and is run by hand (the
 # book's Figure 3 chapter), and so are pendulum's and lqr's (≈ 7 minutes each: `bash
 # .ci/paper.sh pendulum lqr`), to keep CI's time.
 set -euo pipefail
