@@ -430,29 +430,42 @@ const CAPPED: [f64; COUNT] = [
     1107072.0,            // return_var
 ];
 
-#[test]
-fn full_feature_vectors_keep_their_pinned_bits() {
+/// The feature vectors of `estimator` on the walk batches — a pair, a first step, and the
+/// pair reversed with k = 6, a cap of 1000 and a 1e-8 floor — against their pins (or printed).
+fn check_vectors(estimator: Estimator, pins: [(&str, &[f64; COUNT]); 3]) {
     let mut rng = Rng::new(2027);
     let b_prev = walk_batch(&mut rng, 1500, 0.8);
     let b_t = walk_batch(&mut rng, 1800, 1.0);
-    let cfg = MetafeatureConfig::default();
+    let cfg = MetafeatureConfig {
+        estimator,
+        ..MetafeatureConfig::default()
+    };
     let capped = MetafeatureConfig {
-        estimator: Default::default(),
+        estimator,
         k: 6,
         sample_cap: 1000,
         dist_floor: 1e-8,
     };
-    for (name, got, want) in [
-        ("PAIR", compute(&b_t, Some(&b_prev), &cfg), &PAIR),
-        ("FIRST", compute(&b_t, None, &cfg), &FIRST),
-        ("CAPPED", compute(&b_prev, Some(&b_t), &capped), &CAPPED),
-    ] {
+    let got = [
+        compute(&b_t, Some(&b_prev), &cfg),
+        compute(&b_t, None, &cfg),
+        compute(&b_prev, Some(&b_t), &capped),
+    ];
+    for ((name, want), got) in pins.into_iter().zip(got) {
         if print_mode() {
             print_features(name, &got);
         } else {
             assert_bits(name, &got, want);
         }
     }
+}
+
+#[test]
+fn full_feature_vectors_keep_their_pinned_bits() {
+    check_vectors(
+        Estimator::Knn,
+        [("PAIR", &PAIR), ("FIRST", &FIRST), ("CAPPED", &CAPPED)],
+    );
 }
 
 /// The `ksg` vectors of the same batches (commit after 5f486a3, recorded on an AVX-512 AMD
@@ -528,32 +541,12 @@ const CAPPED_KSG: [f64; COUNT] = [
 
 #[test]
 fn ksg_feature_vectors_keep_their_pinned_bits() {
-    let mut rng = Rng::new(2027);
-    let b_prev = walk_batch(&mut rng, 1500, 0.8);
-    let b_t = walk_batch(&mut rng, 1800, 1.0);
-    let cfg = MetafeatureConfig {
-        estimator: Estimator::Ksg,
-        ..MetafeatureConfig::default()
-    };
-    let capped = MetafeatureConfig {
-        estimator: Estimator::Ksg,
-        k: 6,
-        sample_cap: 1000,
-        dist_floor: 1e-8,
-    };
-    for (name, got, want) in [
-        ("PAIR_KSG", compute(&b_t, Some(&b_prev), &cfg), &PAIR_KSG),
-        ("FIRST_KSG", compute(&b_t, None, &cfg), &FIRST_KSG),
-        (
-            "CAPPED_KSG",
-            compute(&b_prev, Some(&b_t), &capped),
-            &CAPPED_KSG,
-        ),
-    ] {
-        if print_mode() {
-            print_features(name, &got);
-        } else {
-            assert_bits(name, &got, want);
-        }
-    }
+    check_vectors(
+        Estimator::Ksg,
+        [
+            ("PAIR_KSG", &PAIR_KSG),
+            ("FIRST_KSG", &FIRST_KSG),
+            ("CAPPED_KSG", &CAPPED_KSG),
+        ],
+    );
 }
