@@ -19,27 +19,30 @@ use super::figures::{plots_from_csv, render};
 use super::importance::{importance_figure_from_csv, IMPORTANCE_FIGURE};
 use super::table::header_and_rows;
 
+/// An input error naming the file `dir/name`.
+fn input_error(dir: &Path, name: &str, m: impl std::fmt::Display) -> ReportError {
+    ReportError::Input(format!("{}: {m}", dir.join(name).display()))
+}
+
+/// The text of the file `dir/name`; failing to read it is an input error naming it.
+fn read_text(dir: &Path, name: &str) -> Result<String, ReportError> {
+    std::fs::read_to_string(dir.join(name))
+        .map_err(|e| input_error(dir, name, format!("cannot read: {e}")))
+}
+
 /// The SVG figures (file name, text) a results directory's tables describe: a sweep's
 /// directory (or its golden) by its `compare.csv`, any other by its `figures.csv` and, where
 /// present (absent in older directories), its `importance.csv`.
 pub fn read_figures(dir: &Path) -> Result<Vec<(String, String)>, ReportError> {
-    let read = |name: &str| {
-        let csv = dir.join(name);
-        std::fs::read_to_string(&csv)
-            .map_err(|e| ReportError::Input(format!("cannot read {}: {e}", csv.display())))
-    };
-    let bad = |name: &str| {
-        let csv = dir.join(name);
-        move |m: String| ReportError::Input(format!("{}: {m}", csv.display()))
-    };
+    let bad = |name: &'static str| move |m: String| input_error(dir, name, m);
     if dir.join("compare.csv").is_file() {
-        let plots = compare_plots(&read("compare.csv")?).map_err(bad("compare.csv"))?;
+        let plots = compare_plots(&read_text(dir, "compare.csv")?).map_err(bad("compare.csv"))?;
         return render(&plots);
     }
-    let plots = plots_from_csv(&read("figures.csv")?).map_err(bad("figures.csv"))?;
+    let plots = plots_from_csv(&read_text(dir, "figures.csv")?).map_err(bad("figures.csv"))?;
     let mut svgs = render(&plots)?;
     if dir.join("importance.csv").is_file() {
-        let text = read("importance.csv")?;
+        let text = read_text(dir, "importance.csv")?;
         if let Some(svg) = importance_figure_from_csv(&text).map_err(bad("importance.csv"))? {
             svgs.push((IMPORTANCE_FIGURE.to_string(), svg));
         }
@@ -50,11 +53,8 @@ pub fn read_figures(dir: &Path) -> Result<Vec<(String, String)>, ReportError> {
 /// Reads `manifest.json`, `claims.csv` and `pooled.csv` (`replicates.csv` in a directory
 /// written before `pooled.csv` existed) of the results directory `dir`.
 pub fn read_entry(label: &str, dir: &Path) -> Result<Entry, ReportError> {
-    let bad = |what: &str, m: String| {
-        ReportError::Input(format!("{}: {what}: {m}", dir.join(what).display()))
-    };
-    let read =
-        |name: &str| std::fs::read_to_string(dir.join(name)).map_err(|e| bad(name, e.to_string()));
+    let bad = |name: &str, m: String| input_error(dir, name, m);
+    let read = |name: &str| read_text(dir, name);
     let manifest: serde_json::Value = serde_json::from_str(&read("manifest.json")?)
         .map_err(|e| bad("manifest.json", e.to_string()))?;
     let spec_text = manifest
@@ -176,9 +176,8 @@ fn flatten(path: &str, v: &toml::Value, out: &mut BTreeMap<String, String>) {
 /// Reads and checks `dir/scores.csv`: every row's stratum (environment × architecture) and
 /// method, one source per method and stratum, every method with scores on every stratum.
 pub fn read_scores(label: &str, dir: &Path) -> Result<ScoreFile, ReportError> {
-    let path = dir.join("scores.csv");
-    let bad = |m: String| ReportError::Input(format!("{}: {m}", path.display()));
-    let text = std::fs::read_to_string(&path).map_err(|e| {
+    let bad = |m: String| input_error(dir, "scores.csv", m);
+    let text = std::fs::read_to_string(dir.join("scores.csv")).map_err(|e| {
         bad(format!(
             "{e} (a results directory written before scores.csv existed gets it from `trmeta report`)"
         ))
