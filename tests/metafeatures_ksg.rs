@@ -6,7 +6,7 @@
 
 mod conditional_gaussian;
 
-use conditional_gaussian::{error_table, ErrorCell, Quantity};
+use conditional_gaussian::{error_table, ErrorCell, Quantity, Step};
 use trmeta::metafeatures::estimators::digamma_int;
 use trmeta::metafeatures::kdtree::{KdTree, Metric};
 use trmeta::metafeatures::ksg::conditional_entropy;
@@ -326,43 +326,10 @@ fn ksg_vector_is_bit_identical_across_thread_counts() {
     assert_eq!(one, bits(on(1)));
 }
 
-/// A batch of y = A x + shift + σ ε with x ~ N(0, I) (d_x state coordinates, d_y action
-/// coordinates; next states independent noise, which the a | s features never read).
-fn linear_gaussian_batch(
-    rng: &mut Rng,
-    n: usize,
-    (dx, dy): (usize, usize),
-    a: &[f64],
-    shift: f64,
-    sigma: f64,
-) -> trmeta::batch::Batch {
-    let mut b = trmeta::batch::Batch {
-        obs_dim: dx,
-        act_dim: dy,
-        horizon: n,
-        gamma: 1.0,
-        traj_starts: vec![0, n],
-        returns: vec![0.0],
-        rewards: vec![0.0; n],
-        timesteps: (0..n).collect(),
-        terminal: vec![false; n],
-        ..Default::default()
-    };
-    for _ in 0..n {
-        let x: Vec<f64> = (0..dx).map(|_| rng.normal()).collect();
-        for j in 0..dy {
-            let m: f64 = (0..dx).map(|i| a[j * dx + i] * x[i]).sum();
-            b.actions.push(m + shift + sigma * rng.normal());
-        }
-        b.next_obs.extend((0..dx).map(|_| rng.normal()));
-        b.obs.extend(x);
-    }
-    b
-}
-
-/// Mean signed errors (H(Y|X), C(Y|X)) of `estimator` over `seeds` seeds from `seed0`: p and
-/// q linear-Gaussian batches (d = 4 + 4, noise σ = 0.3, n samples each) with q's conditional
-/// mean shifted by `shift` σ in each target coordinate (KL = 4·shift²/2 nats).
+/// Mean signed errors (H(Y|X), C(Y|X)) of `estimator` over `seeds` seeds from `seed0`: p a
+/// conditional Gaussian of d = 4 + 4 (`conditional_gaussian`, noise scale 0.3) and q the same
+/// step with its conditional mean shifted by `shift` × 0.3 in every target coordinate, n
+/// samples each, against their closed forms.
 fn shifted_errors(
     estimator: Estimator,
     shift: f64,
@@ -371,40 +338,38 @@ fn shifted_errors(
     seed0: u64,
 ) -> (f64, f64) {
     use trmeta::metafeatures::{compute, MetafeatureConfig, NAMES};
-    let (dx, dy, sigma) = (4usize, 4usize, 0.3f64);
-    let h_true =
-        dy as f64 * (0.5 * (2.0 * std::f64::consts::PI * std::f64::consts::E).ln() + sigma.ln());
-    let c_true = h_true + dy as f64 * shift * shift / 2.0;
     let at = |name: &str| NAMES.iter().position(|&s| s == name).expect(name);
     let (ic, ih) = (at("c_a_given_s_t_prev"), at("h_a_given_s_t"));
-    let (mut eh, mut ec) = (0.0, 0.0);
+    let (mut eh, mut ec, mut kl) = (0.0, 0.0, 0.0);
     for seed in 0..seeds {
         let mut rng = Rng::new(seed0 + seed);
-        let r = 1.0 / (dx as f64).sqrt();
-        let a: Vec<f64> = (0..dx * dy).map(|_| r * rng.uniform(-1.0, 1.0)).collect();
-        let p = linear_gaussian_batch(&mut rng, n, (dx, dy), &a, 0.0, sigma);
-        let q = linear_gaussian_batch(&mut rng, n, (dx, dy), &a, shift * sigma, sigma);
+        let (p, _) = Step::pair(8, &mut rng);
+        let q = p.shifted(0.3 * shift);
         let cfg = MetafeatureConfig {
             estimator,
             ..MetafeatureConfig::default()
         };
-        let phi = compute(&p, Some(&q), &cfg);
-        eh += phi[ih] - h_true;
-        ec += phi[ic] - c_true;
+        let phi = compute(&p.sample(&mut rng, n), Some(&q.sample(&mut rng, n)), &cfg);
+        eh += phi[ih] - p.entropy();
+        ec += phi[ic] - p.cross_entropy(&q);
+        kl += p.cross_entropy(&q) - p.entropy();
     }
-    let (eh, ec) = (eh / seeds as f64, ec / seeds as f64);
-    println!("{estimator:?}, n {n}, q shifted by {shift:.2} σ: mean error H {eh:+.3}, C {ec:+.3}");
+    let (eh, ec, kl) = (eh / seeds as f64, ec / seeds as f64, kl / seeds as f64);
+    println!(
+        "{estimator:?}, n {n}, q shifted by {shift:.2} × 0.3 (KL {kl:.2} nats): mean error H {eh:+.3}, C {ec:+.3}"
+    );
     (eh, ec)
 }
 
 /// Where the `ksg` cross-entropy's residual bias in the book's table comes from: with q an
-/// independent sample of p's own distribution, C(p, q) = H(Y|X) exactly, and `ksg` is
-/// unbiased there (d = 4 + 4, n = 2000, 6 seeds: within 0.05 nats, where `knn` is ≈ 0.6 off);
-/// with q's conditional mean shifted by one noise σ in each of its 4 coordinates (KL = 2 nats)
-/// both families underestimate C by ≈ 0.5 nats or more — the bias every k-NN cross-entropy
-/// has where p's points sit on the flank of q's density (the k-th neighbour ball reaches
-/// towards q's mode, so it holds more mass than the density at its centre says), shared by
-/// the two families and shrinking only as the radius does (∝ n^(−1/d)).
+/// independent sample of p's own distribution (the table's conditional Gaussian, d = 4 + 4),
+/// C(p, q) = H(Y|X) exactly, and `ksg` is unbiased there (n = 2000, 6 seeds: within 0.05
+/// nats, where `knn` is ≈ 0.75 off); with q's conditional mean shifted by the noise scale 0.3
+/// in each of its 4 coordinates (KL ≈ 2.4 nats) both families underestimate C by ≈ 0.7 nats or
+/// more — the bias every k-NN cross-entropy has where p's points sit on the flank of q's
+/// density (the k-th neighbour ball reaches towards q's mode, so it holds more mass than the
+/// density at its centre says), shared by the two families and shrinking only as the radius
+/// does (∝ n^(−1/d)).
 #[test]
 fn ksg_cross_entropy_is_unbiased_between_samples_of_one_distribution() {
     let (h, c) = shifted_errors(Estimator::Ksg, 0.0, 2000, 6, 500);
@@ -413,13 +378,14 @@ fn ksg_cross_entropy_is_unbiased_between_samples_of_one_distribution() {
     assert!(h > 0.3 && c > 0.3, "knn, p = q: H {h}, C {c}");
     for estimator in [Estimator::Ksg, Estimator::Knn] {
         let (_, c) = shifted_errors(estimator, 1.0, 2000, 6, 500);
-        assert!(c < -0.4, "{estimator:?}, q shifted by σ: C {c}");
+        assert!(c < -0.4, "{estimator:?}, q shifted by 0.3: C {c}");
     }
 }
 
-/// The book's n-dependence of that bias: 20 seeds, n = 1000, 4000, 16 000, shifts 0, ⅓ σ and
-/// σ (KL 0, 0.22 and 2 nats), both families. `cargo test --release --test metafeatures_ksg
-/// mismatch_bias_by_n -- --ignored --nocapture` (3.5 minutes on the shared 2-core machine).
+/// The book's n-dependence of that bias: 20 seeds, n = 1000, 4000, 16 000, shifts 0, 0.1 and
+/// 0.3 (KL 0, ≈ 0.24 and ≈ 2.2 nats), both families. `cargo test --release --test
+/// metafeatures_ksg mismatch_bias_by_n -- --ignored --nocapture` (40 s on an idle core); it is
+/// ignored because it prints a table for the book and asserts nothing the test above does not.
 #[test]
 #[ignore]
 fn mismatch_bias_by_n() {

@@ -131,6 +131,20 @@ impl Step {
         }
     }
 
+    /// The same step with `delta` added to every coordinate of the conditional mean's
+    /// offset b (so KL(self ‖ shifted) = ½‖L⁻¹δ‖² from [`Step::cross_entropy`]).
+    pub fn shifted(&self, delta: f64) -> Step {
+        Step {
+            dx: self.dx,
+            dy: self.dy,
+            mu: self.mu.clone(),
+            c: self.c.clone(),
+            a: self.a.clone(),
+            b: self.b.iter().map(|b| b + delta).collect(),
+            l: self.l.clone(),
+        }
+    }
+
     /// H(Y|X) in closed form.
     pub fn entropy(&self) -> f64 {
         let dy = self.dy;
