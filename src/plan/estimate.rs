@@ -78,6 +78,7 @@ fn kind_costs(kind: EnvKind) -> UnitCosts {
         },
     }
 }
+
 /// How much a `meta.estimator = "ksg"` metafeature vector costs against the `knn` one that
 /// [`UnitCosts::phi_s`] measured: `cargo bench --bench metafeatures`, the Cartpole-shaped pair at
 /// the paper cap of 1 000, one thread (2-core AVX-512 AMD EPYC, December 2026): knn 6.5 ms,
