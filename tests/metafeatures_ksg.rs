@@ -7,6 +7,7 @@
 mod conditional_gaussian;
 
 use conditional_gaussian::{error_table, ErrorCell, Quantity, Step};
+use trmeta::metafeatures::boxcount::BoxCounter;
 use trmeta::metafeatures::estimators::digamma_int;
 use trmeta::metafeatures::kdtree::{KdTree, Metric};
 use trmeta::metafeatures::ksg::conditional_entropy;
@@ -64,8 +65,16 @@ fn max_norm_kth_distances_and_radius_counts_equal_brute_force() {
                     _ => cross[i] * 0.999,
                 })
                 .collect();
-            let in_a = ta.count_within(&ta, &radii);
-            let in_b = tb.count_within(&ta, &radii);
+            let in_a = ta.count_within(&a, &radii);
+            let in_b = tb.count_within(&a, &radii);
+            // The rank counter, and the same counter falling back to its tree.
+            let ranks = [BoxCounter::by_ranks(&a, dim), BoxCounter::by_ranks(&b, dim)];
+            let trees = [BoxCounter::by_tree(&a, dim), BoxCounter::by_tree(&b, dim)];
+            for c in ranks.iter().chain(&trees) {
+                let got = c.count_within(&a, &radii);
+                let want = if c.len() == n { &in_a } else { &in_b };
+                assert_eq!(&got, want, "dim {dim} tied {tied} counter");
+            }
             for i in 0..n {
                 let q = row(&a, i);
                 let brute = |p: &[f64], len: usize| {
@@ -86,7 +95,7 @@ fn euclidean_radius_counts_compare_squared_distances() {
     let a = points(&mut rng, 300, 4, false);
     let t = KdTree::build(&a, 4);
     let radii = vec![1.0; 300]; // squared: the unit ball
-    let c = t.count_within(&t, &radii);
+    let c = t.count_within(&a, &radii);
     for (i, &got) in c.iter().enumerate() {
         let q = &a[i * 4..i * 4 + 4];
         let want = (0..300)
@@ -134,8 +143,8 @@ fn ksg_i1_library(x: &[f64], y: &[f64], dx: usize, dy: usize, k: usize) -> f64 {
         joint.extend_from_slice(&y[i * dy..(i + 1) * dy]);
     }
     let tj = KdTree::build_with(&joint, dx + dy, Metric::Max);
-    let tx = KdTree::build_with(x, dx, Metric::Max);
-    let ty = KdTree::build_with(y, dy, Metric::Max);
+    let tx = BoxCounter::build(x, dx);
+    let ty = BoxCounter::build(y, dy);
     let floor = 1e-300;
     conditional_entropy(&tj, None, k, floor)
         - conditional_entropy(&tj, Some(&tx), k, floor)

@@ -28,9 +28,10 @@
 //! With no conditioning coordinate (d_x = 0) every point counts, n_x = n − 1 and m_x = m:
 //! the formulas become the Kozachenko–Leonenko entropy and its cross-entropy under the
 //! max-norm. Every ε is raised to `floor` first, as in [`super::estimators`]. Sums run in
-//! original index order; the counts are exact integers ([`KdTree::count_within`]), so the
+//! original index order; the counts are exact integers ([`BoxCounter::count_within`]), so the
 //! values do not depend on the thread count.
 
+use super::boxcount::BoxCounter;
 use super::estimators::digamma_int;
 use super::kdtree::{KdTree, Metric};
 
@@ -218,34 +219,41 @@ fn check_max(t: &KdTree, what: &str) {
     );
 }
 
-/// Ĥ(Y|X) of one sample. `joint` holds the points (x, y) (any column order), `x` the same
-/// points, in the same order, restricted to the conditioning coordinates (`None`: there are
-/// none); both max-norm trees. Requires 1 ≤ k < n.
-pub fn conditional_entropy(joint: &KdTree, x: Option<&KdTree>, k: usize, floor: f64) -> f64 {
+/// Ĥ(Y|X) of one sample. `joint` holds the points (x, y) (any column order), a max-norm
+/// tree; `x` the same points, in the same order, restricted to the conditioning
+/// coordinates (`None`: there are none). Requires 1 ≤ k < n.
+pub fn conditional_entropy(joint: &KdTree, x: Option<&BoxCounter>, k: usize, floor: f64) -> f64 {
     check_max(joint, "joint");
     let n = joint.len();
     let dx = x.map_or(0, |t| {
-        check_max(t, "conditioning");
-        assert_eq!(t.len(), n, "ksg: the conditioning tree holds other points");
+        assert_eq!(
+            t.len(),
+            n,
+            "ksg: the conditioning sample holds other points"
+        );
         t.dim()
     });
     let eps = joint.map_kth_self(k, |e| e.max(floor));
     let counts = match x {
         // Each query point lies in its own ball: the others are one fewer.
-        Some(t) => t.count_within(t, &eps).iter().map(|c| c - 1).collect(),
+        Some(t) => t
+            .count_within(t.points(), &eps)
+            .iter()
+            .map(|c| c - 1)
+            .collect(),
         None => vec![(n - 1) as u32; n],
     };
     combine(&eps, &counts, k, joint.dim() - dx)
 }
 
 /// Ĉ(Y|X) = −E_p[ln q(y|x)] (`p_joint`, `p_x` the n points of p; `q_joint`, `q_x` the m
-/// points of q; as in [`conditional_entropy`], both `x` trees or neither). Requires
+/// points of q; as in [`conditional_entropy`], both `x` samples or neither). Requires
 /// 1 ≤ k ≤ m and equal dimensions.
 pub fn conditional_cross_entropy(
     p_joint: &KdTree,
-    p_x: Option<&KdTree>,
+    p_x: Option<&BoxCounter>,
     q_joint: &KdTree,
-    q_x: Option<&KdTree>,
+    q_x: Option<&BoxCounter>,
     k: usize,
     floor: f64,
 ) -> f64 {
@@ -254,7 +262,7 @@ pub fn conditional_cross_entropy(
     let m = q_joint.len();
     let eps = q_joint.map_kth_cross(p_joint, k, |e| e.max(floor));
     let (counts, dx) = match (p_x, q_x) {
-        (Some(px), Some(qx)) => (qx.count_within(px, &eps), qx.dim()),
+        (Some(px), Some(qx)) => (qx.count_within(px.points(), &eps), qx.dim()),
         (None, None) => (vec![m as u32; p_joint.len()], 0),
         _ => panic!("ksg: conditioning trees for one sample only"),
     };

@@ -79,11 +79,13 @@
 //! query order and every sum taken sequentially in sample order, with `libm` logarithms, so
 //! the features are bit-identical for any thread count and CPU.
 
+pub mod boxcount;
 pub mod estimators;
 pub mod kdtree;
 pub mod ksg;
 
 use crate::batch::Batch;
+use boxcount::BoxCounter;
 use kdtree::{KdTree, Metric};
 use std::fmt;
 
@@ -448,7 +450,7 @@ fn ksg_pair_estimates(
     let trees = |m: &ksg::Mapped| -> KsgTrees {
         (
             KdTree::build_with(&m.joint, dx + dy, Metric::Max),
-            (dx > 0).then(|| KdTree::build_with(&m.x, dx, Metric::Max)),
+            (dx > 0).then(|| BoxCounter::build(&m.x, dx)),
         )
     };
     // The floor relative to the mapped coordinates' largest spread over the pair.
@@ -475,7 +477,7 @@ fn ksg_pair_estimates(
 
 /// The trees of one batch for a `ksg` conditional: the joint one and, unless there is
 /// nothing to condition on, the conditioning one.
-type KsgTrees = (KdTree, Option<KdTree>);
+type KsgTrees = (KdTree, Option<BoxCounter>);
 
 /// H and C of both batches from their `ksg` trees, `ln_det` added to each (the first-step
 /// convention without `prev`).

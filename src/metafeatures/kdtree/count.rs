@@ -6,36 +6,41 @@ use rayon::prelude::*;
 use super::{Fold, KdTree, MaxAbs, Metric, Node, SquaredSum, QUERY_CHUNK};
 
 impl KdTree {
-    /// For every point of `queries` (another tree of the same metric and dimension, or this
-    /// one), how many points of this tree lie at a distance measure strictly below its
-    /// radius (`radii` in the original index order of `queries`); a query point that is
-    /// also a point of this tree counts itself. Results in original index order.
-    pub fn count_within(&self, queries: &KdTree, radii: &[f64]) -> Vec<u32> {
+    /// For each row of `queries` (row-major, this tree's dimension), how many points of this
+    /// tree lie at a distance measure strictly below its radius (`radii`, one per query); a
+    /// query that is also a point of this tree counts itself. Results in query order.
+    pub fn count_within(&self, queries: &[f64], radii: &[f64]) -> Vec<u32> {
+        let dim = self.dim;
         assert_eq!(
-            (self.dim, self.metric),
-            (queries.dim, queries.metric),
-            "KdTree::count_within: trees differ in dimension or metric"
+            queries.len() % dim,
+            0,
+            "KdTree::count_within: ragged queries"
         );
-        assert_eq!(radii.len(), queries.len(), "KdTree::count_within: radii");
-        fn go<const D: usize, M: Fold>(t: &KdTree, queries: &KdTree, radii: &[f64]) -> Vec<u32> {
+        assert_eq!(
+            radii.len(),
+            queries.len() / dim,
+            "KdTree::count_within: radii"
+        );
+        fn go<const D: usize, M: Fold>(t: &KdTree, queries: &[f64], radii: &[f64]) -> Vec<u32> {
             let dim = t.dim;
-            (0..queries.len())
+            (0..radii.len())
                 .into_par_iter()
                 .with_min_len(QUERY_CHUNK)
                 .map(|s| {
-                    let q = &queries.data[s * dim..(s + 1) * dim];
-                    let r = radii[queries.index[s] as usize];
+                    let q = &queries[s * dim..(s + 1) * dim];
+                    let r = radii[s];
                     // Nothing within r (NaN included): no point counts.
-                    let near = t.box_dist::<D, M>(0, q).partial_cmp(&r);
-                    if t.is_empty() || near != Some(std::cmp::Ordering::Less) {
+                    if t.is_empty()
+                        || t.box_dist::<D, M>(0, q).partial_cmp(&r)
+                            != Some(std::cmp::Ordering::Less)
+                    {
                         return 0;
                     }
                     t.count::<D, M>(0, q, r)
                 })
                 .collect()
         }
-        let in_tree_order = with_dim!(self, go, self, queries, radii);
-        queries.scatter(in_tree_order, 0)
+        with_dim!(self, go, self, queries, radii)
     }
 
     /// Points of the subtree at `node` strictly within `r` of `q`; the node's box is known
