@@ -70,7 +70,7 @@ impl KdTree {
             let d = (0..dim).fold(0.0, |s, j| M::fold(s, q[j] - p[j]));
             return if d < r { (end - start) as u32 } else { 0 };
         }
-        let d = self.leaf_distances::<D, M>(start, end, q);
+        let d = self.leaf_distances::<D, M>(nd, q);
         d[..end - start].iter().filter(|&&d| d < r).count() as u32
     }
 
@@ -81,10 +81,11 @@ impl KdTree {
     fn box_far<const D: usize, M: Fold>(&self, node: usize, q: &[f64]) -> f64 {
         let dim = if D == 0 { self.dim } else { D };
         let b = &self.bounds[2 * dim * node..2 * dim * (node + 1)];
-        let (lo, hi) = b.split_at(dim);
+        let (lo, nh) = b.split_at(dim);
         let mut s = 0.0;
         for j in 0..dim {
-            s = M::fold(s, (q[j] - lo[j]).max(hi[j] - q[j]));
+            // −(nh_j + q_j) = fl(hi_j − q_j): rounding is symmetric under negation.
+            s = M::fold(s, (q[j] - lo[j]).max(-(nh[j] + q[j])));
         }
         s
     }

@@ -56,6 +56,22 @@ pub enum Metric {
 /// both arguments for |u|, so box bounds are exact).
 trait Fold: Send + Sync {
     fn fold(acc: f64, u: f64) -> f64;
+
+    /// The measure from `q` to a box given by its lower corner `lo` and its *negated* upper
+    /// corner `nh` (so that both gaps are one rounded operation, lo_j − q_j and
+    /// nh_j + q_j = fl(q_j − hi_j)): a lower bound, exact in floating point, of the measure
+    /// to every point in the box (module doc). `dim` = the slices' length.
+    fn to_box(lo: &[f64], nh: &[f64], q: &[f64], dim: usize) -> f64;
+}
+
+/// max(a, b) by one comparison (the operands here are never NaN).
+#[inline(always)]
+fn larger(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
 }
 
 /// Σ u_j², left to right.
@@ -64,6 +80,16 @@ impl Fold for SquaredSum {
     #[inline(always)]
     fn fold(acc: f64, u: f64) -> f64 {
         acc + u * u
+    }
+
+    #[inline(always)]
+    fn to_box(lo: &[f64], nh: &[f64], q: &[f64], dim: usize) -> f64 {
+        let mut s = 0.0;
+        for j in 0..dim {
+            let gap = larger(larger(lo[j] - q[j], nh[j] + q[j]), 0.0);
+            s += gap * gap;
+        }
+        s
     }
 }
 
@@ -81,6 +107,21 @@ impl Fold for MaxAbs {
             acc
         }
     }
+
+    /// max(0, max_j (lo_j − q_j), max_j fl(q_j − hi_j)): the per-coordinate gaps of the Fold
+    /// form, regrouped (max is exact in any order), in four running maxima per corner so
+    /// that the comparisons of neighbouring coordinates pair up into vector lanes.
+    #[inline(always)]
+    fn to_box(lo: &[f64], nh: &[f64], q: &[f64], dim: usize) -> f64 {
+        let mut m = [0.0f64; 4];
+        for j in 0..dim {
+            m[j % 4] = larger(lo[j] - q[j], m[j % 4]);
+        }
+        for j in 0..dim {
+            m[j % 4] = larger(nh[j] + q[j], m[j % 4]);
+        }
+        larger(larger(m[0], m[1]), larger(m[2], m[3]))
+    }
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -93,6 +134,8 @@ struct Node {
     right: u32,
     /// A leaf whose points are all identical, sorted by original index.
     duplicates: bool,
+    /// A leaf's first column in `leaf_cols` (other nodes, and duplicate leaves: 0).
+    cols: u32,
 }
 
 /// A k-d tree over `n` points of dimension `dim`.
@@ -102,16 +145,17 @@ pub struct KdTree {
     metric: Metric,
     /// The points in tree order, row-major (n × dim): the query coordinates.
     data: Vec<f64>,
-    /// The points in tree order again, each leaf's block column-major (a leaf of `len`
-    /// points at `start` holds coordinate j of its p-th point at `start·dim + j·len + p`),
-    /// so a leaf scan runs over points in the inner loop: independent sums that pipeline and
-    /// vectorise, each still the same left-to-right sum over coordinates.
-    leaf_cols: Vec<f64>,
+    /// The points of each leaf (but duplicate ones) again, column-major: `dim` columns of
+    /// `LEAF_SIZE` slots from the leaf's `cols` on, coordinate j of its p-th point at slot p
+    /// of column `cols + j`, the slots past its points 0. So a leaf scan runs over points in
+    /// the inner loop, in fixed-width lanes: independent folds that pipeline and vectorise,
+    /// each still the same left-to-right fold over coordinates.
+    leaf_cols: Vec<[f64; LEAF_SIZE]>,
     /// Original index of each tree-order point.
     index: Vec<u32>,
     nodes: Vec<Node>,
-    /// Per node, the lower corner then the upper corner of its points' bounding box
-    /// (2 · dim values per node, in node order).
+    /// Per node, the lower corner then the *negated* upper corner of its points' bounding
+    /// box (2 · dim values per node, in node order; see [`Fold::to_box`]).
     bounds: Vec<f64>,
 }
 
@@ -254,13 +298,19 @@ impl KdTree {
             let i = i as usize;
             data.extend_from_slice(&points[i * dim..(i + 1) * dim]);
         }
-        let mut leaf_cols = vec![0.0; data.len()];
-        for nd in builder.nodes.iter().filter(|nd| nd.right == 0) {
+        let mut leaf_cols = Vec::new();
+        for nd in builder.nodes.iter_mut() {
+            if nd.right != 0 || nd.duplicates {
+                continue;
+            }
+            nd.cols = leaf_cols.len() as u32;
             let (start, len) = (nd.start as usize, (nd.end - nd.start) as usize);
-            for p in 0..len {
-                for j in 0..dim {
-                    leaf_cols[start * dim + j * len + p] = data[(start + p) * dim + j];
+            for j in 0..dim {
+                let mut col = [0.0; LEAF_SIZE];
+                for (p, slot) in col.iter_mut().enumerate().take(len) {
+                    *slot = data[(start + p) * dim + j];
                 }
+                leaf_cols.push(col);
             }
         }
         KdTree {
@@ -388,24 +438,29 @@ impl KdTree {
     }
 
     /// The distance measures from `q` to the points of a leaf that is not all duplicates
-    /// (so of at most `LEAF_SIZE` points), in tree order.
+    /// (so of at most `LEAF_SIZE` points), in tree order (slots past its points: garbage).
+    /// Points go four at a time, each lane folding the coordinates in order (so every
+    /// distance is the same left-to-right fold as a point-by-point scan), the running folds
+    /// held in registers across the coordinates.
     #[inline(always)]
-    fn leaf_distances<const D: usize, M: Fold>(
-        &self,
-        start: usize,
-        end: usize,
-        q: &[f64],
-    ) -> [f64; LEAF_SIZE] {
+    fn leaf_distances<const D: usize, M: Fold>(&self, nd: &Node, q: &[f64]) -> [f64; LEAF_SIZE] {
+        const LANES: usize = 4;
         let dim = if D == 0 { self.dim } else { D };
-        let len = end - start;
-        let block = &self.leaf_cols[start * dim..end * dim];
+        let len = (nd.end - nd.start) as usize;
+        let cols = &self.leaf_cols[nd.cols as usize..nd.cols as usize + dim];
         let mut d = [0.0; LEAF_SIZE];
-        for j in 0..dim {
-            let col = &block[j * len..(j + 1) * len];
-            let qj = q[j];
-            for (s, x) in d[..len].iter_mut().zip(col) {
-                *s = M::fold(*s, qj - x);
+        for c in 0..LEAF_SIZE / LANES {
+            let p0 = c * LANES;
+            if p0 >= len {
+                break;
             }
+            let mut acc = [0.0; LANES];
+            for (col, &qj) in cols.iter().zip(&q[..dim]) {
+                for (a, x) in acc.iter_mut().zip(&col[p0..p0 + LANES]) {
+                    *a = M::fold(*a, qj - x);
+                }
+            }
+            d[p0..p0 + LANES].copy_from_slice(&acc);
         }
         d
     }
@@ -416,13 +471,8 @@ impl KdTree {
     fn box_dist<const D: usize, M: Fold>(&self, node: usize, q: &[f64]) -> f64 {
         let dim = if D == 0 { self.dim } else { D };
         let b = &self.bounds[2 * dim * node..2 * dim * (node + 1)];
-        let (lo, hi) = b.split_at(dim);
-        let mut s = 0.0;
-        for j in 0..dim {
-            let gap = (lo[j] - q[j]).max(q[j] - hi[j]).max(0.0);
-            s = M::fold(s, gap);
-        }
-        s
+        let (lo, nh) = b.split_at(dim);
+        M::to_box(lo, nh, &q[..dim], dim)
     }
 
     /// Depth-first search, nearer child first, pruning boxes that cannot beat the k-th
@@ -484,7 +534,7 @@ impl KdTree {
             return;
         }
         // Not all identical, so at most LEAF_SIZE points.
-        let d2 = self.leaf_distances::<D, M>(start, end, q);
+        let d2 = self.leaf_distances::<D, M>(nd, q);
         for (p, &d2) in d2[..end - start].iter().enumerate() {
             if nb.admits(d2) {
                 let i = self.index[start + p];
@@ -525,7 +575,7 @@ impl Builder<'_> {
                 hi = hi.max(x);
             }
             self.bounds[at + j] = lo;
-            self.bounds[at + dim + j] = hi;
+            self.bounds[at + dim + j] = -hi;
             if hi - lo > best_spread {
                 best_spread = hi - lo;
                 best_dim = j;
@@ -536,6 +586,7 @@ impl Builder<'_> {
             end: (base + n) as u32,
             right: 0,
             duplicates: false,
+            cols: 0,
         };
         if best_spread <= 0.0 {
             // All points identical: one leaf, in index order so scans can stop early.
