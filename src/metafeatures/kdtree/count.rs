@@ -70,7 +70,8 @@ impl KdTree {
             let d = (0..dim).fold(0.0, |s, j| M::fold(s, q[j] - p[j]));
             return if d < r { (end - start) as u32 } else { 0 };
         }
-        let d = self.leaf_distances::<D, M>(nd, q);
+        let mut d = [0.0; super::LEAF_SIZE];
+        self.leaf_distances::<D, M>(nd, q, &mut d);
         d[..end - start].iter().filter(|&&d| d < r).count() as u32
     }
 

@@ -13,8 +13,10 @@
 //! order as a point distance, terms gap_j² with gap_j = fl(lo_j − q_j) or fl(q_j − hi_j) ≤
 //! |fl(q_j − p_j)| for every point p of the box (rounding is monotone), and rounded
 //! addition is monotone too. Tight boxes prune far better than split planes alone in the
-//! d = 4…9 of the metafeatures. The dimension is a compile-time constant for d ≤ 12 (the
-//! loops unroll; the arithmetic is the same).
+//! d = 4…9 of the metafeatures. A box keeps its upper corner negated, so the upper gap is
+//! one rounded addition, −hi_j + q_j = fl(q_j − hi_j). The dimension is a compile-time
+//! constant for d ≤ 12 (the loops unroll; the arithmetic is the same). A box bound only
+//! decides what is pruned, never a result, so any exact lower bound gives the same answers.
 //!
 //! Results are exact and equal a brute-force scan bit for bit: every distance is the same
 //! left-to-right sum of squared coordinate differences, then compared. [`KdTree::knn`] ranks
@@ -443,12 +445,16 @@ impl KdTree {
     /// distance is the same left-to-right fold as a point-by-point scan), the running folds
     /// held in registers across the coordinates.
     #[inline(always)]
-    fn leaf_distances<const D: usize, M: Fold>(&self, nd: &Node, q: &[f64]) -> [f64; LEAF_SIZE] {
+    fn leaf_distances<const D: usize, M: Fold>(
+        &self,
+        nd: &Node,
+        q: &[f64],
+        d: &mut [f64; LEAF_SIZE],
+    ) {
         const LANES: usize = 4;
         let dim = if D == 0 { self.dim } else { D };
         let len = (nd.end - nd.start) as usize;
         let cols = &self.leaf_cols[nd.cols as usize..nd.cols as usize + dim];
-        let mut d = [0.0; LEAF_SIZE];
         for c in 0..LEAF_SIZE / LANES {
             let p0 = c * LANES;
             if p0 >= len {
@@ -462,7 +468,6 @@ impl KdTree {
             }
             d[p0..p0 + LANES].copy_from_slice(&acc);
         }
-        d
     }
 
     /// Distance measure from `q` to the bounding box of `node`: a lower bound, exact in
@@ -534,7 +539,8 @@ impl KdTree {
             return;
         }
         // Not all identical, so at most LEAF_SIZE points.
-        let d2 = self.leaf_distances::<D, M>(nd, q);
+        let mut d2 = [0.0; LEAF_SIZE];
+        self.leaf_distances::<D, M>(nd, q, &mut d2);
         for (p, &d2) in d2[..end - start].iter().enumerate() {
             if nb.admits(d2) {
                 let i = self.index[start + p];
