@@ -5,10 +5,14 @@
 //!
 //! - issue 30's target: the `ksg` vector at ≤ 1.5× the `knn` one, both on one thread, at
 //!   n = 1000 and 5000 samples per batch of a linear-Gaussian system with d_s = 3, d_a = 2
-//!   (so the (s, a, s') joint has d = 8), no sample cap. Measured (CPU time, shared 2-core
-//!   AMD EPYC, AVX2): 14.3 → 25.3 ms (1.8×) and 123 → 255 ms (2.1×), missed: the normalised
-//!   joint `ksg` searches is genuinely 8-dimensional, the raw one `knn` searches nearly
-//!   degenerate.
+//!   (so the (s, a, s') joint has d = 8), no sample cap. Measured (CPU time, idle 2-core AMD
+//!   EPYC with AVX-512, December 2026; before → after the rank counts and the four-lane leaf
+//!   scans, both binaries back to back): n = 1000 knn 9.3 → 8.0 ms, ksg 16.2 → 11.9 ms
+//!   (1.74× → 1.49×); n = 5000 knn 74.5 → 64.4 ms, ksg 157.9 → 103.9 ms (2.12× → 1.61×,
+//!   still over: the normalised joint `ksg` searches is genuinely 8-dimensional, the raw one
+//!   `knn` searches nearly degenerate). Repeated runs move these by up to 10%.
+//! - the `ksg` marginal counts alone, by ranks and by a max-norm tree (the same counts):
+//!   2.0 against 8.2 ms at n = 5000, d_x = 5.
 //!
 //! Each runs on rayon's global pool and on a one-thread pool. On a shared machine wall time
 //! overstates the work, so the one-thread cases also print their CPU time per call, read from
@@ -18,8 +22,9 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use trmeta::batch::Batch;
+use trmeta::metafeatures::boxcount::BoxCounter;
 use trmeta::metafeatures::estimators::entropy;
-use trmeta::metafeatures::kdtree::KdTree;
+use trmeta::metafeatures::kdtree::{KdTree, Metric};
 use trmeta::metafeatures::{compute, Estimator, MetafeatureConfig};
 use trmeta::rng::Rng;
 
@@ -209,6 +214,23 @@ fn benches(c: &mut Criterion) {
             c.bench_function(&name, |b| b.iter(|| one_thread.install(vector)));
             print_cpu_ms(&name, &one_thread, if n == 1000 { 10 } else { 3 }, vector);
         }
+    }
+
+    // The `ksg` marginal counts alone, both ways (the same counts): 5 000 points of an 8-d
+    // standard normal, radii their own max-norm 4th-neighbour distances there, counted in
+    // the first 5 coordinates (the s'|s,a conditioning space of the pair above).
+    let (n, d, dx) = (5000, 8, 5);
+    let joint: Vec<f64> = (0..n * d).map(|_| rng.normal()).collect();
+    let x: Vec<f64> = joint.chunks(d).flat_map(|p| p[..dx].to_vec()).collect();
+    let radii = KdTree::build_with(&joint, d, Metric::Max).map_kth_self(4, |e| e);
+    for (label, counter) in [
+        ("ranks", BoxCounter::by_ranks(&x, dx)),
+        ("tree", BoxCounter::by_tree(&x, dx)),
+    ] {
+        let count = || counter.count_within(black_box(&x), &radii);
+        let name = format!("ksg_counts_{label}_n5000_dx5_1thread");
+        c.bench_function(&name, |b| b.iter(|| one_thread.install(count)));
+        print_cpu_ms(&name, &one_thread, 10, count);
     }
 }
 

@@ -6,7 +6,7 @@
 //! | one sample × one policy parameter, rollout + xTRPO update (10 CG iterations) | [`SAMPLE_PARAM_S`] | `cargo bench --bench session`: Cartpole step, MLP(3,64) (8 706 parameters), 12 800 samples, 184 ms CPU |
 //! | one sample, whatever the policy (environment step, returns, GAE, baseline fit), per environment | [`UnitCosts::sample_s`] | Minigolf: the session bench without φ (MLP(1,16), 15 steps × 1 280 samples, ≈ 10 ms CPU); Cartpole: the paper run's collect stage (1 000 sessions, 509 s CPU) less its φ and parameter terms |
 //! | one metafeature vector φ_t at a sample cap of 1 000, per environment | [`UnitCosts::phi_s`] | the session bench: Minigolf 1.6 ms (with φ 34 ms, without ≈ 10 ms), Cartpole 11.5 ms |
-//! | the `ksg` family's vector against the `knn` one | [`KSG_PHI_FACTOR`] | `cargo bench --bench metafeatures`: Cartpole-shaped pair, cap 1 000, 6.5 → 13.0 ms |
+//! | the `ksg` family's vector against the `knn` one | [`KSG_PHI_FACTOR`] | `cargo bench --bench metafeatures`: Cartpole-shaped pair, cap 1 000, 5.6 → 11.1 ms |
 //! | one tree × row × log₂(rows) of an Extra Trees fit | [`TREE_ROW_S`] | `cargo bench --bench extra_trees`: 15 000 × 21, 50 trees, 418 ms |
 //!
 //! Sessions are costed at the plan's bound of full episodes (every trajectory runs to the
@@ -81,8 +81,10 @@ fn kind_costs(kind: EnvKind) -> UnitCosts {
 
 /// How much a `meta.estimator = "ksg"` metafeature vector costs against the `knn` one that
 /// [`UnitCosts::phi_s`] measured: `cargo bench --bench metafeatures`, the Cartpole-shaped pair at
-/// the paper cap of 1 000, one thread (2-core AVX-512 AMD EPYC, December 2026): knn 6.5 ms,
-/// ksg 13.0 ms of CPU per vector.
+/// the paper cap of 1 000, one thread (idle 2-core AVX-512 AMD EPYC, December 2026, after the
+/// rank counts and the four-lane leaf scans, which sped both families up): knn 5.6 ms, ksg
+/// 11.1 ms of CPU per vector (before them 6.4 and 13.1). Cartpole's s' | s, a joint is
+/// 9-dimensional once normalised, so its searches, not the counts, set this ratio.
 pub const KSG_PHI_FACTOR: f64 = 2.0;
 
 /// CPU seconds per tree, row and log₂(rows) of an Extra Trees fit.
