@@ -264,7 +264,7 @@ pub fn conditional_cross_entropy(
     let (counts, dx) = match (p_x, q_x) {
         (Some(px), Some(qx)) => (qx.count_within(px.points(), &eps), qx.dim()),
         (None, None) => (vec![m as u32; p_joint.len()], 0),
-        _ => panic!("ksg: conditioning trees for one sample only"),
+        _ => panic!("ksg: conditioning samples for one sample only"),
     };
     combine(&eps, &counts, k, p_joint.dim() - dx)
 }

@@ -475,8 +475,8 @@ fn ksg_pair_estimates(
     ksg_terms(&tc, tp.as_ref(), k, dist_floor * scale, ln_det)
 }
 
-/// The trees of one batch for a `ksg` conditional: the joint one and, unless there is
-/// nothing to condition on, the conditioning one.
+/// What one batch needs for a `ksg` conditional: the joint max-norm tree and, unless there
+/// is nothing to condition on, the conditioning sample's radius counter.
 type KsgTrees = (KdTree, Option<BoxCounter>);
 
 /// H and C of both batches from their `ksg` trees, `ln_det` added to each (the first-step
